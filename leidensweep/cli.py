@@ -1,0 +1,125 @@
+"""Command line (click): a thin layer over the Python API.
+
+Bad input never produces a traceback: every error is one line on stderr that names the
+field and the allowed range, and the exit code is 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import click
+
+from . import __version__
+from .api import GEOMETRIES, MODELS, PRESETS, solve
+from .errors import ParameterError
+from .scales import Material
+
+_MATERIAL_OPTS = {
+    "R": ("--R", "sphere radius [m]"),
+    "E": ("--E", "Young's modulus [Pa]"),
+    "nu": ("--nu", "Poisson ratio, -1 < nu <= 0.5"),
+    "rho_solid": ("--rho-solid", "solid density [kg/m^3]"),
+    "g": ("--g", "gravity [m/s^2]"),
+    "eta": ("--eta", "vapour viscosity [Pa s]"),
+    "kappa": ("--kappa", "vapour thermal conductivity [W/m/K]"),
+    "latent_heat": ("--latent-heat", "latent heat [J/kg]"),
+    "rho_vapor": ("--rho-vapor", "vapour density [kg/m^3]"),
+    "delta_T": ("--delta-T", "plate superheat [K]"),
+}
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="leidensweep")
+def cli():
+    """Steady elastic Leidenfrost floating of soft spheres (Binysh et al.)."""
+
+
+def _material_options(f):
+    for name, (flag, help_) in reversed(list(_MATERIAL_OPTS.items())):
+        default = getattr(Material(), name)
+        f = click.option(flag, name, type=float, default=None,
+                         help=f"{help_} (default {default:g})")(f)
+    return f
+
+
+@cli.command("solve")
+@click.option("--lambda", "lam", type=float, default=None,
+              help="elastic Leidenfrost number (non-dimensional solve)")
+@_material_options
+@click.option("--model", type=click.Choice(MODELS), default="halfspace", show_default=True)
+@click.option("--geometry", type=click.Choice(GEOMETRIES), default="sphere", show_default=True)
+@click.option("--preset", type=click.Choice(list(PRESETS)), default="default", show_default=True,
+              help="accuracy preset of the halfspace solver")
+@click.option("--method", type=click.Choice(["newton", "picard"]), default="newton",
+              show_default=True, help="newton (the solver) or picard (the paper's scheme)")
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+              show_default=True)
+@click.option("--save", type=click.Path(dir_okay=False), default=None,
+              help="write r, h, p (with units) to this netCDF file")
+def solve_cmd(lam, model, geometry, preset, method, fmt, save, **mat):
+    """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
+    material = {k: v for k, v in mat.items() if v is not None}
+    if lam is not None and material:
+        raise ParameterError("lambda", lam, "either --lambda or dimensional parameters, not both")
+    if lam is None and not material:
+        raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
+    sol = solve(lam, model=model, geometry=geometry, preset=preset, method=method, **material)
+    if save:
+        from .store import solution_to_dataset, write_atomic
+
+        write_atomic(solution_to_dataset(sol), save)
+    if fmt == "json":
+        click.echo(json.dumps(sol.summary(), indent=2))
+    else:
+        click.echo(_text(sol))
+    if not sol.converged:
+        sys.exit(3)
+
+
+def _text(sol) -> str:
+    status = "converged" if sol.converged else "NOT CONVERGED"
+    lines = [
+        f"model {sol.model} ({sol.geometry}), lambda = {sol.lam:.4g}: {status}"
+        f" [{sol.message}; {sol.iterations} iterations, {sol.wall_time_s * 1e3:.1f} ms]",
+        f"  h~(0) = {sol.h_center:.6g}   h~_neck = {sol.h_neck:.6g} at r~ = {sol.r_neck:.5g}"
+        f"   h0 = {sol.h0:.6g}   P~max = {sol.p_max:.5g}",
+    ]
+    if sol.model == "halfspace":
+        lines.append(f"  residual {sol.residual:.1e}, force-balance error {sol.force_error:.1e},"
+                     f" mass-balance error {sol.mass_error:.1e}, {sol.n_nodes} nodes")
+    if sol.scales is not None:
+        lines.append(
+            f"  contact height {sol.h_center_m * 1e6:.3f} um, neck height {sol.h_neck_m * 1e6:.3f} um"
+            f"   (l_H = {sol.l_H * 1e3:.4g} mm, delta_H = {sol.delta_H * 1e6:.4g} um,"
+            f" P_H = {sol.P_H:.4g} Pa, l_H/R = {sol.scales.lH_over_R:.3g})"
+        )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """Console-script entry: run click without its traceback/usage noise on bad input."""
+    try:
+        cli.main(args=argv, prog_name="leidensweep", standalone_mode=False)
+    except ParameterError as e:
+        click.echo(f"leidensweep: error: {e}", err=True)
+        return 2
+    except click.exceptions.Abort:
+        click.echo("leidensweep: aborted", err=True)
+        return 130
+    except click.ClickException as e:
+        click.echo(f"leidensweep: error: {e.format_message()}", err=True)
+        return e.exit_code if e.exit_code else 2
+    except SystemExit as e:  # sys.exit inside a command (e.g. non-convergence: 3)
+        return int(e.code or 0)
+    return 0
+
+
+def _entry():
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    _entry()
