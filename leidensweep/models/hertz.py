@@ -24,10 +24,14 @@ from scipy.special import hyp2f1
 
 from .result import Solution
 
-# Neck prefactors measured with the halfspace solver (see module docstring).
-NECK_H = 1.0
-NECK_R = 0.0
-NECK_P = 1.0
+# Neck prefactors measured with the halfspace solver (scripts/neck_prefactors.py, default
+# preset, 11 lambdas over [1e-12, 1e-7], exponent fixed at its theory value with a fitted
+# correction b lam^w): h_neck = 1.742 lam^(9/32), P~(r_neck) = 1.065 lam^(3/32).  The neck
+# offset approaches lam^(3/16) too slowly for such a fit (local slope 0.183 in that window);
+# 1 - r_neck = 1.08 lam^(3/16) is its mean over the window (within 3 %).
+NECK_H = 1.742
+NECK_R = -1.08
+NECK_P = 1.065
 
 
 def h_contact(r: np.ndarray) -> np.ndarray:

@@ -1,0 +1,69 @@
+"""Measure the neck laws of the halfspace model and the prefactors used by the hertz rung.
+
+Usage:  python scripts/neck_prefactors.py [--fine]
+
+Solves lambda on a log grid over [1e-12, 1e-7], then fits
+    q(lam) = C lam^a                      (straight line in log-log), and
+    q(lam) = C lam^a (1 + b lam^w)        (leading correction to scaling, w fitted),
+for q = h_neck, 1 - r_neck and P~(r_neck), and prints the exponents with standard errors
+next to the theory (9/32, 3/16, 3/32).  With the exponent fixed at its theory value the
+fit gives the prefactor C quoted in leidensweep/models/hertz.py.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from scipy.optimize import curve_fit
+
+from leidensweep import solve
+
+THEORY = {"h_neck": 9 / 32, "offset": 3 / 16, "p_neck": 3 / 32}
+
+
+def neck_data(lams, preset="default"):
+    rows = []
+    for lam in lams:
+        s = solve(lam=lam, preset=preset)
+        assert s.converged, s.message
+        rows.append((s.h_neck, 1.0 - s.r_neck, s.p_neck))
+    return np.array(rows)
+
+
+def fits(lams, q, theory):
+    x = np.log(lams)
+    y = np.log(q)
+    A = np.vstack([np.ones_like(x), x]).T
+    coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
+    dof = len(x) - 2
+    s2 = float(res[0]) / dof if res.size else 0.0
+    cov = s2 * np.linalg.inv(A.T @ A)
+    line = (coef[1], np.sqrt(cov[1, 1]))
+
+    def model(x, lnC, a, b, w):
+        return lnC + a * x + np.log1p(b * np.exp(w * x))
+
+    p, pc = curve_fit(model, x, y, p0=[coef[0], theory, 0.1, 0.15], maxfev=20000)
+    corr = (p[1], np.sqrt(pc[1, 1]), p[3])
+
+    def fixed(x, lnC, b, w):
+        return lnC + theory * x + np.log1p(b * np.exp(w * x))
+
+    pf, pfc = curve_fit(fixed, x, y, p0=[coef[0], 0.1, 0.15], maxfev=20000)
+    return line, corr, (np.exp(pf[0]), np.exp(pf[0]) * np.sqrt(pfc[0, 0]), pf[1], pf[2])
+
+
+def main():
+    preset = "fine" if "--fine" in sys.argv else "default"
+    lams = np.geomspace(1e-12, 1e-7, 11)
+    data = neck_data(lams, preset)
+    for k, (name, th) in enumerate(THEORY.items()):
+        line, corr, fixed = fits(lams, data[:, k], th)
+        print(f"{name:8s} theory {th:.5f} | line {line[0]:.5f} +- {line[1]:.5f}"
+              f" | with correction {corr[0]:.5f} +- {corr[1]:.5f} (w = {corr[2]:.3f})"
+              f" | C (exponent fixed) = {fixed[0]:.5f} +- {fixed[1]:.5f}, b = {fixed[2]:.3g}, w = {fixed[3]:.3f}")
+
+
+if __name__ == "__main__":
+    main()
