@@ -1,0 +1,41 @@
+"""The Hertz rung: Eq. S18 solves its ODE (Eq. S17); limits and expansions of the SM."""
+
+import numpy as np
+import pytest
+from scipy.special import gamma
+
+from leidensweep.models import hertz
+
+
+def test_contact_profile_solves_bernoulli_ode():
+    """v = h_c^4 satisfies v' + 4(2-r^2)/(3r(1-r^2)) v = 16 sqrt(1-r^2)/r (Eq. S17)."""
+    r = np.linspace(0.05, 0.95, 400)
+    dr = 1e-6
+    v = hertz.h_contact(r) ** 4
+    dv = (hertz.h_contact(r + dr) ** 4 - hertz.h_contact(r - dr) ** 4) / (2 * dr)
+    rhs = 16 * np.sqrt(1 - r**2) / r - 4 * (2 - r**2) / (3 * r * (1 - r**2)) * v
+    np.testing.assert_allclose(dv, rhs, rtol=1e-6, atol=1e-6)
+
+
+def test_contact_centre_and_rim_expansion():
+    assert hertz.h_contact(np.array([0.0]))[0] == pytest.approx(6 ** 0.25, rel=1e-14)
+    A = gamma(5 / 6) * gamma(7 / 3) / gamma(13 / 6)
+    x = np.array([1e-6, 1e-7])  # 1 - r
+    r = 1 - x
+    lead = (6 * A) ** 0.25 * (2 * x) ** (1 / 6)
+    np.testing.assert_allclose(hertz.h_contact(r), lead, rtol=2e-3)
+
+
+def test_outer_profile_limits():
+    dr = np.array([1e-6, 1e-5])
+    np.testing.assert_allclose(hertz.h_outer(1 + dr), 8 * np.sqrt(2) / (3 * np.pi) * dr**1.5, rtol=1e-3)
+    r = np.array([50.0, 100.0])  # far away: point-load deflection (8/pi^2)(pi/2)(1/3)/r
+    np.testing.assert_allclose(hertz.h_outer(r) - (r**2 / 2 - 1), 4 / (3 * np.pi * r), rtol=1e-3)
+
+
+def test_hertz_solution_contract():
+    s = hertz.solve_hertz(1e-8)
+    assert s.h_center == pytest.approx((6e-8) ** 0.25)
+    assert s.p_max == pytest.approx(1.0)
+    assert s.h_neck == pytest.approx(hertz.NECK_H * 1e-8 ** (9 / 32))
+    assert np.all(s.h > 0)
