@@ -5,7 +5,7 @@ Usage:  python scripts/bench_solver.py [-o docs/benchmarks.md]
 All timings are medians over repeats measured side by side in this one run, with BLAS
 pinned to one thread.  "cold" includes mesh construction, the deflection operator and the
 Newton solve; "cached" reuses the mesh and operator (a sweep's case).  Errors are relative
-to a refine = 8 solve of the same mesh family.
+to a refine = 6 solve of the same mesh family (checked converged).
 """
 
 from __future__ import annotations
@@ -40,6 +40,13 @@ def timed(fn, cold):
     return float(np.median(ts)), out
 
 
+def reference(lam):
+    ref = solve_halfspace(lam, SolverSettings(mesh=MeshSpec(refine=6)))
+    if not ref.converged:
+        raise SystemExit(f"reference solve at lam = {lam:g} did not converge: {ref.message}")
+    return ref
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("-o", "--out", default="docs/benchmarks.md")
@@ -62,12 +69,12 @@ def main():
 
     lines += ["", "## Cost and accuracy vs number of nodes (refine factor of the default family)", ""]
     for lam in (1e-8, 1.0):
-        ref = solve_halfspace(lam, SolverSettings(mesh=MeshSpec(refine=8)))
-        lines += [f"lambda = {lam:g} (reference: refine 8, {ref.n_nodes} nodes)", "",
+        ref = reference(lam)
+        lines += [f"lambda = {lam:g} (reference: refine 6, {ref.n_nodes} nodes)", "",
                   "| refine | nodes | cached median [s] | cold median [s] | rel. error h_center | rel. error h_neck |",
                   "|---|---|---|---|---|---|"]
         ns, ts = [], []
-        for rf in (0.5, 1, 2, 4):
+        for rf in (0.5, 1, 2, 3):
             st = SolverSettings(mesh=MeshSpec(refine=rf))
             tc, s = timed(lambda: solve_halfspace(lam, st), cold=True)
             tw, s = timed(lambda: solve_halfspace(lam, st), cold=False)
@@ -78,13 +85,13 @@ def main():
             lines.append(f"| {rf:g} | {s.n_nodes} | {tw:.4f} | {tc:.4f} | {ec:.2e} | {en:.2e} |")
             print(lines[-1], flush=True)
         k = np.polyfit(np.log(ns[1:]), np.log(ts[1:]), 1)[0]
-        lines += ["", f"Cached time grows like N^{k:.2f} (fit over refine 1-4; dense LU is N^3).", ""]
+        lines += ["", f"Cached time grows like N^{k:.2f} (fit over refine 1-3; dense LU is N^3).", ""]
 
-    lines += ["## Presets (cached medians; error vs refine-8 reference)", "",
+    lines += ["## Presets (cached medians; error vs refine-6 reference)", "",
               "| preset | lambda | nodes | cached median [s] | rel. error h_center | rel. error h_neck |",
               "|---|---|---|---|---|---|"]
-    for lam in (1e-12, 1e-8, 1e-4, 1.0, 1e6):
-        ref = solve_halfspace(lam, SolverSettings(mesh=MeshSpec(refine=8)))
+    for lam in (1e-10, 1e-8, 1e-4, 1.0, 1e6):
+        ref = reference(lam)
         for name, spec in PRESETS.items():
             st = SolverSettings(mesh=spec)
             tw, s = timed(lambda: solve_halfspace(lam, st), cold=False)

@@ -180,7 +180,7 @@ class HalfspaceProblem:
             if not accepted:
                 if step_rel < 1e3 * st.step_tol and rn < math.sqrt(st.tol):
                     return s, it, rn, True, "converged (round-off floor)"
-                return s, it, rn, False, "line search stalled"
+                return s, it, rn, False, f"line search stalled (max residual {rn:.1e}, relative Newton step {step_rel:.1e})"
             step_rel *= alpha
             s, R = trial, Rt
             rn = float(np.max(np.abs(R)))
@@ -258,6 +258,8 @@ LAM_START = 1e-2
 #: Largest ratio between consecutive lambdas of the continuation path (measured: Newton
 #: converges from the lam = 1e-2 solution to any lam >= 1e-12 in <= 24 iterations).
 PATH_FACTOR = 1e6
+#: Meshes larger than this first solve on a mesh of half the resolution (see solve_halfspace).
+COARSE_NODES = 250
 
 
 def _continuation(prob, lam, st, t_end, factor):
@@ -305,8 +307,18 @@ def solve_halfspace(
     prob = HalfspaceProblem(r)
     total_it = 0
     ok = False
+    if guess is None and lam < LAM_START and prob.n > COARSE_NODES:
+        # Walk the continuation path on a mesh of half the resolution (an eighth of the LU
+        # cost), then finish here from the interpolated solution.
+        half = replace(st, mesh=replace(st.mesh, refine=0.5 * st.mesh.refine))
+        coarse = solve_halfspace(lam, half)
+        if coarse.converged:
+            guess = coarse
     if guess is not None:
         s, total_it, rn, ok, msg = prob.newton(prob.from_solution(guess), lam, st, t_end)
+        if ok and guess.model == "halfspace" and guess.lam == lam:
+            total_it += guess.iterations
+            msg = f"{msg} (from a {guess.n_nodes}-node solution: {guess.message})"
     if not ok:
         for factor in (PATH_FACTOR, 10.0):  # a short path first, a careful one as fallback
             s, it, rn, ok, msg = _continuation(prob, lam, st, t_end, factor)
