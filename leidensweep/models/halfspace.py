@@ -16,9 +16,9 @@ is capped so the gap never falls below a fraction of its current value (h > 0 al
 then backtracked on the residual norm (Armijo); if that stalls, the solve restarts along a
 continuation path in lambda from a regime where the guess is accurate.
 
-The first guess comes from the analytic rungs: the hertz composite (P = sqrt(1 - r^2),
-contact h ~ lam^(1/4) h_c, outer h_o, neck floor) for small lambda, the rigid closed form
-for large lambda.
+The first guess comes from the rigid rung at max(lam, 1e-2); below 1e-2 the solve walks
+down in lambda (at most six decades per step), on a half-resolution mesh first when the
+target mesh is large, and finishes on the target mesh from the interpolated solution.
 """
 
 from __future__ import annotations
