@@ -74,8 +74,9 @@ def settings_for(preset: str = "default", **overrides) -> SolverSettings:
     if preset not in PRESETS:
         raise ParameterError("preset", preset, "one of " + ", ".join(PRESETS))
     st = SolverSettings(mesh=PRESETS[preset], **overrides)
-    if st.method not in ("newton", "picard"):
-        raise ParameterError("method", st.method, "one of newton, picard")
+    if st.method != "newton":
+        # The paper's fixed-point scheme (benchmark baseline) is not built yet.
+        raise ParameterError("method", st.method, "newton (picard: not implemented yet)")
     return st
 
 
@@ -297,10 +298,6 @@ def solve_halfspace(
     """
     t0 = time.perf_counter()
     st = settings
-    if st.method == "picard":
-        from .picard import solve_picard
-
-        return solve_picard(lam, st, r=r)
     t_end = t0 + st.max_time_s
     if r is None:
         r = make_mesh(lam, st.mesh)
