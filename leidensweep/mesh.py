@@ -38,6 +38,7 @@ class MeshSpec:
     core_hertz: float = 1.3   # ... and to core_hertz * a for lam < 1e-3 (log-blend between)
     trunc: float = 300.0      # truncation radius in lateral scales
     refine: float = 1.0       # uniform refinement factor
+    band_decades: float = 0.5  # single-lambda meshes are shared over bands this wide
 
 
 def lateral_scale(lam: float) -> float:
@@ -61,9 +62,10 @@ def spacing(r: np.ndarray | float, lam_lo: float, lam_hi: float, spec: MeshSpec)
     core_end = (spec.core_hertz + t * (spec.core - spec.core_hertz)) * a_hi
     s = np.maximum(s_core, spec.far_growth * (np.asarray(r) - core_end) + s_core)
     d = neck_width(lam_lo)
+    d_hi = neck_width(lam_hi)  # the zone must hold the widest neck of the band
     if d < 0.5:
         x = np.asarray(r) - 1.0
-        x = np.maximum(np.maximum(-x - spec.zone_in * d, x - spec.zone_out * d), 0.0)
+        x = np.maximum(np.maximum(-x - spec.zone_in * d_hi, x - spec.zone_out * d_hi), 0.0)
         s_neck = d / spec.n_neck + spec.grading * x
         s = np.minimum(s, s_neck)
     return s / spec.refine
@@ -72,12 +74,26 @@ def spacing(r: np.ndarray | float, lam_lo: float, lam_hi: float, spec: MeshSpec)
 def make_mesh(lam: float | tuple[float, float], spec: MeshSpec = MeshSpec()) -> np.ndarray:
     """Nodes 0 = r_0 < ... < r_N = trunc * a for one lambda or a band (lo, hi) of lambda.
 
-    A band mesh resolves the neck of its smallest lambda and extends to the truncation
-    radius of its largest, so one mesh (and one cached operator) serves the whole band.
-    Meshes are memoised; the returned array is read-only.
+    A band mesh resolves the neck of its smallest lambda, holds the neck zone of its
+    largest and extends to the truncation radius of its largest, so one mesh (and one
+    cached deflection operator) serves the whole band at no loss of accuracy.  A single
+    lambda gets the mesh of its band [10^(k b), 10^((k+1) b)) with b = spec.band_decades
+    (b = 0: a mesh for exactly that lambda), so direct solves and sweeps of nearby lambdas
+    share meshes and operators.  Meshes are memoised; the returned array is read-only.
     """
-    lo, hi = (lam, lam) if np.isscalar(lam) else (min(lam), max(lam))
+    if np.isscalar(lam):
+        lo, hi = band(float(lam), spec.band_decades)
+    else:
+        lo, hi = min(lam), max(lam)
     return _make_mesh(float(lo), float(hi), spec)
+
+
+def band(lam: float, decades: float) -> tuple[float, float]:
+    """The lambda band [10^(k b), 10^((k+1) b)) that contains lam (b = decades)."""
+    if decades <= 0:
+        return lam, lam
+    k = math.floor(math.log10(lam) / decades + 1e-12)
+    return 10.0 ** (k * decades), 10.0 ** ((k + 1) * decades)
 
 
 @lru_cache(maxsize=64)
