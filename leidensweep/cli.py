@@ -14,7 +14,9 @@ import click
 
 from . import __version__
 from .api import GEOMETRIES, MODELS, PRESETS, solve
+from .config import ConfigError
 from .errors import ParameterError
+from .sweep import OutputConflict
 from .scales import Material
 
 _MATERIAL_OPTS = {
@@ -79,6 +81,53 @@ def solve_cmd(lam, model, geometry, preset, method, fmt, save, **mat):
         sys.exit(3)
 
 
+@cli.command("run")
+@click.argument("config_path", metavar="CONFIG.toml", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default=None,
+              help="output netCDF (default data/<config name>.nc)")
+@click.option("--workers", type=int, default=None, help="parallel workers (default: all cores)")
+@click.option("--executor", "executor_kind", type=click.Choice(["process", "dask"]),
+              default="process", show_default=True)
+@click.option("--scheduler", default=None,
+              help="dask scheduler address (default: start a LocalCluster on loopback)")
+@click.option("--resume", is_flag=True,
+              help="continue an interrupted run (a plain re-run of the same config does too)")
+@click.option("--overwrite", is_flag=True, help="replace an output that belongs to another config")
+@click.option("--quiet", is_flag=True, help="no progress bar or log lines")
+def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, overwrite, quiet):
+    """Run the sweep described by CONFIG.toml (reference: docs/configs.md).
+
+    Exit status: 0 all points converged; 2 bad input; 3 some points failed (stored with
+    converged = 0 and their message); 130 interrupted (finished chunks are kept: re-run to
+    continue).
+    """
+    from . import config as cfgmod
+    from . import sweep
+
+    if workers is not None and workers < 1:
+        raise ParameterError("workers", workers, ">= 1")
+    cfg = cfgmod.load(config_path)
+    try:
+        rep = sweep.run(cfg, output, workers=workers, executor_kind=executor_kind,
+                        scheduler=scheduler, resume=resume, overwrite=overwrite, quiet=quiet)
+    except KeyboardInterrupt:
+        out = output or f"data/{cfg.name}.nc"
+        click.echo(f"leidensweep: interrupted; finished chunks are kept beside {out}:"
+                   " re-run the same command (or add --resume) to continue", err=True)
+        sys.exit(130)
+    if rep.up_to_date:
+        click.echo(f"{rep.path}: up to date ({rep.n_points} points, nothing to solve)")
+    else:
+        click.echo(f"{rep.path}: {rep.n_points} points, {rep.n_unique} distinct lambdas in"
+                   f" {rep.n_chunks} chunks; solved {rep.n_solved} this run,"
+                   f" {rep.n_from_checkpoint} from checkpoints; {rep.wall_time_s:.1f} s")
+    if rep.failures:
+        click.echo(f"{len(rep.failures)} lambda(s) failed to converge:")
+        for lam, msg in rep.failures[:20]:
+            click.echo(f"  lam = {lam:.6g}: {msg}")
+    sys.exit(rep.exit_code)
+
+
 def _text(sol) -> str:
     status = "converged" if sol.converged else "NOT CONVERGED"
     lines = [
@@ -104,6 +153,13 @@ def main(argv=None) -> int:
     try:
         cli.main(args=argv, prog_name="leidensweep", standalone_mode=False)
     except ParameterError as e:
+        click.echo(f"leidensweep: error: {e}", err=True)
+        return 2
+    except ConfigError as e:
+        for line in e.problems:
+            click.echo(f"leidensweep: error: {line}", err=True)
+        return 2
+    except OutputConflict as e:
         click.echo(f"leidensweep: error: {e}", err=True)
         return 2
     except click.exceptions.Abort:

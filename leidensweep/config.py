@@ -1,0 +1,329 @@
+"""Sweep configuration files (TOML): parsing, units, validation, grid expansion.
+
+A config has three sections (reference: docs/configs.md):
+
+    [scene]     model, geometry, preset, and explicit solver settings
+    [material]  fixed dimensional parameters (Table S2 defaults for anything omitted)
+    [grid]      mode = "product" | "zip", and one entry per swept axis:
+                a list of values, { log = [lo, hi], num = n } or { lin = [lo, hi], num = n }
+
+Axes are `lam` (a non-dimensional sweep) or dimensional parameters (R, E, nu, ...); the two
+kinds cannot be mixed.  Values are SI numbers or strings with units ("7 mm", "50 kPa").
+Validation happens before any work and reports every problem at once, each with its
+location `file: [section] key: message`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ParameterError
+from .scales import UNITS, Material, check_lambda
+
+SCENE_KEYS = {
+    "model": ("halfspace", "rigid | hertz | halfspace"),
+    "geometry": ("sphere", "sphere"),
+    "preset": ("default", "fast | default | fine"),
+    "method": ("newton", "newton"),
+    "tol": (None, "scaled residual tolerance, 0 < tol < 1"),
+    "max_iter": (None, "Newton iteration cap per solve, integer >= 1"),
+    "max_time_s": (None, "wall-time cap per solve [s], > 0"),
+    "refine": (None, "uniform mesh refinement factor, 0.25 <= refine <= 16"),
+}
+MODELS = ("rigid", "hertz", "halfspace")
+GEOMETRIES = ("sphere",)
+PRESETS = ("fast", "default", "fine")
+AXES = ("lam",) + Material.names()
+
+# Accepted unit spellings per SI unit of UNITS (factor to SI).
+_UNIT_TABLE = {
+    "m": {"m": 1.0, "km": 1e3, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "nm": 1e-9},
+    "Pa": {"Pa": 1.0, "hPa": 1e2, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9},
+    "1": {"": 1.0},
+    "kg m-3": {"kg/m^3": 1.0, "kg/m3": 1.0, "kg m-3": 1.0, "g/cm^3": 1e3, "g/cm3": 1e3},
+    "m s-2": {"m/s^2": 1.0, "m/s2": 1.0, "m s-2": 1.0},
+    "Pa s": {"Pa s": 1.0, "Pa.s": 1.0, "Pa*s": 1.0, "mPa s": 1e-3, "uPa s": 1e-6, "µPa s": 1e-6},
+    "W m-1 K-1": {"W/m/K": 1.0, "W/(m K)": 1.0, "W m-1 K-1": 1.0, "mW/m/K": 1e-3},
+    "J kg-1": {"J/kg": 1.0, "kJ/kg": 1e3, "MJ/kg": 1e6, "J kg-1": 1.0},
+    "K": {"K": 1.0, "mK": 1e-3},
+}
+_NUM = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+
+
+class ConfigError(Exception):
+    """One or more problems in a config; `problems` holds one line each."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("\n".join(problems))
+
+
+@dataclass
+class Axis:
+    name: str
+    values: np.ndarray
+
+
+@dataclass
+class Config:
+    """A validated sweep configuration."""
+
+    name: str
+    text: str
+    scene: dict
+    material: dict
+    axes: list[Axis]
+    mode: str = "product"
+    source: str = "<string>"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def dimensional(self) -> bool:
+        return not (len(self.axes) == 1 and self.axes[0].name == "lam")
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.axes) if self.mode == "product" else ("point",)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        if self.mode == "product":
+            return tuple(a.values.size for a in self.axes)
+        return (self.axes[0].values.size,)
+
+    def points(self) -> list[dict]:
+        """Every grid point as {axis: value}, in C order over `dims`."""
+        if self.mode == "zip":
+            n = self.axes[0].values.size
+            return [{a.name: float(a.values[i]) for a in self.axes} for i in range(n)]
+        grids = np.meshgrid(*[a.values for a in self.axes], indexing="ij")
+        flat = [g.ravel() for g in grids]
+        return [{a.name: float(f[i]) for a, f in zip(self.axes, flat)} for i in range(flat[0].size)]
+
+    def canonical(self) -> dict:
+        """Normalised content: what a run's result depends on (used for its hash)."""
+        return {
+            "scene": self.scene,
+            "material": self.material,
+            "mode": self.mode,
+            "axes": {a.name: [float(v) for v in a.values] for a in self.axes},
+        }
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.canonical(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def parse_quantity(value, field_name: str):
+    """A number, or a string "number unit" in a unit accepted for field_name; SI float."""
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got {value!r}")
+    if isinstance(value, (int, float)):
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError(f"expected a number or a string with units, got {type(value).__name__}")
+    m = _NUM.match(value)
+    if not m:
+        raise ValueError(f"cannot read a number in {value!r}")
+    num, unit = float(m.group(1)), " ".join(m.group(2).split())
+    si = UNITS.get(field_name, "1")
+    table = _UNIT_TABLE.get(si, {"": 1.0})
+    if unit in table:
+        return num * table[unit]
+    allowed = ", ".join(repr(u) for u in table if u) or "none (dimensionless)"
+    raise ValueError(f"unit {unit!r} not accepted for {field_name}; use {allowed}")
+
+
+def _near(key: str, valid) -> str:
+    m = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
+    return f" (did you mean {m[0]!r}?)" if m else ""
+
+
+def _range_problem(name: str, v: float) -> str | None:
+    """Check one value against the single source of truth (Material / check_lambda)."""
+    try:
+        if name == "lam":
+            check_lambda(v)
+        else:
+            Material(**{name: v})
+    except ParameterError as e:
+        return str(e)
+    return None
+
+
+def _axis_values(name, spec, where, problems):
+    try:
+        if isinstance(spec, list):
+            if not spec:
+                problems.append(f"{where}: empty list: give at least one value")
+                return None
+            vals = [parse_quantity(v, name) for v in spec]
+        elif isinstance(spec, dict):
+            kinds = [k for k in ("log", "lin") if k in spec]
+            extra = set(spec) - {"log", "lin", "num"}
+            if extra:
+                k = sorted(extra)[0]
+                problems.append(f"{where}.{k}: unknown key{_near(k, ['log', 'lin', 'num'])};"
+                                " an axis is a list, {log = [lo, hi], num = n} or {lin = [lo, hi], num = n}")
+                return None
+            if len(kinds) != 1:
+                problems.append(f"{where}: give exactly one of log = [lo, hi] or lin = [lo, hi]")
+                return None
+            rng = spec[kinds[0]]
+            if not (isinstance(rng, list) and len(rng) == 2):
+                problems.append(f"{where}.{kinds[0]}: expected [lo, hi]")
+                return None
+            num = spec.get("num")
+            if isinstance(num, bool) or not isinstance(num, int):
+                problems.append(f"{where}.num: expected an integer >= 1, got {num!r}")
+                return None
+            if num < 1:
+                problems.append(f"{where}.num: empty grid: num = {num}, allowed >= 1")
+                return None
+            lo, hi = (parse_quantity(v, name) for v in rng)
+            if kinds[0] == "log":
+                if lo <= 0 or hi <= 0:
+                    problems.append(f"{where}.log: bounds must be > 0 for a log axis, got [{lo:g}, {hi:g}]")
+                    return None
+                vals = list(np.geomspace(lo, hi, num))
+            else:
+                vals = list(np.linspace(lo, hi, num))
+        else:
+            vals = [parse_quantity(spec, name)]
+    except ValueError as e:
+        problems.append(f"{where}: {e}")
+        return None
+    bad = [(v, p) for v in vals if (p := _range_problem(name, v))]
+    if bad:
+        problems.append(f"{where}: {bad[0][1]}" + (f" ({len(bad)} values out of range)" if len(bad) > 1 else ""))
+        return None
+    if len(set(vals)) != len(vals):
+        problems.append(f"{where}: repeated values in the axis")
+        return None
+    return np.asarray(vals, dtype=float)
+
+
+def load(path: str | Path) -> Config:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigError([f"{path}: cannot read: {e.strerror}"]) from None
+    return loads(text, source=str(path), name=path.stem)
+
+
+def loads(text: str, source: str = "<string>", name: str = "sweep") -> Config:
+    problems: list[str] = []
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError([f"{source}: not valid TOML: {e}"]) from None
+    for k in raw:
+        if k not in ("scene", "material", "grid"):
+            problems.append(f"{source}: [{k}]: unknown section{_near(k, ['scene', 'material', 'grid'])};"
+                            " sections are [scene], [material], [grid]")
+    for sec in ("scene", "material", "grid"):
+        if sec in raw and not isinstance(raw[sec], dict):
+            problems.append(f"{source}: {sec}: expected a table [{sec}]")
+            raw[sec] = {}
+
+    # [scene]
+    scene = {k: d for k, (d, _) in SCENE_KEYS.items()}
+    for k, v in raw.get("scene", {}).items():
+        where = f"{source}: [scene] {k}"
+        if k not in SCENE_KEYS:
+            problems.append(f"{where}: unknown key{_near(k, SCENE_KEYS)}")
+            continue
+        ok = True
+        if k in ("model", "geometry", "preset", "method"):
+            choices = {"model": MODELS, "geometry": GEOMETRIES, "preset": PRESETS, "method": ("newton",)}[k]
+            ok = isinstance(v, str) and v in choices
+        elif k == "max_iter":
+            ok = isinstance(v, int) and not isinstance(v, bool) and v >= 1
+        elif k == "tol":
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1
+        elif k == "max_time_s":
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+        elif k == "refine":
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0.25 <= v <= 16
+        if not ok:
+            problems.append(f"{where} = {v!r}: allowed {SCENE_KEYS[k][1]}")
+        else:
+            scene[k] = v
+
+    # [material]
+    material = {}
+    for k, v in raw.get("material", {}).items():
+        where = f"{source}: [material] {k}"
+        if k not in Material.names():
+            problems.append(f"{where}: unknown key{_near(k, Material.names())}")
+            continue
+        try:
+            q = parse_quantity(v, k)
+        except ValueError as e:
+            problems.append(f"{where}: {e}")
+            continue
+        p = _range_problem(k, q)
+        if p:
+            problems.append(f"{where}: {p}")
+        else:
+            material[k] = q
+
+    # [grid]
+    grid = dict(raw.get("grid", {}))
+    mode = grid.pop("mode", "product")
+    if mode not in ("product", "zip"):
+        problems.append(f"{source}: [grid] mode = {mode!r}: allowed \"product\" or \"zip\"")
+        mode = "product"
+    axes = []
+    for k, spec in grid.items():
+        where = f"{source}: [grid] {k}"
+        if k not in AXES:
+            problems.append(f"{where}: unknown axis{_near(k, AXES)}; axes are lam or one of "
+                            + ", ".join(Material.names()))
+            continue
+        if k in material:
+            problems.append(f"{where}: also fixed in [material]; give it in one place")
+            continue
+        vals = _axis_values(k, spec, where, problems)
+        if vals is not None:
+            axes.append(Axis(k, vals))
+    if not grid:
+        problems.append(f"{source}: [grid]: empty grid: give at least one axis (lam, R, E, ...)")
+    names = [a.name for a in axes]
+    if "lam" in names and len(names) > 1:
+        problems.append(f"{source}: [grid] lam: cannot be mixed with dimensional axes ({', '.join(n for n in names if n != 'lam')})")
+    if "lam" in names and material:
+        problems.append(f"{source}: [material]: a lam sweep is non-dimensional; remove [material]")
+    if mode == "zip" and len({a.values.size for a in axes}) > 1:
+        sizes = ", ".join(f"{a.name}: {a.values.size}" for a in axes)
+        problems.append(f"{source}: [grid] mode = \"zip\": axes must have equal lengths ({sizes})")
+    if problems:
+        raise ConfigError(problems)
+    return Config(name=name, text=text, scene=scene, material=material, axes=axes, mode=mode,
+                  source=source)
+
+
+def solver_settings(scene: dict):
+    """SolverSettings for a [scene] table (preset plus explicit overrides)."""
+    from dataclasses import replace
+
+    from .models.halfspace import settings_for
+
+    over = {k: scene[k] for k in ("tol", "max_iter", "max_time_s") if scene.get(k) is not None}
+    st = settings_for(scene.get("preset", "default"), method=scene.get("method", "newton"), **over)
+    if scene.get("refine") is not None:
+        st = replace(st, mesh=replace(st.mesh, refine=st.mesh.refine * scene["refine"]))
+    return st
+
+
+__all__ = ["Config", "ConfigError", "Axis", "load", "loads", "parse_quantity", "solver_settings",
+           "math"]
