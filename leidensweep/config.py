@@ -136,6 +136,8 @@ def parse_quantity(value, field_name: str):
     num, unit = float(m.group(1)), " ".join(m.group(2).split())
     si = UNITS.get(field_name, "1")
     table = _UNIT_TABLE.get(si, {"": 1.0})
+    if unit == "":  # a bare number in a string is SI
+        return num
     if unit in table:
         return num * table[unit]
     allowed = ", ".join(repr(u) for u in table if u) or "none (dimensionless)"

@@ -85,13 +85,21 @@ def plan_chunks(unique_lams: np.ndarray) -> list[list[float]]:
     return [lams[i : i + size] for i in range(0, n, size)]
 
 
-def solve_chunk(lams: list[float], model: str, geometry: str, settings) -> list[dict]:
-    """Solve a contiguous run of lambdas with continuation (runs in a worker)."""
+def solve_chunk(lams: list[float], model: str, geometry: str, settings, reuse: bool = True) -> list[dict]:
+    """Solve a contiguous run of lambdas with continuation (runs in a worker).
+
+    reuse=False solves every point cold (no guess, empty mesh and operator caches): the
+    baseline that the sweep benchmark compares against.
+    """
+    from . import kernels, mesh
     from .api import solve
 
     out = []
     prev = None
     for lam in lams:
+        if not reuse:
+            kernels.clear_cache()
+            mesh._make_mesh.cache_clear()
         try:
             sol = solve(lam, model=model, geometry=geometry, settings=settings, guess=prev)
         except Exception as e:  # a solver crash is a failed point, not a dead sweep
@@ -101,7 +109,7 @@ def solve_chunk(lams: list[float], model: str, geometry: str, settings) -> list[
         rec.update(converged=bool(sol.converged), message=sol.message,
                    r=sol.r, h=sol.h, p=sol.p)
         rec["lam"] = lam
-        if sol.converged and model == "halfspace":
+        if sol.converged and model == "halfspace" and reuse:
             prev = sol
         out.append(rec)
     return out
@@ -191,7 +199,7 @@ class _Progress:
 
 def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | None = None,
         executor_kind: str = "process", scheduler: str | None = None, resume: bool = False,
-        overwrite: bool = False, quiet: bool = False) -> RunReport:
+        overwrite: bool = False, quiet: bool = False, reuse: bool = True) -> RunReport:
     """Run a sweep; see the module docstring.  Returns a :class:`RunReport`."""
     t0 = time.perf_counter()
     path = Path(out) if out is not None else Path("data") / f"{cfg.name}.nc"
@@ -247,7 +255,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     prog = _Progress(sum(len(c) for _, c in todo), quiet, cfg.name)
     if todo:
         with executor(executor_kind, workers, scheduler) as ex:
-            futs = {ex.submit(solve_chunk, ch, model, geometry, settings): i for i, ch in todo}
+            futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse): i for i, ch in todo}
             try:
                 for fut in as_completed(futs):
                     recs = fut.result()

@@ -1,0 +1,103 @@
+"""Config parsing: grids, units, and every validation error with its message."""
+
+import numpy as np
+import pytest
+
+from leidensweep.config import ConfigError, load, loads, parse_quantity
+
+
+def problems(text):
+    with pytest.raises(ConfigError) as e:
+        loads(text, source="c.toml")
+    return e.value.problems
+
+
+def test_product_grid_with_units_and_specs():
+    c = loads('[material]\nnu = 0.3\n[grid]\nR = {log = ["2 mm", "20 mm"], num = 3}\n'
+              'E = [1e4, "50 kPa"]\n')
+    assert c.dims == ("R", "E") and c.shape == (3, 2)
+    np.testing.assert_allclose(c.axes[0].values, [2e-3, np.sqrt(4e-5), 2e-2])
+    np.testing.assert_allclose(c.axes[1].values, [1e4, 5e4])
+    pts = c.points()
+    assert len(pts) == 6 and pts[1] == {"R": 2e-3, "E": 5e4}
+    assert c.material == {"nu": 0.3} and c.dimensional
+
+
+def test_zip_grid_and_lin_spec():
+    c = loads('[grid]\nmode = "zip"\nR = {lin = [1e-3, 3e-3], num = 3}\nE = [1e4, 2e4, 3e4]\n')
+    assert c.dims == ("point",) and c.shape == (3,)
+    assert c.points()[2] == {"R": pytest.approx(3e-3), "E": 3e4}
+
+
+def test_lam_grid():
+    c = loads("[grid]\nlam = {log = [1e-12, 1e6], num = 19}\n")
+    assert not c.dimensional and c.axes[0].values[0] == pytest.approx(1e-12)
+
+
+@pytest.mark.parametrize("text,unit", [("7 mm", 7e-3), ("7mm", 7e-3), ("7e-3", 7e-3), ("3 um", 3e-6)])
+def test_length_units(text, unit):
+    assert parse_quantity(text, "R") == pytest.approx(unit)
+
+
+def test_other_units():
+    assert parse_quantity("50 kPa", "E") == 5e4
+    assert parse_quantity("1 g/cm^3", "rho_solid") == pytest.approx(1000)
+    assert parse_quantity("20 uPa s", "eta") == pytest.approx(2e-5)
+    assert parse_quantity("2.6 MJ/kg", "latent_heat") == pytest.approx(2.6e6)
+
+
+def test_every_problem_at_once_with_locations():
+    p = problems('[scene]\nmodle = "rigid"\npreset = "fastest"\nmax_iter = 0\n'
+                 '[material]\nE = "50 kbar"\nnu = 0.7\nYoung = 3\n'
+                 '[grid]\nR = {log = [1e-3, 2e-3], num = 0}\nE2 = [1]\n[extra]\n')
+    text = "\n".join(p)
+    assert "c.toml: [scene] modle: unknown key (did you mean 'model'?)" in p
+    assert "c.toml: [scene] preset = 'fastest': allowed fast | default | fine" in p
+    assert "[scene] max_iter = 0: allowed" in text
+    assert "[material] E: unit 'kbar' not accepted for E" in text
+    assert "[material] nu: nu = 0.7 is out of range: allowed -1 < nu <= 0.5" in text
+    assert "[material] Young: unknown key" in text
+    assert "[grid] R.num: empty grid: num = 0" in text
+    assert "[grid] E2: unknown axis (did you mean 'E'?)" in text
+    assert "[extra]: unknown section" in text
+    assert len(p) == 9
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("[grid]\nlam = [1e-3]\nR = [1e-3]\n", "cannot be mixed with dimensional axes"),
+    ("[grid]\nlam = [0.0, 1.0]\n", "lambda = 0.0 is out of range"),
+    ("[grid]\nR = []\n", "empty list"),
+    ("[grid]\n", "empty grid"),
+    ("[grid]\nE = {log = [-1, 1e4], num = 3}\n", "bounds must be > 0"),
+    ("[grid]\nE = {log = [1, 1e4], num = 2.5}\n", "expected an integer"),
+    ("[grid]\nE = {logg = [1, 1e4], num = 2}\n", "did you mean 'log'?"),
+    ("[grid]\nR = [true]\n", "expected a number"),
+    ("[grid]\nmode = \"zip\"\nR = [1e-3, 2e-3]\nE = [1e4]\n", "equal lengths"),
+    ("[grid]\nmode = \"grid\"\nR = [1e-3]\n", "allowed \"product\" or \"zip\""),
+    ("[material]\nR = 1e-3\n[grid]\nR = [1e-3]\n", "also fixed in [material]"),
+    ("[grid]\nR = [1e-3, 1e-3]\n", "repeated values"),
+    ("[grid]\nR = [\"1 kg\"]\n", "unit 'kg' not accepted for R"),
+    ("[scene]\nmodel = 3\n[grid]\nR = [1e-3]\n", "[scene] model = 3"),
+    ("[grid\n", "not valid TOML"),
+])
+def test_single_problems(text, needle):
+    p = problems(text)
+    assert any(needle in line for line in p), p
+    assert all(line.startswith("c.toml") for line in p)
+
+
+def test_shipped_configs_validate():
+    from pathlib import Path
+
+    files = sorted(Path(__file__).resolve().parents[1].joinpath("configs").glob("*.toml"))
+    assert len(files) >= 6
+    for f in files:
+        c = load(f)
+        assert c.name == f.stem and len(c.points()) >= 1
+
+
+def test_digest_tracks_content_not_comments():
+    a = loads("[grid]\nR = [1e-3, 2e-3]\n")
+    b = loads("# comment\n[grid]\nR = [\"1 mm\", 2e-3]\n")
+    c = loads("[grid]\nR = [1e-3, 3e-3]\n")
+    assert a.digest() == b.digest() != c.digest()

@@ -1,0 +1,172 @@
+"""Sweeps: equality with direct solves (process and dask), interrupts, dataset contract."""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from leidensweep import solve
+from leidensweep.config import loads
+from leidensweep.sweep import OutputConflict, part_dir, run
+
+DIM_CFG = """
+[scene]
+preset = "fast"
+[material]
+E = "50 kPa"
+[grid]
+R = { log = ["2 mm", "20 mm"], num = 4 }
+nu = [0.0, 0.5]
+"""
+
+
+def test_product_sweep_matches_direct_solves(tmp_path):
+    cfg = loads(DIM_CFG, name="dim")
+    rep = run(cfg, tmp_path / "dim.nc", workers=2, quiet=True)
+    assert rep.exit_code == 0 and rep.n_solved == 8
+    ds = xr.open_dataset(tmp_path / "dim.nc")
+    assert ds.h_center.dims == ("R", "nu") and ds.h.dims == ("R", "nu", "node")
+    for R in ds.R.values:
+        for nu in ds.nu.values:
+            s = solve(R=float(R), E=5e4, nu=float(nu), preset="fast")
+            got = ds.sel(R=R, nu=nu)
+            assert float(got.h_center) == pytest.approx(s.h_center, rel=1e-8)
+            assert float(got.h_neck_m) == pytest.approx(s.h_neck_m, rel=1e-8)
+            assert float(got.lam) == pytest.approx(s.lam, rel=1e-11)
+    # slicing by name, as users do
+    assert ds.h_center.sel(nu=0.5).shape == (4,)
+    assert ds.h.sel(R=7e-3, method="nearest").dims == ("nu", "node")
+    ds.close()
+
+
+def test_dask_local_cluster_matches_direct(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    cfg = loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [1e-8, 1e-4, 1.0, 1e3]\n", name="lam")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        rep = run(cfg, tmp_path / "lam.nc", executor_kind="dask", scheduler=cluster.scheduler_address,
+                  quiet=True)
+    assert rep.exit_code == 0
+    ds = xr.open_dataset(tmp_path / "lam.nc")
+    for lam in ds.lam.values:
+        s = solve(lam=float(lam), preset="fast")
+        assert float(ds.h_center.sel(lam=lam)) == pytest.approx(s.h_center, rel=1e-8)
+    ds.close()
+
+
+def test_shared_lambda_is_solved_once(tmp_path):
+    # E/(1 - nu^2) is what enters lambda: (E, nu) = (3e4, 0.5) and (4e4, 0) coincide.
+    cfg = loads("[scene]\npreset = \"fast\"\n[grid]\nmode = \"zip\"\nE = [3e4, 4e4]\n"
+                "nu = [0.5, 0.0]\n", name="z")
+    rep = run(cfg, tmp_path / "z.nc", workers=1, quiet=True)
+    assert rep.n_points == 2 and rep.n_unique == 1 and rep.n_solved == 1
+    ds = xr.open_dataset(tmp_path / "z.nc")
+    assert ds.h_center.dims == ("point",)
+    assert float(ds.h_center[0]) == float(ds.h_center[1])
+    ds.close()
+
+
+def test_dataset_contract_round_trip(tmp_path):
+    cfg = loads(DIM_CFG, name="dim")
+    run(cfg, tmp_path / "d.nc", workers=1, quiet=True)
+    ds = xr.open_dataset(tmp_path / "d.nc")
+    need = ["lam", "h_center", "h_neck", "r_neck", "h0", "p_max", "converged", "iterations",
+            "wall_time_s", "r", "h", "p", "l_H", "delta_H", "P_H", "E", "R", "nu", "eta",
+            "kappa", "latent_heat", "rho_vapor", "rho_solid", "g", "delta_T"]
+    for v in need:
+        assert v in ds.variables, v
+        assert "units" in ds[v].attrs and "long_name" in ds[v].attrs, v
+    for a in ("config_text", "leidensweep_version", "model", "solver_settings", "created", "config_digest"):
+        assert a in ds.attrs
+    assert "R = { log" in ds.attrs["config_text"]
+    ds.to_netcdf(tmp_path / "copy.nc")
+    back = xr.open_dataset(tmp_path / "copy.nc")
+    xr.testing.assert_identical(ds.load(), back.load())
+    ds.close()
+    back.close()
+
+
+def test_failed_point_is_recorded(tmp_path):
+    # A 5-iteration cap: the rigid-regime points converge in <= 4 iterations, lam = 1e-8 cannot.
+    cfg = loads("[scene]\nmax_iter = 5\n[grid]\nlam = [1e-8, 1e2, 1e4]\n", name="f")
+    rep = run(cfg, tmp_path / "f.nc", workers=1, quiet=True)
+    assert rep.exit_code == 3 and len(rep.failures) == 1 and rep.failures[0][0] == pytest.approx(1e-8)
+    ds = xr.open_dataset(tmp_path / "f.nc")
+    bad = ds.sel(lam=1e-8)
+    assert int(bad.converged) == 0 and np.isnan(float(bad.h_center)) and "cap" in str(bad.message.values)
+    for lam in (1e2, 1e4):
+        good = ds.sel(lam=lam)
+        assert int(good.converged) == 1
+        assert float(good.h_center) == pytest.approx(solve(lam=lam).h_center, rel=1e-8)
+    ds.close()
+
+
+def test_refuses_other_config_unless_overwrite(tmp_path):
+    out = tmp_path / "o.nc"
+    run(loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [1.0]\n"), out, workers=1, quiet=True)
+    again = run(loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [1.0]\n"), out, workers=1, quiet=True)
+    assert again.up_to_date and again.n_solved == 0
+    other = loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [2.0]\n")
+    with pytest.raises(OutputConflict):
+        run(other, out, workers=1, quiet=True)
+    assert run(other, out, workers=1, quiet=True, overwrite=True).n_solved == 1
+
+
+# -- interrupts ----------------------------------------------------------------------------
+SLOW_CFG = """
+[scene]
+preset = "default"
+[grid]
+lam = { log = [1e-10, 1e-3], num = 32 }
+"""
+
+
+def _cli(args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "leidensweep.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_interrupt_and_resume(tmp_path, sig):
+    cfgfile = tmp_path / "slow.toml"
+    cfgfile.write_text(SLOW_CFG)
+    out = tmp_path / "slow.nc"
+    p = _cli(["run", str(cfgfile), "-o", str(out), "--workers", "1", "--quiet"], start_new_session=True)
+    pdir = part_dir(out)
+    t0 = time.time()
+    while time.time() - t0 < 120 and len(list(pdir.glob("chunk-*.npz"))) < 2:
+        time.sleep(0.05)
+    assert p.poll() is None, "the sweep finished before it could be interrupted"
+    if sig == signal.SIGINT:
+        os.kill(p.pid, signal.SIGINT)  # Ctrl-C of the main process
+    else:
+        os.killpg(p.pid, signal.SIGKILL)  # the whole job dies at once
+    _, err = p.communicate(timeout=120)
+    assert p.returncode != 0
+    if sig == signal.SIGINT:
+        assert p.returncode == 130 and "re-run" in err and "Traceback" not in err
+    assert not out.exists()
+    saved = len(list(pdir.glob("chunk-*.npz")))
+    assert saved >= 2
+    r = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfgfile), "-o", str(out),
+                        "--workers", "1", "--resume", "--quiet"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    m = re.search(r"solved (\d+) this run, (\d+) from checkpoints", r.stdout)
+    solved, loaded = int(m.group(1)), int(m.group(2))
+    assert solved + loaded == 32 and loaded >= 2 * 4 and solved < 32
+    # uninterrupted reference: same chunk plan, so identical numbers
+    ref = run(loads(SLOW_CFG, name="slow"), tmp_path / "ref.nc", workers=2, quiet=True)
+    assert ref.n_solved == 32
+    a, b = xr.open_dataset(out), xr.open_dataset(tmp_path / "ref.nc")
+    for v in ("h_center", "h_neck", "h", "p", "converged"):
+        np.testing.assert_allclose(a[v].values, b[v].values, rtol=1e-12, equal_nan=True)
+    a.close()
+    b.close()
+    assert not pdir.exists()
