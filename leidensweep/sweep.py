@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import pickle
 import shutil
 import sys
 import time
@@ -33,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from . import api as _api  # noqa: F401  (imported here so forked workers start warm)
 from .config import Config, solver_settings
 from .errors import ParameterError
 from .executors import default_workers, executor
@@ -121,33 +123,21 @@ def part_dir(path: Path) -> Path:
 
 
 def _write_chunk(pdir: Path, idx: int, records: list[dict]) -> None:
-    arrays = {}
-    for j, rec in enumerate(records):
-        for k in SCALARS:
-            arrays[f"{j}/{k}"] = np.float64(rec.get(k, np.nan))
-        arrays[f"{j}/converged"] = np.bool_(rec["converged"])
-        arrays[f"{j}/message"] = np.str_(rec.get("message", ""))
-        for k in PROFILES:
-            if k in rec:
-                arrays[f"{j}/{k}"] = np.asarray(rec[k])
-    tmp = pdir / f"chunk-{idx:05d}.tmp.npz"
-    np.savez(tmp, n=len(records), **arrays)
-    os.replace(tmp, pdir / f"chunk-{idx:05d}.npz")
+    """Checkpoint one finished chunk atomically (write a temporary file, then rename).
+
+    Pickle, not netCDF: these files are private to the run, read back only by
+    :func:`_read_chunk`, and pickling is ~50x cheaper than an npz of many small arrays on
+    the main process, which shares the cores with the workers.
+    """
+    tmp = pdir / f"chunk-{idx:05d}.tmp"
+    with open(tmp, "wb") as fh:
+        pickle.dump({"version": __version__, "records": records}, fh, protocol=5)
+    os.replace(tmp, pdir / f"chunk-{idx:05d}.pkl")
 
 
 def _read_chunk(file: Path) -> list[dict]:
-    with np.load(file) as z:
-        n = int(z["n"])
-        recs = []
-        for j in range(n):
-            rec = {k: float(z[f"{j}/{k}"]) for k in SCALARS}
-            rec["converged"] = bool(z[f"{j}/converged"])
-            rec["message"] = str(z[f"{j}/message"])
-            for k in PROFILES:
-                if f"{j}/{k}" in z:
-                    rec[k] = z[f"{j}/{k}"]
-            recs.append(rec)
-    return recs
+    with open(file, "rb") as fh:
+        return pickle.load(fh)["records"]
 
 
 def _existing_digest(path: Path) -> str | None:
@@ -243,7 +233,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     results: dict[float, dict] = {}
     todo = []
     for i, ch in enumerate(chunks):
-        f = pdir / f"chunk-{i:05d}.npz"
+        f = pdir / f"chunk-{i:05d}.pkl"
         if f.exists():
             recs = _read_chunk(f)
             for rec in recs:
@@ -255,7 +245,10 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     prog = _Progress(sum(len(c) for _, c in todo), quiet, cfg.name)
     if todo:
         with executor(executor_kind, workers, scheduler) as ex:
-            futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse): i for i, ch in todo}
+            # Smallest lambdas first: they cost the most, and starting the longest jobs
+            # first keeps workers from idling at the end (longest-processing-time order).
+            futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse): i
+                    for i, ch in reversed(todo)}
             try:
                 for fut in as_completed(futs):
                     recs = fut.result()

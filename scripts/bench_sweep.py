@@ -3,7 +3,7 @@
 Usage:  python scripts/bench_sweep.py [-o docs/benchmarks_sweep.md]
 
 Measured side by side in one run (medians of `--repeats`):
-* wall time of a 200-point lambda sweep over [1e-10, 1e4] on 2 workers and on 1 worker
+* wall time (after one warm-up run) of a 200-point lambda sweep over [1e-10, 1e4] on 2 workers and on 1 worker
   (parallel speed-up), with continuation + operator reuse, and the same points solved cold
   and independently (the speed-up of reuse);
 * peak resident memory (this process and its workers) of a 2000-point (R, E) product sweep.
@@ -48,6 +48,7 @@ def main():
     args = ap.parse_args()
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
+        timed_run(LAM_SWEEP, 2, True, tmp)  # warm-up: imports (xarray, netCDF4) are not the sweep
         for rep in range(args.repeats):
             for key, (w, reuse) in {"2 workers, reuse": (2, True), "1 worker, reuse": (1, True),
                                     "2 workers, cold": (2, False)}.items():
