@@ -3,8 +3,14 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LS := $(BIN)/leidensweep
 
-.PHONY: install example test bench clean
+# A dataset is recomputed when its config or the package changed.
+PKG := $(wildcard leidensweep/*.py leidensweep/models/*.py)
+FIGS := fig2b fig2c fig3 crossover figS3 figS2
+DATA := $(FIGS:%=data/%.nc)
+
+.PHONY: install example test bench figures clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -16,14 +22,28 @@ install: $(STAMP)
 
 ## The paper's worked example: R = 7 mm, E = 50 kPa, Table S2 materials.
 example: $(STAMP)
-	$(BIN)/leidensweep solve --R 7e-3 --E 50e3
+	$(LS) solve --R 7e-3 --E 50e3
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-## Slow convergence studies (pytest -m slow) and the solver benchmark.
+data/%.nc: configs/%.toml $(PKG) $(STAMP)
+	$(LS) run $< -o $@ --overwrite --quiet
+
+results/%_fit.md: data/%.nc
+	$(LS) fit $< -o results > /dev/null
+
+## Every figure of the paper into figures/, exponent tables and experiment design into results/.
+figures: $(STAMP) $(DATA) $(FIGS:%=results/%_fit.md) results/power.md
+	$(LS) figures --data data -o figures
+	@echo "figures/ and results/ are up to date"
+
+results/power.md: data/figS2.nc
+	$(LS) power $< -o results --figdir figures
+
+## Slow convergence studies (pytest -m slow) and the benchmarks (docs/benchmarks*.md).
 bench: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow || test $$? -eq 5
 	$(BIN)/python scripts/bench_solver.py
 	$(BIN)/python scripts/bench_sweep.py
 

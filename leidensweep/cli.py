@@ -128,6 +128,125 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     sys.exit(rep.exit_code)
 
 
+def _open(path):
+    import xarray as xr
+
+    try:
+        return xr.open_dataset(path)
+    except (OSError, ValueError) as e:
+        raise ParameterError("DATA", str(path), f"a leidensweep netCDF dataset ({e})") from None
+
+
+@cli.command("fit")
+@click.argument("data", metavar="DATA.nc", type=click.Path(dir_okay=False))
+@click.option("-o", "--outdir", type=click.Path(file_okay=False), default="results", show_default=True)
+@click.option("--window", default=None, help='override the automatic window, e.g. "lam<1e-6"')
+@click.option("--settle", type=float, default=0.02, show_default=True,
+              help="local-slope tolerance of the automatic window rule")
+def fit_cmd(data, outdir, window, settle):
+    """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    from . import figures
+    from .fit import fit_dataset, table_markdown
+
+    ds = _open(data)
+    rows = fit_dataset(ds, window=window, settle=settle)
+    stem = Path(data).stem
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    df = pd.DataFrame([r.asdict() for r in rows])
+    df.to_csv(out / f"{stem}_fit.csv", index=False)
+    (out / f"{stem}_fit.json").write_text(df.to_json(orient="records", indent=2))
+    md = table_markdown(rows)
+    (out / f"{stem}_fit.md").write_text(f"# Exponents of {stem}\n\n{md}\n")
+    figures.fit_overview(ds, rows, out, f"{stem}_fit")
+    click.echo(md)
+    click.echo(f"wrote {out}/{stem}_fit.{{csv,md,json,png,pdf}}")
+
+
+@cli.command("figures")
+@click.option("--data", "datadir", type=click.Path(file_okay=False), default="data", show_default=True)
+@click.option("-o", "--outdir", type=click.Path(file_okay=False), default="figures", show_default=True)
+def figures_cmd(datadir, outdir):
+    """Draw every paper figure whose dataset exists in DATA (run the configs first)."""
+    from pathlib import Path
+
+    from . import figures
+    from .fit import fit_dataset
+
+    d = Path(datadir)
+    made = []
+
+    def have(name):
+        return (d / f"{name}.nc").exists()
+
+    if have("fig3"):
+        ds3 = _open(d / "fig3.nc")
+        made += figures.fig2a(ds3, outdir) + figures.fig3(ds3, outdir)
+    if have("fig2b"):
+        made += figures.height_vs_axis(_open(d / "fig2b.nc"), outdir, "fig2b", "E", "E [Pa]",
+                                       title="R = 40 mm")
+    if have("fig2c"):
+        made += figures.height_vs_axis(_open(d / "fig2c.nc"), outdir, "fig2c", "R", "R [mm]", xscale=1e3,
+                                       title="E = 50 kPa")
+    if have("figS3"):
+        ds = _open(d / "figS3.nc")
+        rows = [r for r in fit_dataset(ds) if r.quantity == "h_neck_m" and r.fit == "line" and r.regime == "hertz"]
+        made += figures.figS3(ds, outdir, rows[0] if rows else None)
+    if have("crossover"):
+        made += figures.crossover(_open(d / "crossover.nc"), outdir)
+    if not made:
+        raise ParameterError("data", datadir, "a folder holding sweep datasets (run `make figures`)")
+    for p in made:
+        click.echo(f"wrote {p}")
+
+
+@cli.command("power")
+@click.argument("data", metavar="DATA.nc", type=click.Path(dir_okay=False))
+@click.option("-o", "--outdir", type=click.Path(file_okay=False), default="results", show_default=True)
+@click.option("--figdir", type=click.Path(file_okay=False), default="figures", show_default=True)
+@click.option("--n-sims", type=int, default=20000, show_default=True, help="synthetic datasets per (n, sigma)")
+@click.option("--seed", type=int, default=0, show_default=True)
+def power_cmd(data, outdir, figdir, n_sims, seed):
+    """Fig S2: Monte-Carlo power to tell the neck law R^(43/96) from the contact law R^(7/12)."""
+    from pathlib import Path
+
+    import numpy as np
+    import pandas as pd
+
+    from . import power
+
+    if n_sims < 100:
+        raise ParameterError("n-sims", n_sims, ">= 100")
+    ds = _open(data)
+    if "R" not in ds.dims or "h_neck_m" not in ds:
+        raise ParameterError("DATA", data, "a dimensional R sweep (configs/figS2.toml)")
+    R, h = power.truth_from_dataset(ds)
+    ns = np.arange(4, 61, 2)
+    sigmas = np.round(np.geomspace(0.1e-6, 5e-6, 25), 12)
+    res = power.power_grid(R, h, ns, sigmas, n_sims=n_sims, seed=seed)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [{"n": int(n), "sigma_m": float(s), "Sigma": float(res.Sigma[i, j]), "mean_slope": float(res.mean[i, j]),
+             "std_slope": float(res.std[i, j]), "dropped_fraction": float(res.dropped[i, j])}
+            for i, n in enumerate(ns) for j, s in enumerate(sigmas)]
+    pd.DataFrame(rows).to_csv(out / "power.csv", index=False)
+    power.figure(res, R, h, figdir)
+    lines = [f"ground-truth neck slope over R = 2-20 mm: {res.truth_slope:.4f} (43/96 = {43 / 96:.4f})",
+             f"{n_sims} synthetic datasets per (n, sigma); Sigma = |mean slope - 7/12| / std"]
+    for s in (0.5e-6, 1e-6, 2e-6):
+        j = int(np.argmin(np.abs(sigmas - s)))
+        need = res.n_needed(s)
+        lines.append(f"sigma = {sigmas[j] * 1e6:.2f} um: " + (f"n >= {need} for 3 Sigma" if need else
+                     f"3 Sigma not reached for n <= {ns[-1]}"))
+    (out / "power.md").write_text("# Experiment design (Fig S2)\n\n" + "\n".join(f"- {ln}" for ln in lines) + "\n")
+    click.echo("\n".join(lines))
+    click.echo(f"wrote {out}/power.csv, {out}/power.md, {figdir}/figS2.png")
+
+
 def _text(sol) -> str:
     status = "converged" if sol.converged else "NOT CONVERGED"
     lines = [

@@ -49,7 +49,12 @@ def f_tail(y: np.ndarray) -> np.ndarray:
 
 def h0_rigid(lam: float) -> float:
     """h0 = 3 sqrt(lam/2): the rigid sphere's film thickness at the centre."""
-    return 3.0 * math.sqrt(lam / 2.0)
+    return float(h0_rigid_array(lam))
+
+
+def h0_rigid_array(lam: np.ndarray) -> np.ndarray:
+    """Vectorised h0_rigid."""
+    return 3.0 * np.sqrt(np.asarray(lam, dtype=float) / 2.0)
 
 
 def pressure(r: np.ndarray, lam: float) -> np.ndarray:

@@ -1,0 +1,243 @@
+"""Figures of the paper, drawn from sweep datasets only (no solving in here).
+
+Each function takes opened xarray datasets and an output directory and writes NAME.png and
+NAME.pdf.  Theory lines come from the theory formulas (models.rigid, models.hertz)
+evaluated on the dataset's own lambda and delta_H; regimes are shaded by lambda
+(Hertzian lam < 1e-3, transition 1e-3..10, rigid lam > 10).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .models import hertz, rigid  # noqa: E402
+
+C_CONTACT, C_NECK, C_RIGID = "#6a3d9a", "#ff7f00", "black"
+REGIME_EDGES = (1e-3, 10.0)
+
+
+def save(fig, outdir, name) -> list[Path]:
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths = [outdir / f"{name}.png", outdir / f"{name}.pdf"]
+    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    plt.close(fig)
+    return paths
+
+
+def shade_regimes(ax, x, lam, label=True):
+    """Shade the Hertzian / transition / rigid ranges of x (lam monotone in x)."""
+    x, lam = np.asarray(x), np.asarray(lam)
+    o = np.argsort(x)
+    x, lam = x[o], lam[o]
+    ll = np.log(lam)
+
+    def x_at(l0):
+        # lam is monotone in x: interpolate log x at log lam = log l0
+        if ll[0] > ll[-1]:
+            return float(np.exp(np.interp(np.log(l0), ll[::-1], np.log(x[::-1]))))
+        return float(np.exp(np.interp(np.log(l0), ll, np.log(x))))
+
+    a, b = x_at(REGIME_EDGES[0]), x_at(REGIME_EDGES[1])
+    lo, hi = sorted((a, b))
+    hz_side = (x[0], lo) if ll[0] < ll[-1] else (hi, x[-1])
+    rg_side = (hi, x[-1]) if ll[0] < ll[-1] else (x[0], lo)
+    ax.axvspan(*hz_side, color="#cfe2f3", alpha=0.5, lw=0, label="Hertzian" if label else None)
+    ax.axvspan(lo, hi, color="#e6e6e6", alpha=0.6, lw=0, label="transition" if label else None)
+    ax.axvspan(*rg_side, color="#fde9d9", alpha=0.6, lw=0, label="rigid" if label else None)
+
+
+def _laws(ds):
+    lam, dH = ds.lam.values, ds.delta_H.values
+    return {
+        "rigid": rigid.h0_rigid_array(lam) * dH,
+        "contact": (6.0 * lam) ** 0.25 * dH,
+        "neck": hertz.NECK_H * lam ** (9 / 32) * dH,
+    }
+
+
+def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title=""):
+    """Fig 2b / 2c: contact and neck heights vs a dimensional axis with both laws."""
+    x = ds[axis].values * xscale
+    ok = ds.converged.values.astype(bool)
+    laws = _laws(ds)
+    fig, ax = plt.subplots(figsize=(5.2, 4))
+    shade_regimes(ax, x, ds.lam.values)
+    ax.plot(x, laws["rigid"] * 1e6, "-", color=C_RIGID, lw=1.2, label=r"rigid: $3\sqrt{\lambda/2}\,\delta_H$")
+    ax.plot(x, laws["contact"] * 1e6, "--", color=C_CONTACT, lw=1.2, label=r"Hertz contact: $(6\lambda)^{1/4}\delta_H$")
+    ax.plot(x, laws["neck"] * 1e6, ":", color=C_NECK, lw=1.5,
+            label=rf"Hertz neck: ${hertz.NECK_H:.3g}\,\lambda^{{9/32}}\delta_H$")
+    ax.plot(x[ok], ds.h_center_m.values[ok] * 1e6, "o", color=C_CONTACT, ms=4, label="contact $h(0)$ (halfspace)")
+    ax.plot(x[ok], ds.h_neck_m.values[ok] * 1e6, "^", color=C_NECK, ms=4, label="neck $h_{min}$ (halfspace)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(r"gap height [$\mu$m]")
+    yv = np.concatenate([ds.h_center_m.values[ok], ds.h_neck_m.values[ok]]) * 1e6
+    ax.set_ylim(yv.min() / 3, yv.max() * 3)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+    return save(fig, outdir, name)
+
+
+def fig2a(ds3, outdir):
+    """Underbelly gap profiles h~(r~) approaching the Hertzian limit, with the neck marked."""
+    fig, ax = plt.subplots(figsize=(5.2, 4))
+    lams = ds3.lam.values
+    cmap = plt.get_cmap("viridis")
+    for i, lam in enumerate(lams):
+        d = ds3.sel(lam=lam)
+        if not int(d.converged):
+            continue
+        r, h = d.r.values, d.h.values
+        m = np.isfinite(r) & (r <= 1.6)
+        c = cmap(i / max(1, len(lams) - 1))
+        ax.plot(r[m], h[m], color=c, lw=1.2, label=rf"$\lambda=10^{{{np.log10(lam):.0f}}}$")
+        ax.plot([0], [float(d.h_center)], "o", color=c, ms=4)
+        if float(d.r_neck) > 0:
+            ax.plot([float(d.r_neck)], [float(d.h_neck)], "^", color=c, ms=5)
+    rr = np.linspace(1.0, 1.6, 100)
+    ax.plot(rr, hertz.h_outer(rr), "k--", lw=1, label="dry Hertz gap $h_o$")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$\tilde r = r/l_H$")
+    ax.set_ylabel(r"$\tilde h = h/\delta_H$")
+    ax.set_ylim(3e-4, 1.0)
+    ax.set_title("underbelly profiles: contact (o) and neck (^)", fontsize=10)
+    ax.legend(fontsize=6, ncol=2)
+    return save(fig, outdir, "fig2a")
+
+
+def fig3(ds3, outdir):
+    """h~, P~ profiles approaching Hertz, and the contact and neck collapses."""
+    fig, axs = plt.subplots(2, 3, figsize=(13, 7.5))
+    lams = ds3.lam.values
+    cmap = plt.get_cmap("viridis")
+    rr = np.linspace(0, 1.5, 400)
+    for i, lam in enumerate(lams):
+        d = ds3.sel(lam=lam)
+        if not int(d.converged):
+            continue
+        c = cmap(i / max(1, len(lams) - 1))
+        r, h, p = d.r.values, d.h.values, d.p.values
+        m = np.isfinite(r) & (r <= 1.5)
+        r, h, p = r[m], h[m], p[m]
+        lab = rf"$10^{{{np.log10(lam):.0f}}}$"
+        g = (r - 1) / lam ** (3 / 16)
+        axs[0, 0].plot(r, h, color=c, lw=1, label=lab)
+        axs[1, 0].plot(r, p, color=c, lw=1, label=lab)
+        axs[0, 1].plot(r, h / lam**0.25, color=c, lw=1)
+        axs[1, 1].plot(r, p - hertz.pressure(r), color=c, lw=1)
+        gm = (g > -8) & (g < 6)
+        axs[0, 2].plot(g[gm], h[gm] / lam ** (9 / 32), color=c, lw=1)
+        axs[1, 2].plot(g[gm], p[gm] / lam ** (3 / 32), color=c, lw=1)
+    axs[0, 0].plot(rr, np.where(rr < 1, 0, hertz.h_outer(rr)), "k--", lw=1, label="Hertz")
+    axs[1, 0].plot(rr, hertz.pressure(rr), "k--", lw=1, label="Hertz")
+    rc = np.linspace(0, 0.999, 300)
+    axs[0, 1].plot(rc, hertz.h_contact(rc), "k--", lw=1, label=r"$h_c(\tilde r)$ (Eq. S18)")
+    gg = np.linspace(-8, 0, 100)
+    axs[1, 2].plot(gg, np.sqrt(-2 * gg), "k--", lw=1, label=r"contact edge $\sqrt{-2\gamma}$")
+    go = np.linspace(0, 6, 100)
+    axs[0, 2].plot(go, 8 * np.sqrt(2) / (3 * np.pi) * go**1.5, "k--", lw=1, label=r"outer $\frac{8\sqrt{2}}{3\pi}\gamma^{3/2}$")
+    axs[0, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", ylim=(0, 0.6), title="(a) gap")
+    axs[1, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", title="(b) pressure")
+    axs[0, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", ylim=(0, 4),
+                  title="contact collapse (fails in the neck)")
+    axs[1, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P - \sqrt{1-\tilde r^2}$", title="pressure deviation from Hertz")
+    axs[0, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde h/\lambda^{9/32}$", ylim=(0, 12),
+                  title="neck height collapse")
+    axs[1, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde P/\lambda^{3/32}$",
+                  title="neck pressure collapse")
+    axs[0, 0].legend(fontsize=6, ncol=2, title=r"$\lambda$", title_fontsize=7)
+    for a in (axs[1, 0], axs[0, 1], axs[0, 2], axs[1, 2]):
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, outdir, "fig3")
+
+
+def figS3(ds, outdir, fit_row=None):
+    """Neck height vs R with both laws and the fitted slope (paper: 0.455 +- 0.005)."""
+    R = ds.R.values * 1e3
+    h = ds.h_neck_m.values * 1e6
+    ok = ds.converged.values.astype(bool)
+    fig, ax = plt.subplots(figsize=(5.2, 4))
+    inwin = np.zeros_like(ok)
+    if fit_row is not None:
+        lo, hi = (float(v) * 1e3 for v in fit_row.window.split(".."))
+        inwin = ok & (R >= lo * (1 - 1e-9)) & (R <= hi * (1 + 1e-9))
+    ax.plot(R[ok & ~inwin], h[ok & ~inwin], "^", color="0.7", ms=5, label="neck (transition, not fitted)")
+    ax.plot(R[inwin], h[inwin], "^", color=C_NECK, ms=5, label="neck (halfspace)")
+    ref = np.argmax(R * ok)
+    for expo, col, lab in ((7 / 12, C_CONTACT, r"contact law $R^{7/12}$"), (43 / 96, "k", r"neck law $R^{43/96}$")):
+        ax.plot(R, h[ref] * (R / R[ref]) ** expo, "--", color=col, lw=1.2, label=lab)
+    if fit_row is not None:
+        Rw = R[inwin]
+        C = fit_row.prefactor
+        ax.plot(Rw, C * (Rw / 1e3) ** fit_row.exponent * 1e6, "-", color=C_NECK, lw=1,
+                label=rf"fit: $R^{{{fit_row.exponent:.4f} \pm {fit_row.stderr:.4f}}}$ ({fit_row.window} m)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("R [mm]")
+    ax.set_ylabel(r"neck height [$\mu$m]")
+    ax.set_title("neck data vs both laws (E = 50 kPa)", fontsize=10)
+    ax.legend(fontsize=7)
+    return save(fig, outdir, "figS3")
+
+
+def crossover(ds, outdir):
+    """h~(0) and h~(0)/lam^(1/4) over the rigid -> Hertz crossover."""
+    lam = ds.lam.values
+    hc = ds.h_center.values
+    ok = ds.converged.values.astype(bool)
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, y, r_as, h_as, ylab in (
+        (axs[0], hc, rigid.h0_rigid_array(lam), (6 * lam) ** 0.25, r"$\tilde h(0)$"),
+        (axs[1], hc / lam**0.25, rigid.h0_rigid_array(lam) / lam**0.25, np.full_like(lam, 6**0.25),
+         r"$\tilde h(0)/\lambda^{1/4}$"),
+    ):
+        shade_regimes(ax, lam, lam, label=ax is axs[0])
+        ax.plot(lam, r_as, "-", color=C_RIGID, lw=1.2, label=r"rigid $3\sqrt{\lambda/2}$")
+        ax.plot(lam, h_as, "--", color=C_CONTACT, lw=1.2, label=r"Hertz $(6\lambda)^{1/4}$")
+        ax.plot(lam[ok], y[ok], "o", ms=3, color="tab:blue", label="halfspace")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(r"$\lambda$")
+        ax.set_ylabel(ylab)
+    axs[1].set_ylim(1, 300)
+    axs[0].legend(fontsize=7)
+    axs[0].set_title("centre gap across the crossover", fontsize=10)
+    axs[1].set_title(r"rescaled by the Hertz law $\lambda^{1/4}$", fontsize=10)
+    fig.tight_layout()
+    return save(fig, outdir, "crossover")
+
+
+def fit_overview(ds, rows, outdir, name):
+    """Diagnostic for `leidensweep fit`: each quantity vs the axis, fitted windows marked."""
+    from .fit import quantities
+
+    axis = ds.h_center.dims[0]
+    x = ds[axis].values
+    qs = quantities(ds, "delta_H" in ds)
+    names = [q for q in qs if any(r.quantity == q for r in rows)]
+    fig, axs = plt.subplots(1, max(1, len(names)), figsize=(3.4 * max(1, len(names)), 3.2), squeeze=False)
+    for ax, q in zip(axs[0], names):
+        ax.plot(x, qs[q], "o", ms=3, color="0.4")
+        for r in rows:
+            if r.quantity == q and r.fit == "line":
+                lo, hi = (float(v) for v in r.window.split(".."))
+                xx = np.geomspace(lo, hi, 20)
+                ax.plot(xx, r.prefactor * xx**r.exponent, "-", lw=1.5,
+                        label=f"{r.regime}: {r.exponent:.4f}±{r.stderr:.4f} (th. {r.theory:.4f})")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(axis)
+        ax.set_title(q, fontsize=9)
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    return save(fig, outdir, name)

@@ -1,0 +1,53 @@
+"""Every figure renders from datasets alone (PNG and PDF), and `leidensweep fit` writes its tables."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from leidensweep.config import loads
+from leidensweep.sweep import run
+
+CONFIGS = {
+    "fig3": "[scene]\npreset = \"fast\"\n[grid]\nlam = [1e-2, 1e-5, 1e-8]\n",
+    "crossover": "[scene]\npreset = \"fast\"\n[grid]\nlam = { log = [1e-10, 1e5], num = 16 }\n",
+    "fig2b": "[scene]\npreset = \"fast\"\n[material]\nR = \"40 mm\"\n[grid]\nE = { log = [1e3, 1e14], num = 12 }\n",
+    "fig2c": "[scene]\npreset = \"fast\"\n[grid]\nR = { log = [\"0.05 mm\", \"100 mm\"], num = 12 }\n",
+    "figS3": "[scene]\npreset = \"fast\"\n[grid]\nR = { log = [\"1 mm\", \"100 mm\"], num = 10 }\n",
+}
+
+
+@pytest.fixture(scope="module")
+def datadir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("data")
+    for name, text in CONFIGS.items():
+        run(loads(text, name=name), d / f"{name}.nc", workers=2, quiet=True)
+    return d
+
+
+def test_figures_command(datadir, tmp_path):
+    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "figures", "--data", str(datadir), "-o",
+                        str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    for name in ("fig2a", "fig2b", "fig2c", "fig3", "figS3", "crossover"):
+        for ext in ("png", "pdf"):
+            f = tmp_path / f"{name}.{ext}"
+            assert f.exists() and f.stat().st_size > 1000, f
+
+
+def test_fit_command_tables(datadir, tmp_path):
+    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "fit", str(datadir / "fig2c.nc"), "-o",
+                        str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    rows = json.loads((tmp_path / "fig2c_fit.json").read_text())
+    keys = {"quantity", "axis", "regime", "window", "n", "exponent", "stderr", "theory", "deviation_sigma"}
+    assert rows and keys <= set(rows[0])
+    assert (tmp_path / "fig2c_fit.csv").exists() and (tmp_path / "fig2c_fit.md").exists()
+    assert "| h_center_m | R | hertz |" in p.stdout
+
+
+def test_fit_bad_window_one_line(datadir):
+    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "fit", str(datadir / "fig2c.nc"),
+                        "--window", "lam"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "window" in p.stderr
