@@ -7,12 +7,14 @@ attaches them to the result, so dimensional heights are `sol.h_center_m`, `sol.h
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from .errors import ParameterError
 from .models import Solution, solve_hertz, solve_rigid
 from .models.halfspace import PRESETS, SolverSettings, settings_for, solve_halfspace
 from .scales import Material, check_lambda, scales
 
-MODELS = ("rigid", "hertz", "halfspace")
+MODELS = ("rigid", "hertz", "halfspace", "auto")
 GEOMETRIES = ("sphere",)
 
 
@@ -25,6 +27,7 @@ def solve(
     method: str = "newton",
     settings: SolverSettings | None = None,
     guess: Solution | None = None,
+    accuracy: float = 1e-3,
     **material,
 ) -> Solution:
     """Steady floating state for one scene.
@@ -32,7 +35,9 @@ def solve(
     Parameters
     ----------
     lam : elastic Leidenfrost number (Eq. 4); give either this or dimensional parameters.
-    model : "rigid" | "hertz" | "halfspace" (SPEC section 2).
+    model : "rigid" | "hertz" | "halfspace" | "auto" (SPEC section 2).  "auto" picks the
+        cheapest rung whose measured error at this lambda meets `accuracy`
+        (:mod:`leidensweep.models.auto`); the choice is in `sol.settings["rung"]`.
     preset : accuracy preset of the halfspace solver ("fast", "default", "fine").
     method : "newton" (default) or "picard" (the paper's fixed-point scheme, a baseline).
     settings : explicit :class:`SolverSettings` (overrides preset and method).
@@ -58,6 +63,16 @@ def solve(
         mat = Material(**material)
         sc = scales(mat)
         lam = sc.lam
+    note = ""
+    if model == "auto":
+        from .models import auto
+
+        if not (isinstance(accuracy, (int, float)) and 0 < accuracy < 1):
+            raise ParameterError("accuracy", accuracy, "0 < accuracy < 1 (relative)")
+        rung, _, note = auto.choose(lam, accuracy)
+        model, _, preset = rung.partition(":")
+        if settings is not None and model == "halfspace":  # keep caps/tolerances, take the mesh
+            settings = replace(settings, mesh=PRESETS[preset])
     if model == "rigid":
         sol = solve_rigid(lam)
     elif model == "hertz":
@@ -66,7 +81,40 @@ def solve(
         st = settings if settings is not None else settings_for(preset, method=method)
         sol = solve_halfspace(lam, st, guess=guess)
     sol.material, sol.scales, sol.geometry = mat, sc, geometry
+    if model == "halfspace":
+        mesh = (settings or settings_for(preset)).mesh
+        name = next((k for k, v in PRESETS.items() if v == mesh), "custom")
+        rung = f"halfspace:{name}"
+    else:
+        rung = model
+    sol.settings = {**sol.settings, "rung": rung}
+    if sc is not None:
+        sol.warnings = validity_warnings(sol)
+    if note:
+        sol.message = f"{note}; {sol.message}"
     return sol
+
+
+#: Where the half-space model stops being physical (docs/physics.md).
+MAX_LH_OVER_R = 0.3
+MAX_SLENDERNESS = 0.1
+
+
+def validity_warnings(sol: Solution) -> list[str]:
+    """Physical-validity checks of a dimensional result (the model's own assumptions)."""
+    from .mesh import lateral_scale
+
+    out = []
+    lr = sol.scales.lH_over_R
+    if lr > MAX_LH_OVER_R:
+        out.append(f"l_H/R = {lr:.3g} > {MAX_LH_OVER_R}: the contact is not small against the sphere,"
+                   " so the half-space elasticity of this model is not physical here")
+    if sol.converged:
+        slender = sol.h_center_m / (lateral_scale(sol.lam) * sol.l_H)
+        if slender > MAX_SLENDERNESS:
+            out.append(f"gap / lateral scale = {slender:.3g} > {MAX_SLENDERNESS}: the film is not thin,"
+                       " so lubrication theory does not apply")
+    return out
 
 
 __all__ = ["solve", "MODELS", "GEOMETRIES", "PRESETS", "Material", "scales"]

@@ -57,18 +57,34 @@ def _material_options(f):
               help="accuracy preset of the halfspace solver")
 @click.option("--method", type=click.Choice(["newton", "picard"]), default="newton",
               show_default=True, help="newton (the solver) or picard (the paper's scheme)")
+@click.option("--accuracy", type=float, default=1e-3, show_default=True,
+              help="relative accuracy target of --model auto")
+@click.option("--refine", type=float, default=None,
+              help="extra uniform mesh refinement on top of the preset (halfspace)")
+@click.option("--tol", type=float, default=None, help="Newton tolerance on the scaled residual")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write r, h, p (with units) to this netCDF file")
-def solve_cmd(lam, model, geometry, preset, method, fmt, save, **mat):
+def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, fmt, save, **mat):
     """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
     material = {k: v for k, v in mat.items() if v is not None}
     if lam is not None and material:
         raise ParameterError("lambda", lam, "either --lambda or dimensional parameters, not both")
     if lam is None and not material:
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
-    sol = solve(lam, model=model, geometry=geometry, preset=preset, method=method, **material)
+    settings = None
+    if refine is not None or tol is not None:
+        from .config import solver_settings
+
+        scene = {"preset": preset, "method": method, "refine": refine, "tol": tol}
+        if refine is not None and not (0.25 <= refine <= 16):
+            raise ParameterError("refine", refine, "0.25 <= refine <= 16")
+        if tol is not None and not (0 < tol < 1):
+            raise ParameterError("tol", tol, "0 < tol < 1")
+        settings = solver_settings(scene)
+    sol = solve(lam, model=model, geometry=geometry, preset=preset, method=method,
+                settings=settings, accuracy=accuracy, **material)
     if save:
         from .store import solution_to_dataset, write_atomic
 
@@ -264,6 +280,7 @@ def _text(sol) -> str:
             f"   (l_H = {sol.l_H * 1e3:.4g} mm, delta_H = {sol.delta_H * 1e6:.4g} um,"
             f" P_H = {sol.P_H:.4g} Pa, l_H/R = {sol.scales.lH_over_R:.3g})"
         )
+    lines += [f"  warning: {w}" for w in sol.warnings]
     return "\n".join(lines)
 
 

@@ -30,7 +30,8 @@ from .errors import ParameterError
 from .scales import UNITS, Material, check_lambda
 
 SCENE_KEYS = {
-    "model": ("halfspace", "rigid | hertz | halfspace"),
+    "model": ("auto", "auto | rigid | hertz | halfspace"),
+    "accuracy": (1e-3, "relative accuracy target of model = auto, 0 < accuracy < 1"),
     "geometry": ("sphere", "sphere"),
     "preset": ("default", "fast | default | fine"),
     "method": ("newton", "newton"),
@@ -39,7 +40,7 @@ SCENE_KEYS = {
     "max_time_s": (None, "wall-time cap per solve [s], > 0"),
     "refine": (None, "uniform mesh refinement factor, 0.25 <= refine <= 16"),
 }
-MODELS = ("rigid", "hertz", "halfspace")
+MODELS = ("auto", "rigid", "hertz", "halfspace")
 GEOMETRIES = ("sphere",)
 PRESETS = ("fast", "default", "fine")
 AXES = ("lam",) + Material.names()
@@ -250,7 +251,7 @@ def loads(text: str, source: str = "<string>", name: str = "sweep") -> Config:
             ok = isinstance(v, str) and v in choices
         elif k == "max_iter":
             ok = isinstance(v, int) and not isinstance(v, bool) and v >= 1
-        elif k == "tol":
+        elif k in ("tol", "accuracy"):
             ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1
         elif k == "max_time_s":
             ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0

@@ -40,10 +40,15 @@ _WS = 0.5 * _WS
 _Q = 5  # power of the singular substitution xi = s^q
 
 
-def kernel(r, rp):
-    """(8/pi^2) r'/(r + r') K(m), m = 4 r r'/(r + r')^2 (broadcasting, r' > 0)."""
+def kernel(r, rp, diff=None):
+    """(8/pi^2) r'/(r + r') K(m), m = 4 r r'/(r + r')^2 (broadcasting, r' > 0).
+
+    diff = r - r' when the caller knows it more accurately than the subtraction (next to
+    the singularity r' lies within a few ulps of r and r - r' would round to zero).
+    """
     s = r + rp
-    p = ((r - rp) / s) ** 2  # 1 - m, formed without cancellation
+    d = (r - rp) if diff is None else diff
+    p = (d / s) ** 2  # 1 - m, formed without cancellation
     return _C * (rp / s) * ellipkm1(p)
 
 
@@ -87,7 +92,9 @@ def deflection_matrix_uncached(r: np.ndarray, chunk: int = 64) -> np.ndarray:
             ws = _WS[None, :] * _Q * s ** (_Q - 1)
             xi = s**_Q if which == "left_end" else 1.0 - s**_Q
             rp = a[e][:, None] + L[e][:, None] * xi
-            k = kernel(r[idx[rows]][:, None], rp) * ws * L[e][:, None]
+            # the distance to the node, exactly: L s^q (r' is within ulps of r for small s)
+            d = L[e][:, None] * s**_Q * (-1.0 if which == "left_end" else 1.0)
+            k = kernel(r[idx[rows]][:, None], rp, d) * ws * L[e][:, None]
             left[rows, e] = np.sum(k * (1.0 - xi), axis=-1)
             right[rows, e] = np.sum(k * xi, axis=-1)
         G[idx, :-1] += left

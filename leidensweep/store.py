@@ -32,6 +32,8 @@ VARIABLES = {
     "residual": ("1", "max scaled Reynolds residual at exit"),
     "force_error": ("1", "relative force-balance error |3 int r P dr - 1|"),
     "mass_error": ("1", "relative vapour mass-balance mismatch at r = 2a"),
+    "model_used": ("1", "rung of the model ladder that solved the point (model = auto chooses)"),
+    "message": ("1", "solver message (why a point failed, or how it converged)"),
     "r": ("1", "radius r~ = r / l_H"),
     "h": ("1", "gap h~ = h / delta_H"),
     "p": ("1", "film pressure P~ = P / P_H"),

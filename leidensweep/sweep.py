@@ -87,7 +87,8 @@ def plan_chunks(unique_lams: np.ndarray) -> list[list[float]]:
     return [lams[i : i + size] for i in range(0, n, size)]
 
 
-def solve_chunk(lams: list[float], model: str, geometry: str, settings, reuse: bool = True) -> list[dict]:
+def solve_chunk(lams: list[float], model: str, geometry: str, settings, reuse: bool = True,
+                accuracy: float = 1e-3) -> list[dict]:
     """Solve a contiguous run of lambdas with continuation (runs in a worker).
 
     reuse=False solves every point cold (no guess, empty mesh and operator caches): the
@@ -103,15 +104,16 @@ def solve_chunk(lams: list[float], model: str, geometry: str, settings, reuse: b
             kernels.clear_cache()
             mesh._make_mesh.cache_clear()
         try:
-            sol = solve(lam, model=model, geometry=geometry, settings=settings, guess=prev)
+            sol = solve(lam, model=model, geometry=geometry, settings=settings, guess=prev,
+                        accuracy=accuracy)
         except Exception as e:  # a solver crash is a failed point, not a dead sweep
             out.append({"lam": lam, "converged": False, "message": f"{type(e).__name__}: {e}"})
             continue
         rec = {k: float(getattr(sol, k)) for k in SCALARS}
         rec.update(converged=bool(sol.converged), message=sol.message,
-                   r=sol.r, h=sol.h, p=sol.p)
+                   r=sol.r, h=sol.h, p=sol.p, model_used=sol.settings.get("rung", sol.model))
         rec["lam"] = lam
-        if sol.converged and model == "halfspace" and reuse:
+        if sol.converged and sol.model == "halfspace" and reuse:
             prev = sol
         out.append(rec)
     return out
@@ -247,7 +249,8 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
         with executor(executor_kind, workers, scheduler) as ex:
             # Smallest lambdas first: they cost the most, and starting the longest jobs
             # first keeps workers from idling at the end (longest-processing-time order).
-            futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse): i
+            acc = cfg.scene.get("accuracy", 1e-3)
+            futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse, acc): i
                     for i, ch in reversed(todo)}
             try:
                 for fut in as_completed(futs):
@@ -297,11 +300,13 @@ def assemble(cfg: Config, pts, keys, results, settings, digest):
     data = {k: np.full(n, np.nan) for k in SCALARS}
     conv = np.zeros(n, dtype=np.int8)
     msg = np.empty(n, dtype=object)
+    used = np.empty(n, dtype=object)
     prof = {k: np.full((n, nodes), np.nan) for k in PROFILES}
     for i, key in enumerate(keys):
         rec = results[key]
         conv[i] = rec["converged"]
         msg[i] = rec.get("message", "")
+        used[i] = rec.get("model_used", "")
         if rec["converged"]:
             for k in SCALARS:
                 data[k][i] = rec[k]
@@ -326,6 +331,7 @@ def assemble(cfg: Config, pts, keys, results, settings, digest):
         var[k] = (dims, data[k].reshape(shape))
     var["converged"] = (dims, conv.reshape(shape))
     var["message"] = (dims, msg.reshape(shape).astype(str))
+    var["model_used"] = (dims, used.reshape(shape).astype(str))
     for k in PROFILES:
         var[k] = (dims + ("node",), prof[k].reshape(shape + (nodes,)))
     if cfg.dimensional:

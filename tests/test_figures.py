@@ -10,11 +10,11 @@ from leidensweep.config import loads
 from leidensweep.sweep import run
 
 CONFIGS = {
-    "fig3": "[scene]\npreset = \"fast\"\n[grid]\nlam = [1e-2, 1e-5, 1e-8]\n",
-    "crossover": "[scene]\npreset = \"fast\"\n[grid]\nlam = { log = [1e-10, 1e5], num = 16 }\n",
-    "fig2b": "[scene]\npreset = \"fast\"\n[material]\nR = \"40 mm\"\n[grid]\nE = { log = [1e3, 1e14], num = 12 }\n",
-    "fig2c": "[scene]\npreset = \"fast\"\n[grid]\nR = { log = [\"0.05 mm\", \"100 mm\"], num = 12 }\n",
-    "figS3": "[scene]\npreset = \"fast\"\n[grid]\nR = { log = [\"1 mm\", \"100 mm\"], num = 10 }\n",
+    "fig3": "[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nlam = [1e-2, 1e-5, 1e-8]\n",
+    "crossover": "[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nlam = { log = [1e-10, 1e5], num = 16 }\n",
+    "fig2b": "[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[material]\nR = \"40 mm\"\n[grid]\nE = { log = [1e3, 1e14], num = 12 }\n",
+    "fig2c": "[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nR = { log = [\"0.05 mm\", \"100 mm\"], num = 12 }\n",
+    "figS3": "[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nR = { log = [\"1 mm\", \"100 mm\"], num = 10 }\n",
 }
 
 

@@ -72,7 +72,7 @@ def r_sweep(tmp_path_factory):
     from leidensweep.sweep import run
 
     out = tmp_path_factory.mktemp("fit") / "r.nc"
-    cfg = loads('[scene]\npreset = "fast"\n[material]\nE = "50 kPa"\n[grid]\n'
+    cfg = loads('[scene]\nmodel = \"halfspace\"\npreset = "fast"\n[material]\nE = "50 kPa"\n[grid]\n'
                 'R = { log = ["0.05 mm", "200 mm"], num = 40 }\n', name="r")
     run(cfg, out, workers=2, quiet=True)
     return xr.open_dataset(out)

@@ -39,7 +39,7 @@ def test_power_cli(tmp_path):
     from leidensweep.sweep import run
 
     data = tmp_path / "s2.nc"
-    run(loads('[scene]\npreset = "fast"\n[grid]\nR = { log = ["2 mm", "20 mm"], num = 8 }\n', name="s2"),
+    run(loads('[scene]\nmodel = \"halfspace\"\npreset = "fast"\n[grid]\nR = { log = ["2 mm", "20 mm"], num = 8 }\n', name="s2"),
         data, workers=1, quiet=True)
     p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "power", str(data), "-o", str(tmp_path / "res"),
                         "--figdir", str(tmp_path / "fig"), "--n-sims", "500"], capture_output=True, text=True,

@@ -18,6 +18,7 @@ from leidensweep.sweep import OutputConflict, part_dir, run
 
 DIM_CFG = """
 [scene]
+model = "halfspace"
 preset = "fast"
 [material]
 E = "50 kPa"
@@ -48,7 +49,7 @@ def test_product_sweep_matches_direct_solves(tmp_path):
 
 def test_dask_local_cluster_matches_direct(tmp_path):
     distributed = pytest.importorskip("distributed")
-    cfg = loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [1e-8, 1e-4, 1.0, 1e3]\n", name="lam")
+    cfg = loads("[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nlam = [1e-8, 1e-4, 1.0, 1e3]\n", name="lam")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         rep = run(cfg, tmp_path / "lam.nc", executor_kind="dask", scheduler=cluster.scheduler_address,
@@ -63,7 +64,7 @@ def test_dask_local_cluster_matches_direct(tmp_path):
 
 def test_shared_lambda_is_solved_once(tmp_path):
     # E/(1 - nu^2) is what enters lambda: (E, nu) = (3e4, 0.5) and (4e4, 0) coincide.
-    cfg = loads("[scene]\npreset = \"fast\"\n[grid]\nmode = \"zip\"\nE = [3e4, 4e4]\n"
+    cfg = loads("[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nmode = \"zip\"\nE = [3e4, 4e4]\n"
                 "nu = [0.5, 0.0]\n", name="z")
     rep = run(cfg, tmp_path / "z.nc", workers=1, quiet=True)
     assert rep.n_points == 2 and rep.n_unique == 1 and rep.n_solved == 1
@@ -95,7 +96,7 @@ def test_dataset_contract_round_trip(tmp_path):
 
 def test_failed_point_is_recorded(tmp_path):
     # A 5-iteration cap: the rigid-regime points converge in <= 4 iterations, lam = 1e-8 cannot.
-    cfg = loads("[scene]\nmax_iter = 5\n[grid]\nlam = [1e-8, 1e2, 1e4]\n", name="f")
+    cfg = loads("[scene]\nmodel = \"halfspace\"\nmax_iter = 5\n[grid]\nlam = [1e-8, 1e2, 1e4]\n", name="f")
     rep = run(cfg, tmp_path / "f.nc", workers=1, quiet=True)
     assert rep.exit_code == 3 and len(rep.failures) == 1 and rep.failures[0][0] == pytest.approx(1e-8)
     ds = xr.open_dataset(tmp_path / "f.nc")
@@ -110,10 +111,10 @@ def test_failed_point_is_recorded(tmp_path):
 
 def test_refuses_other_config_unless_overwrite(tmp_path):
     out = tmp_path / "o.nc"
-    run(loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [1.0]\n"), out, workers=1, quiet=True)
-    again = run(loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [1.0]\n"), out, workers=1, quiet=True)
+    run(loads("[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nlam = [1.0]\n"), out, workers=1, quiet=True)
+    again = run(loads("[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nlam = [1.0]\n"), out, workers=1, quiet=True)
     assert again.up_to_date and again.n_solved == 0
-    other = loads("[scene]\npreset = \"fast\"\n[grid]\nlam = [2.0]\n")
+    other = loads("[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nlam = [2.0]\n")
     with pytest.raises(OutputConflict):
         run(other, out, workers=1, quiet=True)
     assert run(other, out, workers=1, quiet=True, overwrite=True).n_solved == 1
@@ -122,6 +123,7 @@ def test_refuses_other_config_unless_overwrite(tmp_path):
 # -- interrupts ----------------------------------------------------------------------------
 SLOW_CFG = """
 [scene]
+model = "halfspace"
 preset = "default"
 [grid]
 lam = { log = [1e-10, 1e-3], num = 32 }
@@ -170,3 +172,17 @@ def test_interrupt_and_resume(tmp_path, sig):
     a.close()
     b.close()
     assert not pdir.exists()
+
+
+def test_auto_model_records_choice(tmp_path):
+    cfg = loads("[scene]\nmodel = \"auto\"\naccuracy = 1e-3\n[grid]\nlam = [1e-8, 1e4]\n", name="a")
+    assert cfg.scene["model"] == "auto"
+    run(cfg, tmp_path / "a.nc", workers=1, quiet=True)
+    ds = xr.open_dataset(tmp_path / "a.nc")
+    used = {float(l): str(m) for l, m in zip(ds.lam.values, ds.model_used.values)}
+    assert used[1e4] == "rigid" and used[1e-8].startswith("halfspace:")
+    # the chosen rung's answer meets the requested accuracy against a fine solve
+    for lam in (1e-8, 1e4):
+        ref = solve(lam=lam, preset="fine")
+        assert abs(float(ds.h_center.sel(lam=lam)) / ref.h_center - 1) < 1e-3
+    ds.close()

@@ -74,9 +74,8 @@ def settings_for(preset: str = "default", **overrides) -> SolverSettings:
     if preset not in PRESETS:
         raise ParameterError("preset", preset, "one of " + ", ".join(PRESETS))
     st = SolverSettings(mesh=PRESETS[preset], **overrides)
-    if st.method != "newton":
-        # The paper's fixed-point scheme (benchmark baseline) is not built yet.
-        raise ParameterError("method", st.method, "newton (picard: not implemented yet)")
+    if st.method not in ("newton", "picard"):
+        raise ParameterError("method", st.method, "one of newton, picard")
     return st
 
 
@@ -260,7 +259,7 @@ LAM_START = 1e-2
 #: converges from the lam = 1e-2 solution to any lam >= 1e-12 in <= 24 iterations).
 PATH_FACTOR = 1e6
 #: Meshes larger than this first solve on a mesh of half the resolution (see solve_halfspace).
-COARSE_NODES = 250
+COARSE_NODES = 150
 
 
 def _continuation(prob, lam, st, t_end, factor):
@@ -298,6 +297,10 @@ def solve_halfspace(
     """
     t0 = time.perf_counter()
     st = settings
+    if st.method == "picard":
+        from .picard import solve_picard
+
+        return solve_picard(lam, st, r=r)
     t_end = t0 + st.max_time_s
     if r is None:
         r = make_mesh(lam, st.mesh)
@@ -315,7 +318,7 @@ def solve_halfspace(
         s, total_it, rn, ok, msg = prob.newton(prob.from_solution(guess), lam, st, t_end)
         if ok and guess.model == "halfspace" and guess.lam == lam:
             total_it += guess.iterations
-            msg = f"{msg} (from a {guess.n_nodes}-node solution: {guess.message})"
+            msg = f"{msg} (started from a {guess.n_nodes}-node solution)"
     if not ok:
         for factor in (PATH_FACTOR, 10.0):  # a short path first, a careful one as fallback
             s, it, rn, ok, msg = _continuation(prob, lam, st, t_end, factor)

@@ -41,6 +41,7 @@ class Solution:
     material: Optional[Material] = None
     scales: Optional[Scales] = None
     settings: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
 
     # -- derived quantities ---------------------------------------------------------
     @property
@@ -117,6 +118,7 @@ class Solution:
             "mass_error": self.mass_error,
             "n_nodes": self.n_nodes,
             "message": self.message,
+            "warnings": list(self.warnings),
         }
         if self.scales is not None:
             out.update(
