@@ -45,6 +45,7 @@ results/power.md: data/figS2.nc
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow || test $$? -eq 5
 	$(BIN)/python scripts/bench_solver.py
+	$(BIN)/python scripts/bench_models.py
 	$(BIN)/python scripts/bench_sweep.py
 
 clean:

@@ -26,8 +26,8 @@ import numpy as np  # noqa: E402
 from leidensweep.config import loads  # noqa: E402
 from leidensweep.sweep import run  # noqa: E402
 
-LAM_SWEEP = "[grid]\nlam = { log = [1e-10, 1e4], num = 200 }\n"
-MAP_SWEEP = ("[scene]\npreset = \"fast\"\n[grid]\nR = { log = [\"1 mm\", \"50 mm\"], num = 40 }\n"
+LAM_SWEEP = "[scene]\nmodel = \"halfspace\"\n[grid]\nlam = { log = [1e-10, 1e4], num = 200 }\n"
+MAP_SWEEP = ("[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nR = { log = [\"1 mm\", \"50 mm\"], num = 40 }\n"
              "E = { log = [\"10 kPa\", \"1 MPa\"], num = 50 }\n")
 
 
