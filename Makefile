@@ -7,7 +7,7 @@ LS := $(BIN)/leidensweep
 
 # A dataset is recomputed when its config or the package changed.
 PKG := $(wildcard leidensweep/*.py leidensweep/models/*.py)
-FIGS := fig2b fig2c fig3 crossover figS3 figS2
+FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder
 DATA := $(FIGS:%=data/%.nc)
 
 .PHONY: install example test bench figures clean

@@ -12,10 +12,10 @@ from dataclasses import replace
 from .errors import ParameterError
 from .models import Solution, solve_hertz, solve_rigid
 from .models.halfspace import PRESETS, SolverSettings, settings_for, solve_halfspace
-from .scales import Material, check_lambda, scales
+from .scales import Material, check_lambda, scales, scales_for
 
 MODELS = ("rigid", "hertz", "halfspace", "auto")
-GEOMETRIES = ("sphere",)
+GEOMETRIES = ("sphere", "cylinder")
 
 
 def solve(
@@ -61,9 +61,12 @@ def solve(
         lam = check_lambda(lam)
     else:
         mat = Material(**material)
-        sc = scales(mat)
+        sc = scales_for(mat, geometry)
         lam = sc.lam
     note = ""
+    if model == "auto" and geometry == "cylinder":
+        raise ParameterError("model", "auto", "rigid, hertz or halfspace for geometry cylinder"
+                             " (the measured ladder is the sphere's)")
     if model == "auto":
         from .models import auto
 
@@ -73,13 +76,17 @@ def solve(
         model, _, preset = rung.partition(":")
         if settings is not None and model == "halfspace":  # keep caps/tolerances, take the mesh
             settings = replace(settings, mesh=PRESETS[preset])
-    if model == "rigid":
+    if model in ("rigid", "hertz") and geometry == "cylinder":
+        from .models import cylinder
+
+        sol = cylinder.solve_rigid(lam) if model == "rigid" else cylinder.solve_hertz(lam)
+    elif model == "rigid":
         sol = solve_rigid(lam)
     elif model == "hertz":
         sol = solve_hertz(lam)
     else:
         st = settings if settings is not None else settings_for(preset, method=method)
-        sol = solve_halfspace(lam, st, guess=guess)
+        sol = solve_halfspace(lam, st, guess=guess, geometry=geometry)
     sol.material, sol.scales, sol.geometry = mat, sc, geometry
     if model == "halfspace":
         mesh = (settings or settings_for(preset)).mesh
@@ -110,7 +117,7 @@ def validity_warnings(sol: Solution) -> list[str]:
         out.append(f"l_H/R = {lr:.3g} > {MAX_LH_OVER_R}: the contact is not small against the sphere,"
                    " so the half-space elasticity of this model is not physical here")
     if sol.converged:
-        slender = sol.h_center_m / (lateral_scale(sol.lam) * sol.l_H)
+        slender = sol.h_center_m / (lateral_scale(sol.lam, sol.geometry) * sol.l_H)
         if slender > MAX_SLENDERNESS:
             out.append(f"gap / lateral scale = {slender:.3g} > {MAX_SLENDERNESS}: the film is not thin,"
                        " so lubrication theory does not apply")

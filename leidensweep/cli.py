@@ -214,6 +214,9 @@ def figures_cmd(datadir, outdir):
         made += figures.figS3(ds, outdir, rows[0] if rows else None)
     if have("crossover"):
         made += figures.crossover(_open(d / "crossover.nc"), outdir)
+    if have("cylinder"):
+        ds = _open(d / "cylinder.nc")
+        made += figures.cylinder(ds, outdir, fit_dataset(ds))
     if not made:
         raise ParameterError("data", datadir, "a folder holding sweep datasets (run `make figures`)")
     for p in made:

@@ -32,7 +32,7 @@ from .scales import UNITS, Material, check_lambda
 SCENE_KEYS = {
     "model": ("auto", "auto | rigid | hertz | halfspace"),
     "accuracy": (1e-3, "relative accuracy target of model = auto, 0 < accuracy < 1"),
-    "geometry": ("sphere", "sphere"),
+    "geometry": ("sphere", "sphere | cylinder"),
     "preset": ("default", "fast | default | fine"),
     "method": ("newton", "newton"),
     "tol": (None, "scaled residual tolerance, 0 < tol < 1"),
@@ -41,7 +41,7 @@ SCENE_KEYS = {
     "refine": (None, "uniform mesh refinement factor, 0.25 <= refine <= 16"),
 }
 MODELS = ("auto", "rigid", "hertz", "halfspace")
-GEOMETRIES = ("sphere",)
+GEOMETRIES = ("sphere", "cylinder")
 PRESETS = ("fast", "default", "fine")
 AXES = ("lam",) + Material.names()
 

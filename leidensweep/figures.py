@@ -56,24 +56,35 @@ def shade_regimes(ax, x, lam, label=True):
 
 def _laws(ds):
     lam, dH = ds.lam.values, ds.delta_H.values
+    if ds.attrs.get("geometry") == "cylinder":
+        from .models import cylinder
+
+        return {"rigid": cylinder.h0_rigid(lam) * dH, "contact": (12.0 * lam) ** 0.25 * dH,
+                "neck": cylinder.NECK_H * lam ** (9 / 32) * dH,
+                "labels": (r"rigid: $(9\sqrt{2}\Lambda/2)^{2/5}\,\delta_c$",
+                           r"Hertz contact: $(12\Lambda)^{1/4}\delta_c$",
+                           rf"Hertz neck: ${cylinder.NECK_H:.3g}\,\Lambda^{{9/32}}\delta_c$")}
     return {
         "rigid": rigid.h0_rigid_array(lam) * dH,
         "contact": (6.0 * lam) ** 0.25 * dH,
         "neck": hertz.NECK_H * lam ** (9 / 32) * dH,
+        "labels": (r"rigid: $3\sqrt{\lambda/2}\,\delta_H$", r"Hertz contact: $(6\lambda)^{1/4}\delta_H$",
+                   rf"Hertz neck: ${hertz.NECK_H:.3g}\,\lambda^{{9/32}}\delta_H$"),
     }
 
 
-def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title=""):
-    """Fig 2b / 2c: contact and neck heights vs a dimensional axis with both laws."""
+def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None):
+    """Fig 2b / 2c (and the cylinder figure): contact and neck heights vs a dimensional axis
+    with the rigid and Hertz laws; `extra(ax, x)` may draw more (slopes, fits)."""
     x = ds[axis].values * xscale
     ok = ds.converged.values.astype(bool)
     laws = _laws(ds)
     fig, ax = plt.subplots(figsize=(5.2, 4))
     shade_regimes(ax, x, ds.lam.values)
-    ax.plot(x, laws["rigid"] * 1e6, "-", color=C_RIGID, lw=1.2, label=r"rigid: $3\sqrt{\lambda/2}\,\delta_H$")
-    ax.plot(x, laws["contact"] * 1e6, "--", color=C_CONTACT, lw=1.2, label=r"Hertz contact: $(6\lambda)^{1/4}\delta_H$")
-    ax.plot(x, laws["neck"] * 1e6, ":", color=C_NECK, lw=1.5,
-            label=rf"Hertz neck: ${hertz.NECK_H:.3g}\,\lambda^{{9/32}}\delta_H$")
+    lab = laws["labels"]
+    ax.plot(x, laws["rigid"] * 1e6, "-", color=C_RIGID, lw=1.2, label=lab[0])
+    ax.plot(x, laws["contact"] * 1e6, "--", color=C_CONTACT, lw=1.2, label=lab[1])
+    ax.plot(x, laws["neck"] * 1e6, ":", color=C_NECK, lw=1.5, label=lab[2])
     ax.plot(x[ok], ds.h_center_m.values[ok] * 1e6, "o", color=C_CONTACT, ms=4, label="contact $h(0)$ (halfspace)")
     ax.plot(x[ok], ds.h_neck_m.values[ok] * 1e6, "^", color=C_NECK, ms=4, label="neck $h_{min}$ (halfspace)")
     ax.set_xscale("log")
@@ -83,6 +94,8 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title=""):
     yv = np.concatenate([ds.h_center_m.values[ok], ds.h_neck_m.values[ok]]) * 1e6
     ax.set_ylim(yv.min() / 3, yv.max() * 3)
     ax.set_title(title, fontsize=10)
+    if extra is not None:
+        extra(ax, x)
     ax.legend(fontsize=7, loc="best")
     return save(fig, outdir, name)
 
@@ -241,3 +254,27 @@ def fit_overview(ds, rows, outdir, name):
         ax.legend(fontsize=6)
     fig.tight_layout()
     return save(fig, outdir, name)
+
+
+def cylinder(ds, outdir, rows):
+    """Cylinder: contact and neck height vs R (E = 50 kPa) with the 5/8 law and fitted slopes."""
+    fits = {(r.quantity, r.fit): r for r in rows if r.regime == "hertz"}
+
+    def extra(ax, x):
+        c = fits.get(("h_center_m", "line"))
+        n = fits.get(("h_neck_m", "corrected")) or fits.get(("h_neck_m", "line"))
+        ok = ds.converged.values.astype(bool)
+        i = int(np.argmax(x * ok))
+        h_end = ds.h_center_m.values[i] * 1e6
+        ax.plot(x, h_end * 3 * (x / x[i]) ** (5 / 8), "-", color="tab:green", lw=1.5,
+                label=r"$R^{5/8}$ (SM, shifted up x3)")
+        txt = []
+        if c is not None:
+            txt.append(f"contact: {c.exponent:.4f} ± {c.stderr:.4f} (5/8 = 0.625)")
+        if n is not None:
+            txt.append(f"neck ({n.fit}): {n.exponent:.4f} ± {n.stderr:.4f} (29/64 = 0.4531)")
+        ax.text(0.02, 0.02, "fitted slopes, Hertzian regime:\n" + "\n".join(txt), transform=ax.transAxes,
+                fontsize=7, va="bottom")
+
+    return height_vs_axis(ds, outdir, "cylinder", "R", "R [mm]", xscale=1e3,
+                          title="cylinder on its side, E = 50 kPa", extra=extra)

@@ -46,6 +46,9 @@ THEORY_LAM = {
 COMPARE = {"h_center": "line", "h_neck": "corrected", "neck_offset": "line", "p_neck": "corrected"}
 CORRECTED = ("h_neck", "neck_offset", "p_neck")
 REGIMES = {"hertz": (0.0, 1e-4), "rigid": (1e2, math.inf)}
+#: The cylinder's rigid law is h ~ Lam^(2/5) (models.cylinder); its Hertzian laws share the
+#: sphere's powers of lambda (the neck matching carries over, docs/cylinder.md).
+RIGID_CYLINDER = 2 / 5
 HEIGHTS_M = {"h_center": "h_center_m", "h_neck": "h_neck_m"}
 
 
@@ -193,6 +196,7 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[Fit
     """Every (quantity, regime) fit of a 1-D sweep dataset."""
     from .errors import ParameterError
 
+    geometry = ds.attrs.get("geometry", "sphere")
     dims = [d for d in ds.h_center.dims]
     if len(dims) != 1:
         raise ParameterError("dataset", f"dims {dims}", "a 1-D sweep (one grid axis) for fitting")
@@ -214,6 +218,8 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[Fit
             if (base, regime) not in THEORY_LAM:
                 continue
             a_lam = THEORY_LAM[(base, regime)]
+            if regime == "rigid" and geometry == "cylinder":
+                a_lam = RIGID_CYLINDER
             names = [base]
             if dimensional and base in HEIGHTS_M:
                 names.append(HEIGHTS_M[base])

@@ -123,19 +123,19 @@ _CACHE_SIZE = 8
 cache_stats = {"hits": 0, "misses": 0}
 
 
-def deflection_matrix(r: np.ndarray) -> np.ndarray:
-    """Cached :func:`deflection_matrix_uncached` (LRU over the last few meshes).
-
-    The returned array is shared: do not modify it in place.
+def deflection_matrix(r: np.ndarray, geometry: str = "sphere") -> np.ndarray:
+    """Cached deflection operator of a geometry (LRU over the last few meshes):
+    :func:`deflection_matrix_uncached` (sphere) or :func:`line_deflection_matrix_uncached`
+    (cylinder).  The returned array is shared: do not modify it in place.
     """
-    k = _key(r)
+    k = geometry + ":" + _key(r)
     G = _CACHE.get(k)
     if G is not None:
         _CACHE.move_to_end(k)
         cache_stats["hits"] += 1
         return G
     cache_stats["misses"] += 1
-    G = deflection_matrix_uncached(r)
+    G = deflection_matrix_uncached(r) if geometry == "sphere" else line_deflection_matrix_uncached(r)
     G.setflags(write=False)
     _CACHE[k] = G
     while len(_CACHE) > _CACHE_SIZE:
@@ -150,7 +150,9 @@ def clear_cache() -> None:
 
 @dataclass(frozen=True)
 class Reynolds:
-    """Vertex-centred finite volumes for (1/r)(r h^3/12 P')' = -lam/h on nodes r_0 = 0..r_N.
+    """Vertex-centred finite volumes for (1/r)(r h^3/12 P')' = -lam/h on nodes r_0 = 0..r_N
+    (planar = True: the line contact's (h^3/12 P')' = -lam/h, r read as x, the r-weights
+    below replaced by 1).
 
     Control volume i spans [r_{i-1/2}, r_{i+1/2}] (face midpoints, r_{-1/2} = 0).  With
     face flux  q_{i+1/2} = r_{i+1/2} (h_i^3 + h_{i+1}^3)/24 (P_{i+1} - P_i)/(r_{i+1} - r_i)
@@ -164,6 +166,7 @@ class Reynolds:
     """
 
     r: np.ndarray
+    planar: bool = False
 
     @property
     def faces(self) -> np.ndarray:
@@ -172,14 +175,15 @@ class Reynolds:
     @property
     def coef(self) -> np.ndarray:
         """r_{i+1/2} / (24 (r_{i+1} - r_i)), so q = coef (h_i^3 + h_{i+1}^3)(P_{i+1} - P_i)."""
-        return self.faces / (24.0 * np.diff(self.r))
+        w = 1.0 if self.planar else self.faces
+        return w / (24.0 * np.diff(self.r))
 
     @property
     def area(self) -> np.ndarray:
         f = self.faces
         lo = np.concatenate(([0.0], f))
         hi = np.concatenate((f, [self.r[-1]]))
-        return 0.5 * (hi**2 - lo**2)
+        return (hi - lo) if self.planar else 0.5 * (hi**2 - lo**2)
 
     def fluxes(self, h, P):
         """Face fluxes q_{i+1/2}, i = 0..N-1 (positive inward; the vapour flows outward)."""
@@ -220,3 +224,50 @@ class Reynolds:
             scale * g * h2[1:],
         )
         return dP, dh
+
+
+# -- the line contact (cylinder) -----------------------------------------------------------
+def _xlog_antiderivatives(t):
+    """A0 = int ln|t| dt = t ln|t| - t,  A1 = int t ln|t| dt = t^2 ln|t|/2 - t^2/4 (0 at t=0)."""
+    at = np.abs(t)
+    lt = np.log(np.where(at > 0, at, 1.0))
+    return np.where(at > 0, t * lt, 0.0) - t, np.where(at > 0, 0.5 * t * t * lt, 0.0) - 0.25 * t * t
+
+
+def line_deflection_matrix_uncached(x: np.ndarray) -> np.ndarray:
+    """G with u_i = sum_j G_ij P_j, u(x) = -(1/pi) int_0^inf P(x') [ln|x - x'| + ln(x + x')] dx'
+    for P piecewise linear on nodes 0 = x_0 < ... (the even extension to x < 0).
+
+    The element integrals of linear functions against ln|.| are done exactly with the
+    antiderivatives t ln|t| - t and t^2 ln|t|/2 - t^2/4: no quadrature at all.
+    """
+    x = np.asarray(x, dtype=float)
+    a, b = x[:-1], x[1:]
+    L = b - a
+    G = np.zeros((x.size, x.size))
+    xi = x[:, None]
+    for sign in (-1.0, 1.0):  # ln|x - x'| (t = x' - x) and ln(x + x') (t = x' + x)
+        ta = a[None, :] + sign * xi if sign > 0 else a[None, :] - xi
+        tb = b[None, :] + sign * xi if sign > 0 else b[None, :] - xi
+        A0a, A1a = _xlog_antiderivatives(ta)
+        A0b, A1b = _xlog_antiderivatives(tb)
+        I0 = A0b - A0a          # int ln|t| over the element
+        I1 = A1b - A1a          # int t ln|t|
+        # x' = t - sign*x ... written through t: x' = t + xi (sign -1) or t - xi (sign +1)
+        shift = -sign * xi      # x' = t + shift
+        Ix = I1 + shift * I0    # int x' ln|t|
+        left = (b[None, :] * I0 - Ix) / L[None, :]   # hat of the element's left node
+        right = (Ix - a[None, :] * I0) / L[None, :]  # hat of its right node
+        G[:, :-1] += left
+        G[:, 1:] += right
+    return -G / np.pi
+
+
+def line_force_weights(x: np.ndarray) -> np.ndarray:
+    """Weights w with int_0^x_N P dx = w . P exactly for piecewise-linear P (trapezoid)."""
+    x = np.asarray(x, dtype=float)
+    L = np.diff(x)
+    w = np.zeros_like(x)
+    w[:-1] += 0.5 * L
+    w[1:] += 0.5 * L
+    return w

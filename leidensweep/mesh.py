@@ -41,8 +41,15 @@ class MeshSpec:
     band_decades: float = 0.5  # single-lambda meshes are shared over bands this wide
 
 
-def lateral_scale(lam: float) -> float:
-    """a(lambda) = max(1, sqrt(6) (lambda/2)^(1/4)): contact radius or rigid film scale."""
+def lateral_scale(lam: float, geometry: str = "sphere") -> float:
+    """a(lambda) = max(1, sqrt(2 h0_rigid)): contact radius (half-width) or rigid film scale.
+
+    Sphere: sqrt(6) (lambda/2)^(1/4); cylinder: see models.cylinder.lateral_scale.
+    """
+    if geometry == "cylinder":
+        from .models.cylinder import lateral_scale as cyl
+
+        return cyl(lam)
     return max(1.0, math.sqrt(6.0) * (lam / 2.0) ** 0.25)
 
 
@@ -51,10 +58,11 @@ def neck_width(lam: float) -> float:
     return lam ** (3.0 / 16.0)
 
 
-def spacing(r: np.ndarray | float, lam_lo: float, lam_hi: float, spec: MeshSpec):
+def spacing(r: np.ndarray | float, lam_lo: float, lam_hi: float, spec: MeshSpec,
+            geometry: str = "sphere"):
     """Target node spacing at r for a mesh valid over lambda in [lam_lo, lam_hi]."""
-    a_lo = lateral_scale(lam_lo)
-    a_hi = lateral_scale(lam_hi)
+    a_lo = lateral_scale(lam_lo, geometry)
+    a_hi = lateral_scale(lam_hi, geometry)
     s_core = a_lo / spec.n_core
     # Below lam ~ 1e-3 the film pressure outside the contact is O(lam) and the core can
     # stop just outside r = 1; in the rigid regime the pressure tail needs ~3 scales.
@@ -71,7 +79,8 @@ def spacing(r: np.ndarray | float, lam_lo: float, lam_hi: float, spec: MeshSpec)
     return s / spec.refine
 
 
-def make_mesh(lam: float | tuple[float, float], spec: MeshSpec = MeshSpec()) -> np.ndarray:
+def make_mesh(lam: float | tuple[float, float], spec: MeshSpec = MeshSpec(),
+              geometry: str = "sphere") -> np.ndarray:
     """Nodes 0 = r_0 < ... < r_N = trunc * a for one lambda or a band (lo, hi) of lambda.
 
     A band mesh resolves the neck of its smallest lambda, holds the neck zone of its
@@ -85,7 +94,7 @@ def make_mesh(lam: float | tuple[float, float], spec: MeshSpec = MeshSpec()) -> 
         lo, hi = band(float(lam), spec.band_decades)
     else:
         lo, hi = min(lam), max(lam)
-    return _make_mesh(float(lo), float(hi), spec)
+    return _make_mesh(float(lo), float(hi), spec, geometry)
 
 
 def band(lam: float, decades: float) -> tuple[float, float]:
@@ -97,15 +106,15 @@ def band(lam: float, decades: float) -> tuple[float, float]:
 
 
 @lru_cache(maxsize=64)
-def _make_mesh(lam_lo: float, lam_hi: float, spec: MeshSpec) -> np.ndarray:
-    r_max = spec.trunc * lateral_scale(lam_hi)
+def _make_mesh(lam_lo: float, lam_hi: float, spec: MeshSpec, geometry: str = "sphere") -> np.ndarray:
+    r_max = spec.trunc * lateral_scale(lam_hi, geometry)
     nodes = [0.0]
     r = 0.0
     # March with a midpoint estimate of the spacing; the spacing varies slowly
     # (relative change <= grading per element), so this is smooth and cheap.
     while True:
-        s1 = float(spacing(r, lam_lo, lam_hi, spec))
-        s2 = float(spacing(r + 0.5 * s1, lam_lo, lam_hi, spec))
+        s1 = float(spacing(r, lam_lo, lam_hi, spec, geometry))
+        s2 = float(spacing(r + 0.5 * s1, lam_lo, lam_hi, spec, geometry))
         if r + s2 >= r_max:
             break
         r = r + s2

@@ -127,6 +127,30 @@ def scales(material: Material) -> Scales:
     return Scales(lam=lam, l_H=l_H, delta_H=delta_H, P_H=P_H, Pi0=Pi0, F=F)
 
 
+def cylinder_scales(material: Material) -> Scales:
+    """Hertz line-contact scales of a cylinder on its side, per unit length (docs/cylinder.md).
+
+    F [N/m]      = W = rho_solid g pi R^2          (weight per unit length)
+    l_H [m]      = b = sqrt(4 W R / (pi E')),  E' = E / (1 - nu^2)   (contact half-width)
+    delta_H [m]  = b^2 / R;   P_H [Pa] = p0 = 2 W / (pi b)   (peak Hertz pressure)
+    lam [-]      = Pi0 b^2 / (p0 delta_H^4)         (the cylinder's Leidenfrost number)
+    """
+    m = material
+    Pi0 = m.kappa * m.delta_T * m.eta / (m.latent_heat * m.rho_vapor)
+    W = m.rho_solid * m.g * math.pi * m.R**2
+    Ep = m.E / (1.0 - m.nu**2)
+    b = math.sqrt(4.0 * W * m.R / (math.pi * Ep))
+    delta = b**2 / m.R
+    p0 = 2.0 * W / (math.pi * b)
+    lam = Pi0 * b**2 / (p0 * delta**4)
+    return Scales(lam=lam, l_H=b, delta_H=delta, P_H=p0, Pi0=Pi0, F=W)
+
+
+def scales_for(material: Material, geometry: str = "sphere") -> Scales:
+    """The scales of a geometry: :func:`scales` (sphere) or :func:`cylinder_scales`."""
+    return cylinder_scales(material) if geometry == "cylinder" else scales(material)
+
+
 def check_lambda(lam) -> float:
     """Validate a non-dimensional lambda (must be a finite number > 0)."""
     if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not math.isfinite(lam):

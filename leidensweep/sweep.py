@@ -38,7 +38,7 @@ from . import api as _api  # noqa: F401  (imported here so forked workers start 
 from .config import Config, solver_settings
 from .errors import ParameterError
 from .executors import default_workers, executor
-from .scales import Material, scales
+from .scales import Material, scales_for
 
 SCALARS = ("lam", "h_center", "h_neck", "r_neck", "h0", "p_max", "iterations", "wall_time_s",
            "residual", "force_error", "mass_error")
@@ -75,7 +75,8 @@ def point_lambdas(cfg: Config) -> tuple[list[dict], np.ndarray]:
     pts = cfg.points()
     if not cfg.dimensional:
         return pts, np.array([p["lam"] for p in pts])
-    return pts, np.array([scales(Material(**{**cfg.material, **p})).lam for p in pts])
+    geo = cfg.scene.get("geometry", "sphere")
+    return pts, np.array([scales_for(Material(**{**cfg.material, **p}), geo).lam for p in pts])
 
 
 def plan_chunks(unique_lams: np.ndarray) -> list[list[float]]:
@@ -335,7 +336,7 @@ def assemble(cfg: Config, pts, keys, results, settings, digest):
     for k in PROFILES:
         var[k] = (dims + ("node",), prof[k].reshape(shape + (nodes,)))
     if cfg.dimensional:
-        sc = [scales(Material(**{**cfg.material, **p})) for p in pts]
+        sc = [scales_for(Material(**{**cfg.material, **p}), cfg.scene.get("geometry", "sphere")) for p in pts]
         for k in ("l_H", "delta_H", "P_H"):
             var[k] = (dims, np.array([getattr(s, k) for s in sc]).reshape(shape))
         var["h_center_m"] = (dims, data["h_center"].reshape(shape) * var["delta_H"][1])

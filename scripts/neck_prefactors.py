@@ -1,6 +1,6 @@
 """Measure the neck laws of the halfspace model and the prefactors used by the hertz rung.
 
-Usage:  python scripts/neck_prefactors.py [--fine]
+Usage:  python scripts/neck_prefactors.py [--fine] [--cylinder]
 
 Solves lambda on a log grid over [1e-12, 1e-7], then fits
     q(lam) = C lam^a                      (straight line in log-log), and
@@ -22,10 +22,10 @@ from leidensweep import solve
 THEORY = {"h_neck": 9 / 32, "offset": 3 / 16, "p_neck": 3 / 32}
 
 
-def neck_data(lams, preset="default"):
+def neck_data(lams, preset="default", geometry="sphere"):
     rows = []
     for lam in lams:
-        s = solve(lam=lam, preset=preset)
+        s = solve(lam=lam, preset=preset, geometry=geometry)
         assert s.converged, s.message
         rows.append((s.h_neck, 1.0 - s.r_neck, s.p_neck))
     return np.array(rows)
@@ -56,8 +56,11 @@ def fits(lams, q, theory):
 
 def main():
     preset = "fine" if "--fine" in sys.argv else "default"
+    geometry = "cylinder" if "--cylinder" in sys.argv else "sphere"
     lams = np.geomspace(1e-12, 1e-7, 11)
-    data = neck_data(lams, preset)
+    data = neck_data(lams, preset, geometry)
+    print(f"{geometry}: C at the smallest lambda: h {data[0, 0] / lams[0] ** (9 / 32):.4f},"
+          f" offset {data[0, 1] / lams[0] ** (3 / 16):.4f}, p {data[0, 2] / lams[0] ** (3 / 32):.4f}")
     for k, (name, th) in enumerate(THEORY.items()):
         line, corr, fixed = fits(lams, data[:, k], th)
         print(f"{name:8s} theory {th:.5f} | line {line[0]:.5f} +- {line[1]:.5f}"

@@ -89,13 +89,22 @@ class _State:
 class HalfspaceProblem:
     """Discrete system on a fixed mesh: residuals, Jacobian, Newton iteration."""
 
-    def __init__(self, r: np.ndarray):
+    def __init__(self, r: np.ndarray, geometry: str = "sphere"):
         self.r = np.asarray(r, dtype=float)
+        self.geometry = geometry
         self.n = self.r.size
         self.m = self.n - 1  # number of pressure unknowns (P_N = 0)
-        self.G = kernels.deflection_matrix(self.r)
-        self.w = kernels.force_weights(self.r)
-        self.rey = kernels.Reynolds(self.r)
+        self.G = kernels.deflection_matrix(self.r, geometry)
+        planar = geometry == "cylinder"
+        if planar:
+            from . import cylinder
+
+            self.w = kernels.line_force_weights(self.r)
+            self.target = cylinder.FORCE_TARGET
+        else:
+            self.w = kernels.force_weights(self.r)
+            self.target = 1.0 / 3.0
+        self.rey = kernels.Reynolds(self.r, planar=planar)
         self.base = 0.5 * self.r**2
 
     # elasticity ------------------------------------------------------------------------
@@ -105,7 +114,7 @@ class HalfspaceProblem:
     def residual(self, s: _State, lam: float) -> np.ndarray:
         R = np.empty(self.m + 1)
         R[: self.m] = self.rey.residual(s.h, s.P, lam)
-        R[self.m] = 3.0 * (self.w @ s.P) - 1.0
+        R[self.m] = (self.w @ s.P) / self.target - 1.0
         return R
 
     def newton_step(self, s: _State, lam: float, R: np.ndarray):
@@ -126,7 +135,7 @@ class HalfspaceProblem:
         J[idx[:-1], idx[1:]] += pu[:-1]
         J[:m, m] = hl + hd + hu  # d/dh0 (every node's gap moves with h0)
         J[:m, m][0] -= hl[0]
-        J[m, :m] = 3.0 * self.w[:m]
+        J[m, :m] = self.w[:m] / self.target
         J[m, m] = 0.0
         e = self.gap(s.P, s.h0) - s.h  # elastic residual of the current state
         Te = hd * e[:m] + hu * e[1 : m + 1]
@@ -191,10 +200,16 @@ class HalfspaceProblem:
     # first guesses ----------------------------------------------------------------------
     def guess(self, lam: float) -> _State:
         """First guess from the rigid rung: closed-form P and gap h0_rigid + r^2/2."""
-        P = rigid.pressure(self.r, lam)
-        h = rigid.h0_rigid(lam) + self.base
+        if self.geometry == "cylinder":
+            from . import cylinder
+
+            P = cylinder.rigid_pressure(self.r, lam)
+            h = float(cylinder.h0_rigid(lam)) + self.base
+        else:
+            P = rigid.pressure(self.r, lam)
+            h = rigid.h0_rigid(lam) + self.base
         P[-1] = 0.0
-        P /= 3.0 * (self.w @ P)  # exact force balance from the start
+        P *= self.target / (self.w @ P)  # exact force balance from the start
         h0 = float(h[0] - (self.G[0] @ P))
         return _State(P=P, h=h, h0=h0)
 
@@ -202,7 +217,7 @@ class HalfspaceProblem:
         """Interpolate an earlier solution (continuation) onto this mesh."""
         P = np.interp(self.r, sol.r, sol.p, right=0.0)
         P[-1] = 0.0
-        P /= 3.0 * (self.w @ P)
+        P *= self.target / (self.w @ P)
         h = np.interp(self.r, sol.r, sol.h)
         far = self.r > sol.r[-1]
         h[far] = sol.h0 + self.base[far]
@@ -220,7 +235,7 @@ class HalfspaceProblem:
         is left out of the check.)
         """
         faces = self.rey.faces
-        k = int(np.argmin(np.abs(faces - 2.0 * lateral_scale(lam))))
+        k = int(np.argmin(np.abs(faces - 2.0 * lateral_scale(lam, self.geometry))))
         q_out = -self.rey.fluxes(s.h, s.P)[k]
         x, w = np.polynomial.legendre.leggauss(4)
         x = 0.5 * (x + 1.0)
@@ -228,14 +243,15 @@ class HalfspaceProblem:
         a_, b_ = self.r[:-1], self.r[1:]
         rr = a_[:, None] + (b_ - a_)[:, None] * x
         hh = s.h[:-1, None] + (s.h[1:] - s.h[:-1])[:, None] * x
-        el = np.sum(w * rr / hh, axis=1) * (b_ - a_)
+        wr = (lambda v: np.ones_like(v)) if self.rey.planar else (lambda v: v)
+        el = np.sum(w * wr(rr) / hh, axis=1) * (b_ - a_)
         # elements 0..k-1 lie fully inside the face; element k up to its midpoint
         xm = 0.5 * x
         rm = a_[k] + (b_[k] - a_[k]) * xm
         hm = s.h[k] + (s.h[k + 1] - s.h[k]) * xm
-        src = lam * (np.sum(el[:k]) + np.sum(0.5 * w * rm / hm) * (b_[k] - a_[k]))
+        src = lam * (np.sum(el[:k]) + np.sum(0.5 * w * wr(rm) / hm) * (b_[k] - a_[k]))
         return {
-            "force_error": abs(3.0 * (self.w @ s.P) - 1.0),
+            "force_error": abs((self.w @ s.P) / self.target - 1.0),
             "mass_error": abs(q_out - src) / src,
         }
 
@@ -246,6 +262,7 @@ def _solution(prob, s, lam, it, rn, ok, msg, t0, st) -> Solution:
         ok = False
     return Solution(
         lam=lam, r=prob.r.copy(), h=s.h.copy(), p=s.P.copy(), h0=float(s.h0), model="halfspace",
+        geometry=prob.geometry,
         converged=bool(ok), iterations=int(it), residual=float(rn),
         force_error=float(d["force_error"]), mass_error=float(d["mass_error"]),
         wall_time_s=time.perf_counter() - t0, message=msg, settings=st.asdict(),
@@ -288,6 +305,7 @@ def solve_halfspace(
     settings: SolverSettings = SolverSettings(),
     r: np.ndarray | None = None,
     guess: Solution | None = None,
+    geometry: str = "sphere",
 ) -> Solution:
     """Solve Eq. S12 at one lambda.
 
@@ -300,18 +318,18 @@ def solve_halfspace(
     if st.method == "picard":
         from .picard import solve_picard
 
-        return solve_picard(lam, st, r=r)
+        return solve_picard(lam, st, r=r, geometry=geometry)
     t_end = t0 + st.max_time_s
     if r is None:
-        r = make_mesh(lam, st.mesh)
-    prob = HalfspaceProblem(r)
+        r = make_mesh(lam, st.mesh, geometry)
+    prob = HalfspaceProblem(r, geometry)
     total_it = 0
     ok = False
     if guess is None and lam < LAM_START and prob.n > COARSE_NODES:
         # Walk the continuation path on a mesh of half the resolution (an eighth of the LU
         # cost), then finish here from the interpolated solution.
         half = replace(st, mesh=replace(st.mesh, refine=0.5 * st.mesh.refine))
-        coarse = solve_halfspace(lam, half)
+        coarse = solve_halfspace(lam, half, geometry=geometry)
         if coarse.converged:
             guess = coarse
     if guess is not None:

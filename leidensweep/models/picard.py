@@ -45,18 +45,19 @@ def pressure_for_gap(prob, h: np.ndarray, lam: float) -> np.ndarray:
     return P
 
 
-def solve_picard(lam, settings, r=None, callback=None, relax=0.5, max_inner=200) -> Solution:
+def solve_picard(lam, settings, r=None, callback=None, relax=0.5, max_inner=200,
+                 geometry: str = "sphere") -> Solution:
     """Fixed-point solve; `callback(state_h, P, h0, iteration)` is called every sweep."""
     from .halfspace import HalfspaceProblem
 
     t0 = time.perf_counter()
     st = settings
     if r is None:
-        r = make_mesh(lam, st.mesh)
-    prob = HalfspaceProblem(r)
+        r = make_mesh(lam, st.mesh, geometry)
+    prob = HalfspaceProblem(r, geometry)
     s = prob.guess(lam)
     h, h0 = s.h.copy(), s.h0
-    if lam < 1e-2:
+    if lam < 1e-2 and geometry == "sphere":
         # Give the baseline its best start: the hertz rung's composite gap and pressure.
         from . import hertz
 
@@ -93,7 +94,7 @@ def solve_picard(lam, settings, r=None, callback=None, relax=0.5, max_inner=200)
                 break
         if msg:
             break
-        F = 3.0 * (prob.w @ P)
+        F = (prob.w @ P) / prob.target
         if abs(F - 1.0) < tol and dh < tol:
             ok, msg = True, "converged"
             break
@@ -108,6 +109,6 @@ def solve_picard(lam, settings, r=None, callback=None, relax=0.5, max_inner=200)
     return Solution(
         lam=lam, r=prob.r.copy(), h=h, p=P, h0=float(h0), model="halfspace",
         converged=bool(ok and np.all(h > 0)), iterations=it, residual=float(np.max(np.abs(R))),
-        force_error=float(abs(3.0 * (prob.w @ P) - 1.0)), wall_time_s=time.perf_counter() - t0,
+        force_error=float(abs((prob.w @ P) / prob.target - 1.0)), geometry=geometry, wall_time_s=time.perf_counter() - t0,
         message=f"picard: {msg}", settings={**st.asdict(), "method": "picard"},
     )
