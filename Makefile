@@ -7,7 +7,7 @@ LS := $(BIN)/leidensweep
 
 # A dataset is recomputed when its config or the package changed.
 PKG := $(wildcard leidensweep/*.py leidensweep/models/*.py)
-FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder
+FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder figS4
 DATA := $(FIGS:%=data/%.nc)
 
 .PHONY: install example test bench figures clean
@@ -29,6 +29,9 @@ test: $(STAMP)
 
 data/%.nc: configs/%.toml $(PKG) $(STAMP)
 	$(LS) run $< -o $@ --overwrite --quiet
+
+results/figS4_fit.md: data/figS4.nc
+	@echo "figS4 is a zip grid of three spheres: no exponents to fit" > $@
 
 results/%_fit.md: data/%.nc
 	$(LS) fit $< -o results > /dev/null

@@ -14,7 +14,7 @@ from .models import Solution, solve_hertz, solve_rigid
 from .models.halfspace import PRESETS, SolverSettings, settings_for, solve_halfspace
 from .scales import Material, check_lambda, scales, scales_for
 
-MODELS = ("rigid", "hertz", "halfspace", "auto")
+MODELS = ("rigid", "hertz", "halfspace", "auto", "fem")
 GEOMETRIES = ("sphere", "cylinder")
 
 
@@ -28,6 +28,7 @@ def solve(
     settings: SolverSettings | None = None,
     guess: Solution | None = None,
     accuracy: float = 1e-3,
+    lH_over_R: float | None = None,
     **material,
 ) -> Solution:
     """Steady floating state for one scene.
@@ -35,7 +36,9 @@ def solve(
     Parameters
     ----------
     lam : elastic Leidenfrost number (Eq. 4); give either this or dimensional parameters.
-    model : "rigid" | "hertz" | "halfspace" | "auto" (SPEC section 2).  "auto" picks the
+    model : "rigid" | "hertz" | "halfspace" | "auto" | "fem" (SPEC section 2).  "fem" is
+        the finite elastic sphere (:mod:`leidensweep.models.fem`); it needs l_H/R and nu,
+        taken from a dimensional call or given as `lH_over_R` (and `nu`) with `lam`.  "auto" picks the
         cheapest rung whose measured error at this lambda meets `accuracy`
         (:mod:`leidensweep.models.auto`); the choice is in `sol.settings["rung"]`.
     preset : accuracy preset of the halfspace solver ("fast", "default", "fine").
@@ -55,7 +58,13 @@ def solve(
         name = sorted(unknown)[0]
         raise ParameterError(name, material[name], "a parameter among " + ", ".join(Material.names()))
     mat = sc = None
+    if model == "fem" and geometry != "sphere":
+        raise ParameterError("geometry", geometry, "sphere for model fem")
+    nu_fem = 0.5
     if lam is not None:
+        if model == "fem" and set(material) <= {"nu"}:
+            nu_fem = material.pop("nu", 0.5)
+            Material(nu=nu_fem)  # validates nu
         if material:
             raise ParameterError("lam", lam, "either lam or dimensional parameters, not both")
         lam = check_lambda(lam)
@@ -76,7 +85,16 @@ def solve(
         model, _, preset = rung.partition(":")
         if settings is not None and model == "halfspace":  # keep caps/tolerances, take the mesh
             settings = replace(settings, mesh=PRESETS[preset])
-    if model in ("rigid", "hertz") and geometry == "cylinder":
+    if model == "fem":
+        from .models.fem import solve_fem
+
+        if sc is not None:
+            lH_over_R, nu_fem = sc.lH_over_R, mat.nu
+        if lH_over_R is None or not (0 < lH_over_R < 0.6):
+            raise ParameterError("lH_over_R", lH_over_R, "0 < l_H/R < 0.6 for model fem (or a dimensional call)")
+        st = settings if settings is not None else settings_for(preset, method="newton")
+        sol = solve_fem(lam, lH_over_R, nu_fem, settings=st, start=guess)
+    elif model in ("rigid", "hertz") and geometry == "cylinder":
         from .models import cylinder
 
         sol = cylinder.solve_rigid(lam) if model == "rigid" else cylinder.solve_hertz(lam)
@@ -88,7 +106,9 @@ def solve(
         st = settings if settings is not None else settings_for(preset, method=method)
         sol = solve_halfspace(lam, st, guess=guess, geometry=geometry)
     sol.material, sol.scales, sol.geometry = mat, sc, geometry
-    if model == "halfspace":
+    if model == "fem":
+        rung = "fem"
+    elif model == "halfspace":
         mesh = (settings or settings_for(preset)).mesh
         name = next((k for k, v in PRESETS.items() if v == mesh), "custom")
         rung = f"halfspace:{name}"
@@ -113,9 +133,9 @@ def validity_warnings(sol: Solution) -> list[str]:
 
     out = []
     lr = sol.scales.lH_over_R
-    if lr > MAX_LH_OVER_R:
+    if lr > MAX_LH_OVER_R and sol.model != "fem":
         out.append(f"l_H/R = {lr:.3g} > {MAX_LH_OVER_R}: the contact is not small against the sphere,"
-                   " so the half-space elasticity of this model is not physical here")
+                   " so the half-space elasticity of this model is not physical here (use model = fem)")
     if sol.converged:
         slender = sol.h_center_m / (lateral_scale(sol.lam, sol.geometry) * sol.l_H)
         if slender > MAX_SLENDERNESS:

@@ -62,13 +62,18 @@ def _material_options(f):
 @click.option("--refine", type=float, default=None,
               help="extra uniform mesh refinement on top of the preset (halfspace)")
 @click.option("--tol", type=float, default=None, help="Newton tolerance on the scaled residual")
+@click.option("--lH-over-R", "lh_over_r", type=float, default=None,
+              help="finite-size parameter l_H/R for a non-dimensional --model fem solve")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write r, h, p (with units) to this netCDF file")
-def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, fmt, save, **mat):
+def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, lh_over_r, fmt, save, **mat):
     """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
     material = {k: v for k, v in mat.items() if v is not None}
+    extra = {}
+    if model == "fem" and lam is not None:
+        extra = {"lH_over_R": lh_over_r, **({"nu": material.pop("nu")} if "nu" in material else {})}
     if lam is not None and material:
         raise ParameterError("lambda", lam, "either --lambda or dimensional parameters, not both")
     if lam is None and not material:
@@ -84,11 +89,19 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, fmt, 
             raise ParameterError("tol", tol, "0 < tol < 1")
         settings = solver_settings(scene)
     sol = solve(lam, model=model, geometry=geometry, preset=preset, method=method,
-                settings=settings, accuracy=accuracy, **material)
+                settings=settings, accuracy=accuracy, **material, **extra)
     if save:
         from .store import solution_to_dataset, write_atomic
 
         write_atomic(solution_to_dataset(sol), save)
+        if sol.model == "fem":
+            from pathlib import Path
+
+            from .models.fem import displacement_dataset
+
+            disp = Path(save).with_suffix(".displacement.nc")
+            write_atomic(displacement_dataset(sol), disp)
+            click.echo(f"wrote {save} and {disp}")
     if fmt == "json":
         click.echo(json.dumps(sol.summary(), indent=2))
     else:
@@ -214,6 +227,8 @@ def figures_cmd(datadir, outdir):
         made += figures.figS3(ds, outdir, rows[0] if rows else None)
     if have("crossover"):
         made += figures.crossover(_open(d / "crossover.nc"), outdir)
+    if have("figS4"):
+        made += figures.figS4(_open(d / "figS4.nc"), _open(d / "fig3.nc") if have("fig3") else None, outdir)
     if have("cylinder"):
         ds = _open(d / "cylinder.nc")
         made += figures.cylinder(ds, outdir, fit_dataset(ds))
@@ -274,7 +289,7 @@ def _text(sol) -> str:
         f"  h~(0) = {sol.h_center:.6g}   h~_neck = {sol.h_neck:.6g} at r~ = {sol.r_neck:.5g}"
         f"   h0 = {sol.h0:.6g}   P~max = {sol.p_max:.5g}",
     ]
-    if sol.model == "halfspace":
+    if sol.model in ("halfspace", "fem"):
         lines.append(f"  residual {sol.residual:.1e}, force-balance error {sol.force_error:.1e},"
                      f" mass-balance error {sol.mass_error:.1e}, {sol.n_nodes} nodes")
     if sol.scales is not None:

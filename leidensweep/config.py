@@ -30,7 +30,7 @@ from .errors import ParameterError
 from .scales import UNITS, Material, check_lambda
 
 SCENE_KEYS = {
-    "model": ("auto", "auto | rigid | hertz | halfspace"),
+    "model": ("auto", "auto | rigid | hertz | halfspace | fem"),
     "accuracy": (1e-3, "relative accuracy target of model = auto, 0 < accuracy < 1"),
     "geometry": ("sphere", "sphere | cylinder"),
     "preset": ("default", "fast | default | fine"),
@@ -40,7 +40,7 @@ SCENE_KEYS = {
     "max_time_s": (None, "wall-time cap per solve [s], > 0"),
     "refine": (None, "uniform mesh refinement factor, 0.25 <= refine <= 16"),
 }
-MODELS = ("auto", "rigid", "hertz", "halfspace")
+MODELS = ("auto", "rigid", "hertz", "halfspace", "fem")
 GEOMETRIES = ("sphere", "cylinder")
 PRESETS = ("fast", "default", "fine")
 AXES = ("lam",) + Material.names()

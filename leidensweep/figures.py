@@ -278,3 +278,38 @@ def cylinder(ds, outdir, rows):
 
     return height_vs_axis(ds, outdir, "cylinder", "R", "R [mm]", xscale=1e3,
                           title="cylinder on its side, E = 50 kPa", extra=extra)
+
+
+def figS4(ds4, ds3, outdir):
+    """Finite-size effects at lambda ~ 1e-8: sphere-model P~ and h~/lam^(1/4) profiles for
+    three l_H/R against the halfspace solution (fig3 dataset, lambda = 1e-8) and the
+    asymptotic contact solution."""
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+    cmap = plt.get_cmap("plasma")
+    n = ds4.sizes["point"]
+    for i in range(n):
+        d = ds4.isel(point=i)
+        if not int(d.converged):
+            continue
+        r, h, p = d.r.values, d.h.values, d.p.values
+        m = np.isfinite(r) & (r <= 1.5)
+        lam = float(d.lam)
+        lab = f"sphere, l_H/R = {float(d.lH_over_R):.2f} (R = {float(d.R) * 1e3:.4g} mm, E = {float(d.E) / 1e3:g} kPa)"
+        c = cmap(0.15 + 0.7 * i / max(1, n - 1))
+        axs[0].plot(r[m], p[m], color=c, lw=1.3, label=lab)
+        axs[1].plot(r[m], h[m] / lam**0.25, color=c, lw=1.3, label=lab)
+    if ds3 is not None and 1e-8 in ds3.lam.values:
+        d = ds3.sel(lam=1e-8)
+        r, h, p = d.r.values, d.h.values, d.p.values
+        m = np.isfinite(r) & (r <= 1.5)
+        axs[0].plot(r[m], p[m], "r--", lw=1.2, label="halfspace (Eq. S12), lambda = 1e-8")
+        axs[1].plot(r[m], h[m] / 1e-8**0.25, "r--", lw=1.2, label="halfspace (Eq. S12), lambda = 1e-8")
+    rr = np.linspace(0, 0.999, 300)
+    axs[0].plot(rr, hertz.pressure(rr), "k:", lw=1.2, label=r"Hertz $\sqrt{1-\tilde r^2}$")
+    axs[1].plot(rr, hertz.h_contact(rr), "k:", lw=1.2, label=r"contact solution $h_c$ (Eq. S18)")
+    axs[0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", title="(a) pressure")
+    axs[1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", ylim=(0, 4), title="(b) rescaled gap")
+    for a in axs:
+        a.legend(fontsize=6)
+    fig.tight_layout()
+    return save(fig, outdir, "figS4")

@@ -3,7 +3,8 @@
 Owns the execution of `leidensweep run`:
 
 * planning -- grid points map to lambda (:mod:`leidensweep.scales`); points that share a
-  lambda (to 12 digits) share one solve; the unique lambdas, sorted from large to small,
+  lambda (to 12 digits) share one solve (for the finite sphere, model = fem, the key is
+  (lambda, l_H/R, nu)); the unique keys, sorted by lambda from large to small,
   are cut into contiguous chunks, so inside a chunk every solve starts from its
   neighbour's solution (continuation) and neighbours share band meshes and cached
   deflection operators (:func:`leidensweep.mesh.make_mesh`);
@@ -79,16 +80,28 @@ def point_lambdas(cfg: Config) -> tuple[list[dict], np.ndarray]:
     return pts, np.array([scales_for(Material(**{**cfg.material, **p}), geo).lam for p in pts])
 
 
-def plan_chunks(unique_lams: np.ndarray) -> list[list[float]]:
-    """Contiguous runs of the lambdas sorted from large to small (independent of workers,
-    so an interrupted run can be resumed with another worker count)."""
-    lams = sorted(unique_lams, reverse=True)
+def point_keys(cfg: Config, pts, lams) -> list[tuple]:
+    """What a solve depends on: (lambda, l_H/R, nu) for the finite sphere (model fem), lambda
+    alone (and zeros) for every half-space model.  Equal keys share one solve."""
+    if cfg.scene.get("model") != "fem" or not cfg.dimensional:
+        return [(lam_key(v), 0.0, 0.0) for v in lams]
+    out = []
+    for p, v in zip(pts, lams):
+        m = Material(**{**cfg.material, **p})
+        out.append((lam_key(v), float(f"{scales_for(m).lH_over_R:.12e}"), float(m.nu)))
+    return out
+
+
+def plan_chunks(unique_keys) -> list[list[tuple]]:
+    """Contiguous runs of the solve keys sorted by lambda from large to small (independent of
+    workers, so an interrupted run can be resumed with another worker count)."""
+    lams = sorted(unique_keys, reverse=True)
     n = len(lams)
     size = min(10, max(1, math.ceil(n / 8)))
     return [lams[i : i + size] for i in range(0, n, size)]
 
 
-def solve_chunk(lams: list[float], model: str, geometry: str, settings, reuse: bool = True,
+def solve_chunk(tasks: list[tuple], model: str, geometry: str, settings, reuse: bool = True,
                 accuracy: float = 1e-3) -> list[dict]:
     """Solve a contiguous run of lambdas with continuation (runs in a worker).
 
@@ -100,20 +113,24 @@ def solve_chunk(lams: list[float], model: str, geometry: str, settings, reuse: b
 
     out = []
     prev = None
-    for lam in lams:
+    for key in tasks:
+        lam = key[0]
+        extra = {"lH_over_R": key[1], "nu": key[2]} if model == "fem" else {}
         if not reuse:
             kernels.clear_cache()
             mesh._make_mesh.cache_clear()
         try:
-            sol = solve(lam, model=model, geometry=geometry, settings=settings, guess=prev,
-                        accuracy=accuracy)
+            sol = solve(lam, model=model, geometry=geometry, settings=settings,
+                        guess=prev if model != "fem" else None, accuracy=accuracy, **extra)
         except Exception as e:  # a solver crash is a failed point, not a dead sweep
-            out.append({"lam": lam, "converged": False, "message": f"{type(e).__name__}: {e}"})
+            out.append({"lam": lam, "key": list(key), "converged": False,
+                        "message": f"{type(e).__name__}: {e}"})
             continue
         rec = {k: float(getattr(sol, k)) for k in SCALARS}
         rec.update(converged=bool(sol.converged), message=sol.message,
                    r=sol.r, h=sol.h, p=sol.p, model_used=sol.settings.get("rung", sol.model))
         rec["lam"] = lam
+        rec["key"] = list(key)
         if sol.converged and sol.model == "halfspace" and reuse:
             prev = sol
         out.append(rec)
@@ -202,10 +219,10 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     settings = solver_settings(cfg.scene)
     digest = cfg.digest()
     pts, lams = point_lambdas(cfg)
-    keys = np.array([lam_key(v) for v in lams])
-    unique = np.unique(keys)
+    keys = point_keys(cfg, pts, lams)
+    unique = sorted(set(keys))
     chunks = plan_chunks(unique)
-    report = RunReport(path=path, n_points=len(pts), n_unique=unique.size, n_chunks=len(chunks))
+    report = RunReport(path=path, n_points=len(pts), n_unique=len(unique), n_chunks=len(chunks))
 
     pdir = part_dir(path)
     if path.exists() and not overwrite:
@@ -240,7 +257,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
         if f.exists():
             recs = _read_chunk(f)
             for rec in recs:
-                results[lam_key(rec["lam"])] = rec
+                results[tuple(rec["key"])] = rec
             report.n_from_checkpoint += len(recs)
         else:
             todo.append((i, ch))
@@ -258,7 +275,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
                     recs = fut.result()
                     _write_chunk(pdir, futs[fut], recs)
                     for rec in recs:
-                        results[lam_key(rec["lam"])] = rec
+                        results[tuple(rec["key"])] = rec
                     report.n_solved += len(recs)
                     prog.update(len(recs))
             except KeyboardInterrupt:
@@ -272,7 +289,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
 
     write_atomic(ds, path)
     shutil.rmtree(pdir, ignore_errors=True)
-    report.failures = [(k, results[k]["message"]) for k in unique if not results[k]["converged"]]
+    report.failures = [(k[0], results[k]["message"]) for k in unique if not results[k]["converged"]]
     report.wall_time_s = time.perf_counter() - t0
     return report
 
@@ -317,7 +334,7 @@ def assemble(cfg: Config, pts, keys, results, settings, digest):
             data["iterations"][i] = rec.get("iterations", np.nan)
             data["wall_time_s"][i] = rec.get("wall_time_s", np.nan)
             data["residual"][i] = rec.get("residual", np.nan)
-        data["lam"][i] = float(key)
+        data["lam"][i] = float(key[0])
     coords = {}
     if cfg.mode == "product":
         for a in cfg.axes:

@@ -1,0 +1,302 @@
+"""`model = "fem"`: the finite elastic sphere on its vapour film (the paper's finite-element
+model, solved for its steady state directly).
+
+Elasticity: axisymmetric linear elasticity of the whole sphere with scikit-fem, quadratic
+elements (P2) on a half-disk mesh graded strongly towards the underbelly, in units of R
+(lengths) and E (stresses).  Weak form, r-weighted, with the hoop strain u_r / r:
+
+    a(u, v) = int [lam_L tr e(u) tr e(v) + 2 mu e(u):e(v)] r dr dz,
+    e = (du_r/dr, du_z/dz, u_r/r, (du_r/dz + du_z/dr)/2),
+
+or, for nu up to and including 0.5, the Taylor-Hood mixed form (P2 displacement, P1 solid
+pressure p):  int 2 mu e(u):e(v) r - int p div v r - int q div u r - int p q / lam_L r = 0
+(div u = du_r/dr + u_r/r + du_z/dz; 1/lam_L = 0 at nu = 0.5: no locking).
+Boundary conditions: u_r = 0 on the axis, u_z = 0 at the top pole (the vertical rigid
+mode), gravity as a body force, the film pressure as a normal traction on the lower
+hemisphere, the upper hemisphere traction-free.
+
+Coupling: elasticity is linear, so the displacement and solid-pressure unknowns are
+eliminated exactly (static condensation): one sparse LU of the stiffness matrix and one
+solve per film-pressure basis function give the sphere's *surface compliance* G_fem (the
+vertical displacement of the film nodes per unit nodal pressure) and the gravity sag u_g.
+The steady problem is then the halfspace system with G replaced by G_fem and the parabola
+by the exact sphere s(r) = R - sqrt(R^2 - r^2) + u_g: the same Reynolds finite volumes
+(s and r interchangeable, as in the SM), force balance as an equation, and the same
+globalised Newton with its exact Jacobian, started from the halfspace solution.  At the
+solution the film force balances the weight, so the top-pole constraint carries no load.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ..mesh import neck_width
+from .result import Solution
+
+
+@dataclass(frozen=True)
+class FemSpec:
+    """FE mesh family: sizes in units of the contact radius rho_c = l_H / R (see sphere_mesh)."""
+
+    n_contact: float = 16.0   # elements per contact radius in the contact zone
+    n_neck: float = 10.0      # elements per neck width (lam^(3/16) rho_c) at the neck
+    grading: float = 0.25     # growth of the element size with distance
+    film_max: float = 0.9     # the film is truncated at r = film_max R (P = 0 there)
+    mixed: bool = True        # Taylor-Hood u-p (required at nu = 0.5)
+
+
+def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec()):
+    """Half-disk (r >= 0, unit radius, centre at the origin) refined towards the bottom pole.
+
+    Target size: the smallest of  rho_c / n_contact + grading * max(d - 1.5 rho_c, 0)  (d the
+    distance to the bottom pole) and, near the rim of contact, delta rho_c / n_neck + grading
+    * |distance to the rim point (rho_c, -sqrt(1 - rho_c^2))|.  Arc vertices are snapped to
+    the circle after every refinement.
+    """
+    from scipy.spatial import Delaunay
+    from skfem import MeshTri
+
+    ang = np.linspace(-np.pi / 2, np.pi / 2, 13)
+    pts = np.vstack([[0.0, 0.0], np.c_[np.cos(ang), np.sin(ang)], [[0.0, -0.5], [0.0, 0.5]]])
+    m = MeshTri(pts.T.copy(), Delaunay(pts).simplices.T.copy())
+    d_neck = neck_width(lam) * rho_c
+    rim = np.array([rho_c, -np.sqrt(max(1.0 - rho_c**2, 0.0))])
+    for _ in range(60):
+        c = m.p[:, m.t].mean(axis=1)
+        size = np.max([np.linalg.norm(m.p[:, m.t[i]] - m.p[:, m.t[(i + 1) % 3]], axis=0) for i in range(3)], axis=0)
+        d = np.hypot(c[0], c[1] + 1.0)
+        target = rho_c / spec.n_contact + spec.grading * np.maximum(d - 1.5 * rho_c, 0.0)
+        if d_neck < 0.5 * rho_c:
+            dr = np.hypot(c[0] - rim[0], c[1] - rim[1])
+            target = np.minimum(target, d_neck / spec.n_neck + spec.grading * np.maximum(dr - 2 * d_neck, 0.0))
+        target = np.minimum(target, 0.2)
+        mark = np.nonzero(size > target)[0]
+        if mark.size == 0:
+            break
+        m = m.refined(mark)
+        p = m.p.copy()
+        bv = np.unique(m.facets[:, m.boundary_facets()])
+        arc = bv[(p[0, bv] > 1e-12) & (np.hypot(p[0, bv], p[1, bv]) > 0.5)]
+        p[:, arc] /= np.hypot(p[0, arc], p[1, arc])
+        m = MeshTri(p, m.t)
+    return m
+
+
+def _forms(nu: float, mixed: bool):
+    from skfem import BilinearForm
+    from skfem.helpers import grad
+
+    mu = 1.0 / (2.0 * (1.0 + nu))
+    lam_L = nu / ((1.0 + nu) * (1.0 - 2.0 * nu)) if nu < 0.5 else np.inf
+
+    def strains(u, r):
+        du = grad(u)
+        return du[0, 0], du[1, 1], u[0] / r, 0.5 * (du[0, 1] + du[1, 0])
+
+    @BilinearForm
+    def a(u, v, w):
+        r = w.x[0]
+        eu, ev = strains(u, r), strains(v, r)
+        dev = eu[0] * ev[0] + eu[1] * ev[1] + eu[2] * ev[2] + 2.0 * eu[3] * ev[3]
+        out = 2.0 * mu * dev
+        if not mixed:
+            out = out + lam_L * (eu[0] + eu[1] + eu[2]) * (ev[0] + ev[1] + ev[2])
+        return out * r
+
+    @BilinearForm
+    def b(u, q, w):
+        r = w.x[0]
+        eu = strains(u, r)
+        return -(eu[0] + eu[1] + eu[2]) * q * r
+
+    @BilinearForm
+    def c(p, q, w):
+        return -(0.0 if not np.isfinite(lam_L) else 1.0 / lam_L) * p * q * w.x[0]
+
+    return a, b, c
+
+
+class SphereElasticity:
+    """Assembled and factorised elasticity of the unit sphere (E = 1), with its dof maps."""
+
+    def __init__(self, mesh, nu: float, mixed: bool = True):
+        from scipy.sparse import bmat
+        from skfem import Basis, ElementTriP1, ElementTriP2, ElementVector, asm
+
+        self.mesh, self.nu, self.mixed = mesh, nu, mixed
+        self.ub = Basis(mesh, ElementVector(ElementTriP2()), intorder=4)
+        a, b, c = _forms(nu, mixed)
+        K = asm(a, self.ub)
+        if mixed:
+            self.pb = Basis(mesh, ElementTriP1(), intorder=4)
+            B = asm(b, self.ub, self.pb)
+            C = asm(c, self.pb)
+            K = bmat([[K, B.T], [B, C]], format="csr")
+        self.K = K.tocsr()
+        self.nu_dofs = self.ub.N
+        # Dirichlet: u_r = 0 on the axis (vertex and edge dofs), u_z = 0 at the top pole.
+        p = mesh.p
+        axis_f = mesh.facets_satisfying(lambda x: np.abs(x[0]) < 1e-12, boundaries_only=True)
+        dofs = self.ub.get_dofs(axis_f)
+        fixed = [dofs.nodal["u^1"], dofs.facet["u^1"]]
+        top = int(np.argmin(np.hypot(p[0], p[1] - 1.0)))
+        fixed.append(np.array([self.ub.nodal_dofs[1, top]]))
+        self.fixed = np.unique(np.concatenate(fixed))
+        self.free = np.setdiff1d(np.arange(self.K.shape[0]), self.fixed)
+        self.lu = spla.splu(self.K[self.free][:, self.free].tocsc())
+        # the film: lower-arc vertices sorted by r, and the lower-arc facets
+        bv = np.unique(mesh.facets[:, mesh.boundary_facets()])
+        low = bv[(p[1, bv] < 0) & (np.abs(np.hypot(p[0, bv], p[1, bv]) - 1.0) < 1e-9)]
+        self.film_vertices = low[np.argsort(p[0, low])]
+        self.film_r = p[0, self.film_vertices]
+
+    def solve(self, F: np.ndarray) -> np.ndarray:
+        """Displacement (and solid pressure) for load vectors F (columns), fixed dofs = 0."""
+        F = np.atleast_2d(F.T).T
+        X = np.zeros((self.K.shape[0], F.shape[1]))
+        X[self.free] = self.lu.solve(np.ascontiguousarray(F[self.free]))
+        return X
+
+    def uz_film(self, X: np.ndarray) -> np.ndarray:
+        return X[self.ub.nodal_dofs[1, self.film_vertices]]
+
+    def traction_loads(self, r_nodes: np.ndarray) -> np.ndarray:
+        """Load vectors of unit hat pressures on nodes r_nodes (lower hemisphere), -P n."""
+        from skfem import FacetBasis, LinearForm, asm
+        from skfem.helpers import dot
+
+        p = self.mesh.p
+        lowf = self.mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
+                                           boundaries_only=True)
+        fb = FacetBasis(self.mesh, self.ub.elem, facets=lowf, intorder=6)
+        cols = []
+        for j in range(r_nodes.size):
+            e = np.zeros(r_nodes.size)
+            e[j] = 1.0
+
+            @LinearForm
+            def trac(v, w, e=e):
+                P = np.interp(w.x[0], r_nodes, e, right=0.0)
+                return -P * dot(w.n, v) * w.x[0]
+
+            cols.append(asm(trac, fb))
+        F = np.array(cols).T
+        if self.mixed:
+            F = np.vstack([F, np.zeros((self.K.shape[0] - self.nu_dofs, F.shape[1]))])
+        return F
+
+    def gravity_load(self, f: float) -> np.ndarray:
+        """Load vector of a downward body force of density f (units E / R)."""
+        from skfem import LinearForm, asm
+
+        @LinearForm
+        def grav(v, w):
+            return -f * v[1] * w.x[0]
+
+        F = asm(grav, self.ub)
+        if self.mixed:
+            F = np.concatenate([F, np.zeros(self.K.shape[0] - self.nu_dofs)])
+        return F
+
+
+def hertzian_factors(rho_c: float, nu: float) -> dict:
+    """Unit-sphere (R = 1, E = 1) values of the Hertzian scales for l_H / R = rho_c:
+    P_H / E = 2 rho_c / (pi (1 - nu^2)), gravity density rho g R / E = rho_c^3 / (pi (1 - nu^2)),
+    delta_H / R = rho_c^2 (Table S1 with F eliminated through l_H)."""
+    k = np.pi * (1.0 - nu**2)
+    return {"PH": 2.0 * rho_c / k, "grav": rho_c**3 / k, "deltaH": rho_c**2}
+
+
+class FemProblem:
+    """The steady film problem on the finite sphere, in Hertzian units (see module docstring).
+
+    Built from a HalfspaceProblem-compatible set of arrays so the same Newton iteration runs.
+    """
+
+    def __init__(self, lam: float, rho_c: float, nu: float, spec: FemSpec = FemSpec()):
+        from . import halfspace
+        from .. import kernels
+
+        t0 = time.perf_counter()
+        self.mesh = sphere_mesh(rho_c, lam, spec)
+        self.el = SphereElasticity(self.mesh, nu, spec.mixed)
+        fr = self.el.film_r
+        keep = fr <= spec.film_max
+        r_nodes = fr[keep]
+        f = hertzian_factors(rho_c, nu)
+        X = self.el.solve(self.el.traction_loads(r_nodes))
+        C = self.el.uz_film(X)[keep]                       # unit-sphere u_z per unit hat pressure
+        Xg = self.el.solve(self.el.gravity_load(f["grav"]))[:, 0]
+        ug = self.el.uz_film(Xg[:, None])[keep, 0]
+        self.build_time_s = time.perf_counter() - t0
+        prob = halfspace.HalfspaceProblem.__new__(halfspace.HalfspaceProblem)
+        prob.r = r_nodes / rho_c
+        prob.geometry = "sphere"
+        prob.n = prob.r.size
+        prob.m = prob.n - 1
+        prob.G = C * (f["PH"] / f["deltaH"])
+        prob.w = kernels.force_weights(prob.r)
+        prob.target = 1.0 / 3.0
+        prob.rey = kernels.Reynolds(prob.r)
+        prob.base = (1.0 - np.sqrt(1.0 - r_nodes**2)) / f["deltaH"] + ug / f["deltaH"]
+        self.prob = prob
+        self.rho_c, self.nu, self.lam = rho_c, nu, lam
+        self.X_unit, self.Xg, self.keep = X, Xg, keep
+
+    def displacement(self, P: np.ndarray) -> np.ndarray:
+        """Unit-sphere displacement (and solid pressure) dofs for nodal film pressure P~."""
+        f = hertzian_factors(self.rho_c, self.nu)
+        return self.X_unit @ (P * f["PH"]) + self.Xg
+
+
+def solve_fem(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemSpec = FemSpec(),
+              settings=None, start=None) -> Solution:
+    """Steady floating state of the finite sphere at (lambda, l_H/R, nu)."""
+    from .halfspace import SolverSettings, solve_halfspace
+
+    t0 = time.perf_counter()
+    st = settings or SolverSettings()
+    fp = FemProblem(lam, lH_over_R, nu, spec)
+    prob = fp.prob
+    hs = start if start is not None else solve_halfspace(lam, st)
+    s0 = prob.from_solution(hs)
+    s, it, rn, ok, msg = prob.newton(s0, lam, st, time.perf_counter() + st.max_time_s)
+    d = prob.diagnostics(s, lam)
+    sol = Solution(lam=lam, r=prob.r.copy(), h=s.h.copy(), p=s.P.copy(), h0=float(s.h0), model="fem",
+                   converged=bool(ok and np.all(s.h > 0)), iterations=it, residual=float(rn),
+                   force_error=float(d["force_error"]), mass_error=float(d["mass_error"]),
+                   wall_time_s=time.perf_counter() - t0,
+                   message=f"{msg} (FE mesh {fp.mesh.p.shape[1]} vertices, {fp.el.K.shape[0]} dofs;"
+                           f" elasticity build {fp.build_time_s:.1f} s)",
+                   settings={"fem": spec.__dict__, **st.asdict()})
+    sol.fem = fp
+    sol.fem_state = s
+    return sol
+
+
+def displacement_dataset(sol):
+    """The displacement field of a fem solution (vertices of the FE mesh), dimensional when
+    the solve was dimensional, else in units of R; written by `solve --model fem --save`."""
+    import xarray as xr
+
+    fp = sol.fem
+    X = fp.displacement(sol.fem_state.P)
+    ub = fp.el.ub
+    ur = X[ub.nodal_dofs[0]]
+    uz = X[ub.nodal_dofs[1]]
+    R = sol.material.R if sol.material is not None else 1.0
+    E = sol.material.E if sol.material is not None else 1.0
+    unit = "m" if sol.material is not None else "R"
+    ds = xr.Dataset(
+        {"r": ("vertex", fp.mesh.p[0] * R, {"units": unit, "long_name": "radius of the mesh vertex"}),
+         "z": ("vertex", fp.mesh.p[1] * R, {"units": unit, "long_name": "height above the sphere centre"}),
+         "u_r": ("vertex", ur * R, {"units": unit, "long_name": "radial displacement"}),
+         "u_z": ("vertex", uz * R, {"units": unit, "long_name": "vertical displacement (top pole fixed)"}),
+         "triangles": (("triangle", "corner"), fp.mesh.t.T.astype(np.int32), {"units": "1", "long_name": "mesh connectivity"})},
+        attrs={"lam": sol.lam, "lH_over_R": fp.rho_c, "nu": fp.nu, "E_scale_Pa": E},
+    )
+    return ds

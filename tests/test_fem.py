@@ -1,0 +1,133 @@
+"""The finite-sphere model: the axisymmetric operator, the dry Hertz check, the coupled solve."""
+
+import numpy as np
+import pytest
+
+sympy = pytest.importorskip("sympy")
+skfem = pytest.importorskip("skfem")
+
+from leidensweep.models import fem, hertz  # noqa: E402
+from leidensweep.models.halfspace import solve_halfspace  # noqa: E402
+
+
+def manufactured(nu):
+    """u = (r cos(r) sin(z) / 2, cos(r) sin(2 z) / 3) on (0,1)^2 and its body force (sympy)."""
+    r, z = sympy.symbols("r z", positive=True)
+    mu = 1 / (2 * (1 + nu))
+    lam = nu / ((1 + nu) * (1 - 2 * nu))
+    ur = r * sympy.cos(r) * sympy.sin(z) / 2
+    uz = sympy.cos(r) * sympy.sin(2 * z) / 3
+    err, ezz, ett = sympy.diff(ur, r), sympy.diff(uz, z), ur / r
+    erz = (sympy.diff(ur, z) + sympy.diff(uz, r)) / 2
+    tr = err + ezz + ett
+    srr, szz, stt, srz = lam * tr + 2 * mu * err, lam * tr + 2 * mu * ezz, lam * tr + 2 * mu * ett, 2 * mu * erz
+    fr = -(sympy.diff(srr, r) + sympy.diff(srz, z) + (srr - stt) / r)
+    fz = -(sympy.diff(srz, r) + sympy.diff(szz, z) + srz / r)
+    f = [sympy.lambdify((r, z), sympy.simplify(e), "numpy") for e in (ur, uz, fr, fz)]
+    return f
+
+
+def fe_error(nu, mixed, n):
+    from scipy.sparse import bmat
+    from skfem import (Basis, ElementTriP1, ElementTriP2, ElementVector, LinearForm, MeshTri, asm,
+                       condense, solve)
+
+    ur, uz, fr, fz = manufactured(nu)
+    m = MeshTri.init_tensor(np.linspace(0, 1, n + 1), np.linspace(0, 1, n + 1))
+    ub = Basis(m, ElementVector(ElementTriP2()), intorder=6)
+    a, b, c = fem._forms(nu, mixed)
+
+    @LinearForm
+    def load(v, w):
+        return (fr(w.x[0], w.x[1]) * v[0] + fz(w.x[0], w.x[1]) * v[1]) * w.x[0]
+
+    K = asm(a, ub)
+    F = asm(load, ub)
+    exact = np.zeros(ub.N)
+    exact[ub.nodal_dofs[0]] = ur(np.maximum(m.p[0], 1e-300), m.p[1])
+    exact[ub.nodal_dofs[1]] = uz(m.p[0], m.p[1])
+    mid = m.p[:, m.facets].mean(axis=1)
+    exact[ub.facet_dofs[0]] = ur(np.maximum(mid[0], 1e-300), mid[1])
+    exact[ub.facet_dofs[1]] = uz(mid[0], mid[1])
+    D = ub.get_dofs().flatten()
+    x = exact.copy()
+    if mixed:
+        pb = Basis(m, ElementTriP1(), intorder=6)
+        A = bmat([[K, asm(b, ub, pb).T], [asm(b, ub, pb), asm(c, pb)]], format="csr")
+        F = np.concatenate([F, np.zeros(pb.N)])
+        x = np.concatenate([x, np.zeros(pb.N)])
+        sol = solve(*condense(A, F, x=x, D=D))
+        u = sol[: ub.N]
+    else:
+        u = solve(*condense(K, F, x=x, D=D))
+    return np.max(np.abs(u - exact))
+
+
+@pytest.mark.parametrize("mixed", [False, True])
+def test_manufactured_solution_convergence(mixed):
+    errs = [fe_error(0.3, mixed, n) for n in (4, 8, 16)]
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    print("manufactured max nodal error", "mixed" if mixed else "displacement", errs, "orders", orders)
+    assert errs[-1] < 1e-5
+    assert np.all(orders > 2.5)  # P2: third order at the nodes
+
+
+@pytest.fixture(scope="module")
+def problems():
+    return {rc: fem.FemProblem(1e-4, rc, 0.5) for rc in (0.38, 0.26, 0.13)}
+
+
+def test_dry_hertz_approaches_halfspace(problems):
+    """Hertz pressure on the sphere (weight balancing it): the gap inside the contact,
+    s + u_g + u - (same at r = 0), tends to the half-space value 0 as l_H/R -> 0."""
+    dev = {}
+    for rc, fp in problems.items():
+        p = fp.prob
+        P = hertz.pressure(p.r)
+        P[-1] = 0.0
+        h = p.base + p.G @ P
+        inside = p.r < 0.9
+        dev[rc] = float(np.max(np.abs(h[inside] - h[0])))
+    print("dry Hertz deviation from the half-space gap (units delta_H):", dev)
+    assert dev[0.38] > dev[0.26] > dev[0.13]
+    assert dev[0.13] < 0.3 * dev[0.38]
+
+
+def test_coupled_converges_to_halfspace(problems):
+    lam = 1e-4
+    hs = solve_halfspace(lam)
+    dc, dn = {}, {}
+    for rc in (0.38, 0.13):
+        s = fem.solve_fem(lam, rc, 0.5, start=hs)
+        assert s.converged and s.force_error < 1e-8 and np.all(s.h > 0)
+        dc[rc] = abs(s.h_center / hs.h_center - 1)
+        dn[rc] = abs(s.h_neck / hs.h_neck - 1)
+    print("fem vs halfspace at lam = 1e-4: h_center", dc, "h_neck", dn)
+    assert dc[0.13] < dc[0.38] and dn[0.13] < dn[0.38]
+    assert dc[0.38] < 0.05 and dn[0.38] < 0.05  # "within a few per cent" at l_H/R = 0.38
+    assert dc[0.13] < 0.01
+
+
+def test_mixed_matches_displacement_at_nu_03():
+    a = fem.FemProblem(1e-4, 0.2, 0.3, fem.FemSpec(mixed=True)).prob
+    b = fem.FemProblem(1e-4, 0.2, 0.3, fem.FemSpec(mixed=False)).prob
+    P = hertz.pressure(a.r)
+    P[-1] = 0
+    ua, ub = a.G @ P, b.G @ P
+    assert np.max(np.abs((ua - ua[0]) - (ub - ub[0]))) < 1e-3 * np.max(np.abs(ua - ua[0]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lam", [1e-5, 1e-8])
+def test_fem_mesh_convergence(lam):
+    hs = solve_halfspace(lam)
+    out = {}
+    for k in (1.0, 1.5, 2.0):
+        spec = fem.FemSpec(n_contact=16 * k, n_neck=10 * k, grading=0.25 / k)
+        s = fem.solve_fem(lam, 0.26, 0.5, spec=spec, start=hs)
+        out[k] = (s.h_center, s.h_neck)
+    for i, q in enumerate(("h_center", "h_neck")):
+        d1 = abs(out[1.0][i] / out[2.0][i] - 1)
+        d2 = abs(out[1.5][i] / out[2.0][i] - 1)
+        print(f"lam={lam:g} {q}: default vs 2x {d1:.2e}, 1.5x vs 2x {d2:.2e}")
+        assert d1 < 2e-3 and d2 < d1
