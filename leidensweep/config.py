@@ -304,6 +304,9 @@ def loads(text: str, source: str = "<string>", name: str = "sweep") -> Config:
     names = [a.name for a in axes]
     if "lam" in names and len(names) > 1:
         problems.append(f"{source}: [grid] lam: cannot be mixed with dimensional axes ({', '.join(n for n in names if n != 'lam')})")
+    if "lam" in names and scene.get("model") == "fem":
+        problems.append(f"{source}: [scene] model = \"fem\": the finite sphere also depends on l_H/R;"
+                        " sweep dimensional axes (R, E, ...) instead of lam")
     if "lam" in names and material:
         problems.append(f"{source}: [material]: a lam sweep is non-dimensional; remove [material]")
     if mode == "zip" and len({a.values.size for a in axes}) > 1:
