@@ -7,7 +7,6 @@ field and the allowed range, and the exit code is 2.
 from __future__ import annotations
 
 import json
-import math
 import sys
 
 import click

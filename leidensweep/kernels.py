@@ -246,20 +246,14 @@ def line_deflection_matrix_uncached(x: np.ndarray) -> np.ndarray:
     L = b - a
     G = np.zeros((x.size, x.size))
     xi = x[:, None]
-    for sign in (-1.0, 1.0):  # ln|x - x'| (t = x' - x) and ln(x + x') (t = x' + x)
-        ta = a[None, :] + sign * xi if sign > 0 else a[None, :] - xi
-        tb = b[None, :] + sign * xi if sign > 0 else b[None, :] - xi
-        A0a, A1a = _xlog_antiderivatives(ta)
-        A0b, A1b = _xlog_antiderivatives(tb)
-        I0 = A0b - A0a          # int ln|t| over the element
-        I1 = A1b - A1a          # int t ln|t|
-        # x' = t - sign*x ... written through t: x' = t + xi (sign -1) or t - xi (sign +1)
-        shift = -sign * xi      # x' = t + shift
-        Ix = I1 + shift * I0    # int x' ln|t|
-        left = (b[None, :] * I0 - Ix) / L[None, :]   # hat of the element's left node
-        right = (Ix - a[None, :] * I0) / L[None, :]  # hat of its right node
-        G[:, :-1] += left
-        G[:, 1:] += right
+    # t = x' + s x: s = -1 gives ln|x' - x|, s = +1 the image term ln(x' + x); x' = t - s x.
+    for s in (-1.0, 1.0):
+        A0a, A1a = _xlog_antiderivatives(a[None, :] + s * xi)
+        A0b, A1b = _xlog_antiderivatives(b[None, :] + s * xi)
+        I0 = A0b - A0a                   # int ln|t| over the element
+        Ix = (A1b - A1a) - s * xi * I0   # int x' ln|t|
+        G[:, :-1] += (b[None, :] * I0 - Ix) / L[None, :]  # hat of the element's left node
+        G[:, 1:] += (Ix - a[None, :] * I0) / L[None, :]   # hat of its right node
     return -G / np.pi
 
 

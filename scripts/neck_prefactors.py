@@ -18,6 +18,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 
 from leidensweep import solve
+from leidensweep.fit import corrected_fit, line_fit
 
 THEORY = {"h_neck": 9 / 32, "offset": 3 / 16, "p_neck": 3 / 32}
 
@@ -32,26 +33,16 @@ def neck_data(lams, preset="default", geometry="sphere"):
 
 
 def fits(lams, q, theory):
-    x = np.log(lams)
-    y = np.log(q)
-    A = np.vstack([np.ones_like(x), x]).T
-    coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
-    dof = len(x) - 2
-    s2 = float(res[0]) / dof if res.size else 0.0
-    cov = s2 * np.linalg.inv(A.T @ A)
-    line = (coef[1], np.sqrt(cov[1, 1]))
-
-    def model(x, lnC, a, b, w):
-        return lnC + a * x + np.log1p(b * np.exp(w * x))
-
-    p, pc = curve_fit(model, x, y, p0=[coef[0], theory, 0.1, 0.15], maxfev=20000)
-    corr = (p[1], np.sqrt(pc[1, 1]), p[3])
+    """Straight line and corrected fit (leidensweep.fit), plus the prefactor at fixed exponent."""
+    lf = line_fit(lams, q)
+    cf = corrected_fit(lams, q, lams, lf.slope)
+    corr = cf if cf is not None else (float("nan"),) * 3
 
     def fixed(x, lnC, b, w):
         return lnC + theory * x + np.log1p(b * np.exp(w * x))
 
-    pf, pfc = curve_fit(fixed, x, y, p0=[coef[0], 0.1, 0.15], maxfev=20000)
-    return line, corr, (np.exp(pf[0]), np.exp(pf[0]) * np.sqrt(pfc[0, 0]), pf[1], pf[2])
+    pf, pfc = curve_fit(fixed, np.log(lams), np.log(q), p0=[lf.intercept, 0.1, 0.15], maxfev=20000)
+    return (lf.slope, lf.stderr), corr, (np.exp(pf[0]), np.exp(pf[0]) * np.sqrt(pfc[0, 0]), pf[1], pf[2])
 
 
 def main():

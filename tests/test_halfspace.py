@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from leidensweep import solve
-from leidensweep.mesh import MeshSpec, lateral_scale
+from leidensweep.mesh import MeshSpec
 from leidensweep.models import hertz, rigid
 from leidensweep.models.halfspace import SolverSettings, solve_halfspace
 

@@ -32,6 +32,9 @@ import math
 import numpy as np
 from scipy.special import beta, betainc
 
+from .hertz import HertzSolution
+from .result import Solution
+
 FORCE_TARGET = math.pi / 4.0  # int_0^inf P dx in Hertzian units
 
 
@@ -85,10 +88,23 @@ def hertz_deflection(x):
     return np.where(x <= 1.0, inside, outside)
 
 
+# Neck prefactors measured with the halfspace solver (`scripts/neck_prefactors.py --cylinder`,
+# default preset, 11 lambdas over [1e-12, 1e-7], exponent fixed, correction fitted):
+# h_neck = 2.135 lam^(9/32), P~(r_neck) = 1.238 lam^(3/32); 1 - r_neck ~ 1.47 lam^(3/16)
+# (the offset's approach is slow, as for the sphere).
+NECK_H = 2.135
+NECK_R = -1.47
+
+class CylinderHertzSolution(HertzSolution):
+    """The cylinder's Hertz rung: neck values from the measured Lam^(9/32), Lam^(3/16) laws."""
+
+    @property
+    def _neck(self):
+        return NECK_H * self.lam ** (9 / 32), 1.0 + NECK_R * self.lam ** (3 / 16)
+
+
 def solve_rigid(lam: float, x=None):
     """Rigid rung for the cylinder (closed form)."""
-    from .result import Solution
-
     h0 = float(h0_rigid(lam))
     if x is None:
         a = math.sqrt(2.0 * h0)
@@ -100,8 +116,6 @@ def solve_rigid(lam: float, x=None):
 
 def solve_hertz(lam: float, x=None):
     """Hertz rung for the cylinder: contact lam^(1/4) g, outer h_o, neck floor."""
-    from .hertz import HertzSolution
-
     if x is None:
         x = np.concatenate((np.linspace(0.0, 0.9, 91), 1.0 - np.geomspace(0.1, 1e-6, 200)[1:],
                             1.0 + np.geomspace(1e-6, 5.0, 200)))
@@ -112,19 +126,3 @@ def solve_hertz(lam: float, x=None):
     sol = CylinderHertzSolution(lam=lam, r=x, h=h, p=hertz_pressure(x), h0=hc - 0.25 - math.log(2) / 2,
                                 model="hertz", geometry="cylinder", message="asymptotic (lam -> 0)")
     return sol
-
-
-# Neck prefactors measured with the halfspace solver (`scripts/neck_prefactors.py --cylinder`,
-# default preset, 11 lambdas over [1e-12, 1e-7], exponent fixed, correction fitted):
-# h_neck = 2.135 lam^(9/32), P~(r_neck) = 1.238 lam^(3/32); 1 - r_neck ~ 1.47 lam^(3/16)
-# (the offset's approach is slow, as for the sphere).
-NECK_H = 2.135
-NECK_R = -1.47
-
-from .hertz import HertzSolution as _HS  # noqa: E402
-
-
-class CylinderHertzSolution(_HS):
-    @property
-    def _neck(self):
-        return NECK_H * self.lam ** (9 / 32), 1.0 + NECK_R * self.lam ** (3 / 16)

@@ -169,7 +169,6 @@ class SphereElasticity:
         from skfem import FacetBasis, LinearForm, asm
         from skfem.helpers import dot
 
-        p = self.mesh.p
         lowf = self.mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
                                            boundaries_only=True)
         fb = FacetBasis(self.mesh, self.ub.elem, facets=lowf, intorder=6)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, asdict
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Optional
 
 import numpy as np
@@ -48,8 +49,9 @@ class Solution:
     def h_center(self) -> float:
         return float(self.h[0])
 
-    @property
+    @cached_property
     def _neck(self) -> tuple[float, float]:
+        # computed once: h_neck, r_neck and p_neck all read it (profiles are not mutated)
         return neck_of(self.r, self.h)
 
     @property
