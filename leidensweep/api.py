@@ -12,12 +12,14 @@ from dataclasses import replace
 from .errors import ParameterError
 from .models import Solution, solve_hertz, solve_rigid
 from .models.halfspace import PRESETS, SolverSettings, settings_for, solve_halfspace
-from .scales import Material, check_lambda, scales, scales_for
+from .scales import Material, check_lambda, checked_scales, scales
+from .threads import pinned
 
 MODELS = ("rigid", "hertz", "halfspace", "auto", "fem")
 GEOMETRIES = ("sphere", "cylinder")
 
 
+@pinned()  # BLAS on one thread per process during a solve (leidensweep.threads)
 def solve(
     lam: float | None = None,
     *,
@@ -70,7 +72,7 @@ def solve(
         lam = check_lambda(lam)
     else:
         mat = Material(**material)
-        sc = scales_for(mat, geometry)
+        sc = checked_scales(mat, geometry)
         lam = sc.lam
     note = ""
     if model == "auto" and geometry == "cylinder":

@@ -7,15 +7,18 @@ field and the allowed range, and the exit code is 2.
 from __future__ import annotations
 
 import json
+import os
+import signal
 import sys
+from pathlib import Path
 
 import click
 
-from . import __version__
+from . import __version__, threads
 from .api import GEOMETRIES, MODELS, PRESETS, solve
 from .config import ConfigError
 from .errors import ParameterError
-from .sweep import OutputConflict
+from .sweep import OutputBusy, OutputConflict, OutputError
 from .scales import Material
 
 _MATERIAL_OPTS = {
@@ -34,8 +37,16 @@ _MATERIAL_OPTS = {
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="leidensweep")
-def cli():
+@click.option("--blas-threads", type=int, default=None,
+              help="BLAS threads per solving process (default 1; 0: the library's default;"
+                   " also LEIDENSWEEP_BLAS_THREADS)")
+def cli(blas_threads):
     """Steady elastic Leidenfrost floating of soft spheres (Binysh et al.)."""
+    if blas_threads is not None:
+        if blas_threads < 0:
+            raise ParameterError("blas-threads", blas_threads, "an integer >= 0 (0: the library's default)")
+        # through the environment, so pool workers and dask's local workers inherit it
+        os.environ[threads.ENV] = str(blas_threads)
 
 
 def _material_options(f):
@@ -61,15 +72,24 @@ def _material_options(f):
 @click.option("--refine", type=float, default=None,
               help="extra uniform mesh refinement on top of the preset (halfspace)")
 @click.option("--tol", type=float, default=None, help="Newton tolerance on the scaled residual")
+@click.option("--relax", type=float, default=None,
+              help="under-relaxation of --method picard (default 0.5: converges for lambda >= 0.1;"
+                   " 0.05 reaches 1e-4)")
 @click.option("--lH-over-R", "lh_over_r", type=float, default=None,
               help="finite-size parameter l_H/R for a non-dimensional --model fem solve")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write r, h, p (with units) to this netCDF file")
-def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, lh_over_r, fmt, save, **mat):
+def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax, lh_over_r, fmt, save, **mat):
     """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
+    from .sweep import check_writable
+
     material = {k: v for k, v in mat.items() if v is not None}
+    if save is not None:
+        check_writable(Path(save), "save")
+    if relax is not None and method != "picard":
+        raise ParameterError("relax", relax, "only with --method picard")
     extra = {}
     if model == "fem" and lam is not None:
         extra = {"lH_over_R": lh_over_r, **({"nu": material.pop("nu")} if "nu" in material else {})}
@@ -78,7 +98,9 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, lh_ov
     if lam is None and not material:
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
     settings = None
-    if refine is not None or tol is not None:
+    if refine is not None or tol is not None or relax is not None:
+        from dataclasses import replace
+
         from .config import solver_settings
 
         scene = {"preset": preset, "method": method, "refine": refine, "tol": tol}
@@ -86,7 +108,11 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, lh_ov
             raise ParameterError("refine", refine, "0.25 <= refine <= 16")
         if tol is not None and not (0 < tol < 1):
             raise ParameterError("tol", tol, "0 < tol < 1")
+        if relax is not None and not (0 < relax <= 1):
+            raise ParameterError("relax", relax, "0 < relax <= 1")
         settings = solver_settings(scene)
+        if relax is not None:
+            settings = replace(settings, relax=relax)
     sol = solve(lam, model=model, geometry=geometry, preset=preset, method=method,
                 settings=settings, accuracy=accuracy, **material, **extra)
     if save:
@@ -94,8 +120,6 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, lh_ov
 
         write_atomic(solution_to_dataset(sol), save)
         if sol.model == "fem":
-            from pathlib import Path
-
             from .models.fem import displacement_dataset
 
             disp = Path(save).with_suffix(".displacement.nc")
@@ -122,27 +146,35 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, lh_ov
               help="continue an interrupted run (a plain re-run of the same config does too)")
 @click.option("--overwrite", is_flag=True, help="replace an output that belongs to another config")
 @click.option("--quiet", is_flag=True, help="no progress bar or log lines")
-def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, overwrite, quiet):
+@click.option("--max-points", type=int, default=None,
+              help="largest grid accepted (default 1000000)")
+def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, overwrite, quiet, max_points):
     """Run the sweep described by CONFIG.toml (reference: docs/configs.md).
 
-    Exit status: 0 all points converged; 2 bad input; 3 some points failed (stored with
-    converged = 0 and their message); 130 interrupted (finished chunks are kept: re-run to
-    continue).
+    Exit status: 0 all points converged; 1 an output could not be written (checkpoints are
+    kept); 2 bad input; 3 some points failed (stored with converged = 0 and their message);
+    130 interrupted by SIGINT, 143 by SIGTERM (finished chunks are kept: re-run to continue).
     """
     from . import config as cfgmod
     from . import sweep
 
     if workers is not None and workers < 1:
         raise ParameterError("workers", workers, ">= 1")
-    cfg = cfgmod.load(config_path)
+    if max_points is not None and max_points < 1:
+        raise ParameterError("max-points", max_points, ">= 1")
+    cfg = cfgmod.load(config_path, max_points=max_points or cfgmod.MAX_POINTS)
+    # SIGTERM (kill, a batch scheduler) stops a run the way Ctrl-C does: workers killed,
+    # finished chunks kept, one line.
+    signal.signal(signal.SIGTERM, _terminated)
     try:
         rep = sweep.run(cfg, output, workers=workers, executor_kind=executor_kind,
-                        scheduler=scheduler, resume=resume, overwrite=overwrite, quiet=quiet)
-    except KeyboardInterrupt:
+                        scheduler=scheduler, overwrite=overwrite, quiet=quiet)
+    except KeyboardInterrupt as e:
         out = output or f"data/{cfg.name}.nc"
-        click.echo(f"leidensweep: interrupted; finished chunks are kept beside {out}:"
+        how = "terminated" if isinstance(e, _Terminated) else "interrupted"
+        click.echo(f"leidensweep: {how}; finished chunks are kept beside {out}:"
                    " re-run the same command (or add --resume) to continue", err=True)
-        sys.exit(130)
+        sys.exit(143 if isinstance(e, _Terminated) else 130)
     if rep.up_to_date:
         click.echo(f"{rep.path}: up to date ({rep.n_points} points, nothing to solve)")
     else:
@@ -156,13 +188,22 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     sys.exit(rep.exit_code)
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, delivered as an interrupt so that the same clean-up runs."""
+
+
+def _terminated(signum, frame):
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one clean-up, however many signals
+    raise _Terminated()
+
+
 def _open(path):
-    import xarray as xr
+    from .store import open_result
 
     try:
-        return xr.open_dataset(path)
-    except (OSError, ValueError) as e:
-        raise ParameterError("DATA", str(path), f"a leidensweep netCDF dataset ({e})") from None
+        return open_result(path)
+    except ValueError as e:
+        raise ParameterError("DATA", str(path), "a leidensweep netCDF dataset", hint=str(e)) from None
 
 
 @cli.command("fit")
@@ -252,12 +293,15 @@ def power_cmd(data, outdir, figdir, n_sims, seed):
 
     from . import power
 
-    if n_sims < 100:
-        raise ParameterError("n-sims", n_sims, ">= 100")
+    if not (100 <= n_sims <= 1_000_000):
+        raise ParameterError("n-sims", n_sims, "100 <= n-sims <= 1000000")
+    if seed < 0:
+        raise ParameterError("seed", seed, ">= 0")
     ds = _open(data)
     if "R" not in ds.dims or "h_neck_m" not in ds:
         raise ParameterError("DATA", data, "a dimensional R sweep (configs/figS2.toml)")
     R, h = power.truth_from_dataset(ds)
+    power.check_coverage(R)
     ns = np.arange(4, 61, 2)
     sigmas = np.round(np.geomspace(0.1e-6, 5e-6, 25), 12)
     res = power.power_grid(R, h, ns, sigmas, n_sims=n_sims, seed=seed)
@@ -268,7 +312,8 @@ def power_cmd(data, outdir, figdir, n_sims, seed):
             for i, n in enumerate(ns) for j, s in enumerate(sigmas)]
     pd.DataFrame(rows).to_csv(out / "power.csv", index=False)
     power.figure(res, R, h, figdir)
-    lines = [f"ground-truth neck slope over R = 2-20 mm: {res.truth_slope:.4f} (43/96 = {43 / 96:.4f})",
+    lines = [f"ground-truth neck slope over R = 2-20 mm: {res.truth_slope:.4f} (43/96 = {43 / 96:.4f};"
+             " the range is pre-asymptotic)",
              f"{n_sims} synthetic datasets per (n, sigma); Sigma = |mean slope - 7/12| / std"]
     for s in (0.5e-6, 1e-6, 2e-6):
         j = int(np.argmin(np.abs(sigmas - s)))
@@ -282,16 +327,21 @@ def power_cmd(data, outdir, figdir, n_sims, seed):
 
 def _text(sol) -> str:
     status = "converged" if sol.converged else "NOT CONVERGED"
+
+    def num(v, fmt):
+        return format(v, fmt) if v == v else "n/a"  # NaN: the solver produced no value
+
     lines = [
         f"model {sol.model} ({sol.geometry}), lambda = {sol.lam:.4g}: {status}"
         f" [{sol.message}; {sol.iterations} iterations, {sol.wall_time_s * 1e3:.1f} ms]",
-        f"  h~(0) = {sol.h_center:.6g}   h~_neck = {sol.h_neck:.6g} at r~ = {sol.r_neck:.5g}"
-        f"   h0 = {sol.h0:.6g}   P~max = {sol.p_max:.5g}",
+        ("  " if sol.converged else "  last iterate, not a result: ")
+        + f"h~(0) = {num(sol.h_center, '.6g')}   h~_neck = {num(sol.h_neck, '.6g')} at r~ ="
+        f" {num(sol.r_neck, '.5g')}   h0 = {num(sol.h0, '.6g')}   P~max = {num(sol.p_max, '.5g')}",
     ]
     if sol.model in ("halfspace", "fem"):
-        lines.append(f"  residual {sol.residual:.1e}, force-balance error {sol.force_error:.1e},"
-                     f" mass-balance error {sol.mass_error:.1e}, {sol.n_nodes} nodes")
-    if sol.scales is not None:
+        lines.append(f"  residual {num(sol.residual, '.1e')}, force-balance error {num(sol.force_error, '.1e')},"
+                     f" mass-balance error {num(sol.mass_error, '.1e')}, {sol.n_nodes} nodes")
+    if sol.scales is not None and sol.converged:
         lines.append(
             f"  contact height {sol.h_center_m * 1e6:.3f} um, neck height {sol.h_neck_m * 1e6:.3f} um"
             f"   (l_H = {sol.l_H * 1e3:.4g} mm, delta_H = {sol.delta_H * 1e6:.4g} um,"
@@ -312,9 +362,12 @@ def main(argv=None) -> int:
         for line in e.problems:
             click.echo(f"leidensweep: error: {line}", err=True)
         return 2
-    except OutputConflict as e:
+    except (OutputConflict, OutputBusy) as e:
         click.echo(f"leidensweep: error: {e}", err=True)
         return 2
+    except OutputError as e:
+        click.echo(f"leidensweep: error: {e}", err=True)
+        return 1
     except click.exceptions.Abort:
         click.echo("leidensweep: aborted", err=True)
         return 130
@@ -323,6 +376,19 @@ def main(argv=None) -> int:
         return e.exit_code if e.exit_code else 2
     except SystemExit as e:  # sys.exit inside a command (e.g. non-convergence: 3)
         return int(e.code or 0)
+    except KeyboardInterrupt:
+        click.echo("leidensweep: interrupted", err=True)
+        return 130
+    except OSError as e:  # a file we were asked to read or write
+        where = f" {e.filename}" if getattr(e, "filename", None) else ""
+        click.echo(f"leidensweep: error:{where} {e.strerror or e}", err=True)
+        return 1
+    except Exception as e:  # a bug: still one line; LEIDENSWEEP_DEBUG=1 shows the traceback
+        if os.environ.get("LEIDENSWEEP_DEBUG"):
+            raise
+        click.echo(f"leidensweep: internal error: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
+                   " (set LEIDENSWEEP_DEBUG=1 for the traceback, and please report it)", err=True)
+        return 1
     return 0
 
 

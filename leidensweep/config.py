@@ -21,7 +21,7 @@ import json
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +57,16 @@ _UNIT_TABLE = {
     "J kg-1": {"J/kg": 1.0, "kJ/kg": 1e3, "MJ/kg": 1e6, "J kg-1": 1.0},
     "K": {"K": 1.0, "mK": 1e-3},
 }
+#: Largest config file read (a config is a few hundred bytes; this refuses /dev/zero & co).
+MAX_CONFIG_BYTES = 1 << 20
+#: Largest grid accepted without an explicit override (`--max-points`, `max_points=`).
+MAX_POINTS = 1_000_000
+# Rough cost of one grid point, for the message that refuses a grid: a default-preset
+# profile (3 arrays of ~400 nodes) and a median solve (docs/benchmarks_sweep.md).
+_BYTES_PER_POINT = 3 * 400 * 8 + 500
+_SECONDS_PER_POINT = 0.02
+
+
 _NUM = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 
 
@@ -85,7 +95,6 @@ class Config:
     axes: list[Axis]
     mode: str = "product"
     source: str = "<string>"
-    extra: dict = field(default_factory=dict)
 
     @property
     def dimensional(self) -> bool:
@@ -162,7 +171,7 @@ def _range_problem(name: str, v: float) -> str | None:
     return None
 
 
-def _axis_values(name, spec, where, problems):
+def _axis_values(name, spec, where, problems, max_points=MAX_POINTS):
     try:
         if isinstance(spec, list):
             if not spec:
@@ -191,6 +200,10 @@ def _axis_values(name, spec, where, problems):
             if num < 1:
                 problems.append(f"{where}.num: empty grid: num = {num}, allowed >= 1")
                 return None
+            big = grid_size_problem(num, max_points)
+            if big:
+                problems.append(f"{where}.num: {big}")
+                return None
             lo, hi = (parse_quantity(v, name) for v in rng)
             if kinds[0] == "log":
                 if lo <= 0 or hi <= 0:
@@ -214,16 +227,37 @@ def _axis_values(name, spec, where, problems):
     return np.asarray(vals, dtype=float)
 
 
-def load(path: str | Path) -> Config:
+def load(path: str | Path, max_points: int = MAX_POINTS) -> Config:
     path = Path(path)
     try:
-        text = path.read_text()
+        if not path.is_file():
+            what = "no such file" if not path.exists() else "not a regular file"
+            raise ConfigError([f"{path}: cannot read: {what}"])
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_CONFIG_BYTES + 1)
     except OSError as e:
-        raise ConfigError([f"{path}: cannot read: {e.strerror}"]) from None
-    return loads(text, source=str(path), name=path.stem)
+        raise ConfigError([f"{path}: cannot read: {e.strerror or e}"]) from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError([f"{path}: larger than {MAX_CONFIG_BYTES // 1024} KiB: not a sweep config"])
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError([f"{path}: not UTF-8 text (byte {e.start}): a config is a TOML text file"]) from None
+    return loads(text, source=str(path), name=path.stem, max_points=max_points)
 
 
-def loads(text: str, source: str = "<string>", name: str = "sweep") -> Config:
+def grid_size_problem(n: int, max_points: int, workers: int = 2) -> str | None:
+    """The refusal of a grid of n points above max_points, with its estimated cost."""
+    if n <= max_points:
+        return None
+    gb = n * _BYTES_PER_POINT / 1e9
+    hours = n * _SECONDS_PER_POINT / workers / 3600
+    return (f"{n:.3g} grid points exceed the limit of {max_points} (about {gb:.3g} GB of profiles"
+            f" and {hours:.3g} h of solving on {workers} workers); shrink the grid or raise the"
+            " limit with --max-points")
+
+
+def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: int = MAX_POINTS) -> Config:
     problems: list[str] = []
     try:
         raw = tomllib.loads(text)
@@ -296,7 +330,7 @@ def loads(text: str, source: str = "<string>", name: str = "sweep") -> Config:
         if k in material:
             problems.append(f"{where}: also fixed in [material]; give it in one place")
             continue
-        vals = _axis_values(k, spec, where, problems)
+        vals = _axis_values(k, spec, where, problems, max_points)
         if vals is not None:
             axes.append(Axis(k, vals))
     if not grid:
@@ -309,6 +343,15 @@ def loads(text: str, source: str = "<string>", name: str = "sweep") -> Config:
                         " sweep dimensional axes (R, E, ...) instead of lam")
     if "lam" in names and material:
         problems.append(f"{source}: [material]: a lam sweep is non-dimensional; remove [material]")
+    if scene.get("geometry") == "cylinder" and scene.get("model") in ("auto", "fem"):
+        problems.append(f"{source}: [scene] model = {scene['model']!r}: allowed rigid, hertz or halfspace"
+                        " for geometry = \"cylinder\" (the measured ladder and the finite sphere are"
+                        " the sphere's)")
+    n_points = (math.prod(a.values.size for a in axes) if mode == "product"
+                else max((a.values.size for a in axes), default=0))
+    big = grid_size_problem(n_points, max_points)
+    if big and axes:
+        problems.append(f"{source}: [grid]: {big}")
     if mode == "zip" and len({a.values.size for a in axes}) > 1:
         sizes = ", ".join(f"{a.name}: {a.values.size}" for a in axes)
         problems.append(f"{source}: [grid] mode = \"zip\": axes must have equal lengths ({sizes})")
@@ -332,4 +375,4 @@ def solver_settings(scene: dict):
 
 
 __all__ = ["Config", "ConfigError", "Axis", "load", "loads", "parse_quantity", "solver_settings",
-           "math"]
+           "MAX_POINTS"]

@@ -4,17 +4,33 @@
 scheduler=ADDRESS)` connects a dask.distributed Client (or starts a `LocalCluster` on
 loopback when no address is given) and hands back its `concurrent.futures`-compatible
 executor.  Sweep code only ever calls `submit` and `concurrent.futures.as_completed`.
+
+Process hygiene (pool workers):
+
+* every worker pins its BLAS threads (:func:`leidensweep.threads.pin_process`), so N
+  workers use N cores, not N x cores;
+* workers ignore SIGINT: Ctrl-C reaches the whole process group, and only the main
+  process handles it (no worker tracebacks);
+* workers die with their parent: the kernel sends them SIGKILL when the main process
+  dies (Linux ``PR_SET_PDEATHSIG``), and a watchdog thread checks the parent every second
+  where that is not available;
+* leaving the context on an exception (an interrupt, a failed write) terminates the
+  workers at once instead of waiting for their running chunk.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import signal
+import threading
 from concurrent.futures import ProcessPoolExecutor
 
 from .errors import ParameterError
 
 KINDS = ("process", "dask")
+#: Seconds to wait for a dask scheduler before giving up with one line.
+CONNECT_TIMEOUT_S = 10.0
 
 
 def default_workers() -> int:
@@ -22,6 +38,57 @@ def default_workers() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
+
+
+def _die_with_parent(parent: int) -> None:
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch():
+        while True:
+            threading.Event().wait(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="leidensweep-parent-watch", daemon=True).start()
+
+
+def _worker_init(parent: int) -> None:
+    from .threads import pin_process
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(parent)
+    pin_process()
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.kill()
+    for p in procs:
+        p.join(timeout=5)
+
+
+def _connect(scheduler: str):
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError, TypeError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ParameterError("scheduler", scheduler,
+                             "the address of a reachable dask scheduler, e.g. tcp://HOST:8786",
+                             hint=msg[:160]) from None
 
 
 @contextlib.contextmanager
@@ -33,19 +100,22 @@ def executor(kind: str = "process", workers: int | None = None, scheduler: str |
     if workers < 1:
         raise ParameterError("workers", workers, ">= 1")
     if kind == "process":
-        pool = ProcessPoolExecutor(max_workers=workers)
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                                   initargs=(os.getpid(),))
         try:
             yield pool
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        except BaseException:
+            _terminate(pool)
+            raise
+        pool.shutdown(wait=True)
         return
     try:
         from distributed import Client, LocalCluster
-    except ImportError:  # pragma: no cover - dask is a declared dependency
-        raise ParameterError("executor", kind, "process (install dask[distributed] for dask)") from None
+    except ImportError:  # pragma: no cover - the `dask` extra is not installed
+        raise ParameterError("executor", kind, "process (install leidensweep[dask] for dask)") from None
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        client = _connect(scheduler)
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None)

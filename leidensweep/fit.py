@@ -119,27 +119,47 @@ def corrected_fit(x, y, lam, a0):
 _CMP = re.compile(r"^\s*(?:([0-9.eE+-]+)\s*(<=?)\s*)?([A-Za-z_]+)\s*(?:(<=?|>=?)\s*([0-9.eE+-]+))?\s*$")
 
 
-def parse_window(expr: str):
-    """Parse "lam<1e-6", "1e-10<lam<1e-6", "R>5e-3" into (name, lo, hi)."""
+@dataclass(frozen=True)
+class Window:
+    """A user window on one variable: lo < v < hi, each bound open or closed."""
+
+    name: str
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_closed: bool = False
+    hi_closed: bool = False
+
+    def mask(self, v: np.ndarray) -> np.ndarray:
+        lo = v >= self.lo if self.lo_closed else v > self.lo
+        hi = v <= self.hi if self.hi_closed else v < self.hi
+        return lo & hi
+
+
+def parse_window(expr: str) -> Window:
+    """Parse "lam<1e-6", "1e-10<lam<=1e-6", "R>=5e-3" into a :class:`Window`."""
     from .errors import ParameterError
 
     m = _CMP.match(expr or "")
     if not m or (m.group(1) is None and m.group(4) is None):
-        raise ParameterError("window", expr, 'an expression like "lam<1e-6", "1e-10<lam<1e-6" or "R>5e-3"')
-    name = m.group(3)
-    lo, hi = -math.inf, math.inf
+        raise ParameterError("window", expr, 'an expression like "lam<1e-6", "1e-10<lam<1e-6" or "R>=5e-3"')
+    w = {"name": m.group(3)}
     try:
         if m.group(1) is not None:
-            lo = float(m.group(1))
+            w.update(lo=float(m.group(1)), lo_closed=m.group(2) == "<=")
         if m.group(4) is not None:
-            v = float(m.group(5))
-            if m.group(4).startswith("<"):
-                hi = v
+            v, op = float(m.group(5)), m.group(4)
+            if op.startswith("<"):
+                w.update(hi=v, hi_closed=op == "<=")
+            elif m.group(1) is not None:
+                raise ParameterError("window", expr, 'one lower bound: "lo<name<hi" or "name>lo"')
             else:
-                lo = max(lo, v)
+                w.update(lo=v, lo_closed=op == ">=")
     except ValueError:
         raise ParameterError("window", expr, "numbers as bounds") from None
-    return name, lo, hi
+    win = Window(**w)
+    if not (win.lo < win.hi or (win.lo == win.hi and win.lo_closed and win.hi_closed)):
+        raise ParameterError("window", expr, "an interval with its lower bound below its upper bound")
+    return win
 
 
 def auto_window(x, y, start: str, settle: float = 0.02) -> np.ndarray:
@@ -227,11 +247,11 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[Fit
                 y = qs[name]
                 sel = in_reg & np.isfinite(y) & (y > 0)
                 if override:
-                    vname, vlo, vhi = override
+                    vname = override.name
                     src = lam if vname == "lam" else (ds[vname].values if vname in ds.variables else None)
                     if src is None:
                         raise ParameterError("window", window, f"a variable of the dataset ({axis}, lam)")
-                    sel &= (src > vlo) & (src < vhi)
+                    sel &= override.mask(np.asarray(src, float))
                 elif sel.sum() >= 3:
                     idx = np.nonzero(sel)[0]
                     # The asymptotic end: small lambda for Hertz, large for rigid.
@@ -257,6 +277,15 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[Fit
                         rows.append(FitRow(name, axis, regime, "corrected", win, lf.n, a, se, theory,
                                            (a - theory) / se if se > 0 else float("inf"),
                                            COMPARE[base] == "corrected", correction_w=w))
+    if not rows:
+        n_ok = int(ok.sum())
+        if window:
+            raise ParameterError("window", window, "a window holding >= 3 converged points of a regime"
+                                 f" (lam <= {REGIMES['hertz'][1]:g} or lam >= {REGIMES['rigid'][0]:g})",
+                                 hint=f"{n_ok} of {ok.size} points converged")
+        raise ParameterError("DATA", f"{n_ok} converged of {ok.size} points",
+                             ">= 3 converged points inside a regime (Hertzian lam <= "
+                             f"{REGIMES['hertz'][1]:g}, rigid lam >= {REGIMES['rigid'][0]:g}) to fit")
     return rows
 
 

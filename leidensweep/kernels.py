@@ -22,6 +22,7 @@ mesh pays the O(N^2) construction once.
 from __future__ import annotations
 
 import hashlib
+import time
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -63,7 +64,11 @@ def _element_integrals(ri, a, L, xi, wi):
     return np.sum(k * (1.0 - xi), axis=-1), np.sum(k * xi, axis=-1)
 
 
-def deflection_matrix_uncached(r: np.ndarray, chunk: int = 64) -> np.ndarray:
+class DeadlineExceeded(Exception):
+    """An operator build ran past the solve's wall-time cap (``max_time_s``)."""
+
+
+def deflection_matrix_uncached(r: np.ndarray, chunk: int = 64, deadline: float | None = None) -> np.ndarray:
     """Matrix G (N x N) with u_i = sum_j G_ij P_j for P piecewise linear on nodes r.
 
     Regular element/node pairs use 8-point Gauss-Legendre (the nearest log singularity is
@@ -79,6 +84,8 @@ def deflection_matrix_uncached(r: np.ndarray, chunk: int = 64) -> np.ndarray:
     xg = _XG[None, None, :]
     wg = _WG[None, None, :]
     for start in range(0, n, chunk):
+        if deadline is not None and time.perf_counter() > deadline:
+            raise DeadlineExceeded(f"building the {n}-node deflection operator")
         idx = np.arange(start, min(n, start + chunk))
         ri = r[idx][:, None, None]
         left, right = _element_integrals(ri, a[None, :, None], L[None, :, None], xg, wg)
@@ -123,10 +130,11 @@ _CACHE_SIZE = 8
 cache_stats = {"hits": 0, "misses": 0}
 
 
-def deflection_matrix(r: np.ndarray, geometry: str = "sphere") -> np.ndarray:
+def deflection_matrix(r: np.ndarray, geometry: str = "sphere", deadline: float | None = None) -> np.ndarray:
     """Cached deflection operator of a geometry (LRU over the last few meshes):
     :func:`deflection_matrix_uncached` (sphere) or :func:`line_deflection_matrix_uncached`
-    (cylinder).  The returned array is shared: do not modify it in place.
+    (cylinder).  The returned array is shared: do not modify it in place.  deadline: a
+    time.perf_counter() value past which a sphere build stops with :class:`DeadlineExceeded`.
     """
     k = geometry + ":" + _key(r)
     G = _CACHE.get(k)
@@ -135,7 +143,8 @@ def deflection_matrix(r: np.ndarray, geometry: str = "sphere") -> np.ndarray:
         cache_stats["hits"] += 1
         return G
     cache_stats["misses"] += 1
-    G = deflection_matrix_uncached(r) if geometry == "sphere" else line_deflection_matrix_uncached(r)
+    G = (deflection_matrix_uncached(r, deadline=deadline) if geometry == "sphere"
+         else line_deflection_matrix_uncached(r))
     G.setflags(write=False)
     _CACHE[k] = G
     while len(_CACHE) > _CACHE_SIZE:

@@ -10,7 +10,8 @@ noise of standard deviation sigma [m], fit the log-log slope theta of each by le
 
 how many standard deviations of the slope distribution separate the contact law from it.
 Datasets with a non-positive noisy height cannot be fitted in log-log and are dropped (their
-fraction is reported).  No I/O here; the CLI writes tables and figures.
+fraction is reported).  The ground truth must cover the design range (no extrapolation).
+Computation only, except :func:`figure`, which draws and saves Fig S2.
 """
 
 from __future__ import annotations
@@ -47,7 +48,23 @@ def truth_from_dataset(ds):
     return np.asarray(ds.R.values)[ok], np.asarray(ds.h_neck_m.values)[ok]
 
 
-def slopes(R_truth, h_truth, n, sigma, n_sims, rng, R_range=(2e-3, 20e-3)):
+#: The design range of Fig S2 [m].
+DESIGN_RANGE = (2e-3, 20e-3)
+
+
+def check_coverage(R_truth, R_range=DESIGN_RANGE) -> None:
+    """Refuse ground truth that does not span the design range (no extrapolation)."""
+    from .errors import ParameterError
+
+    R = np.asarray(R_truth, float)
+    lo, hi = R_range
+    if R.size < 4 or R.min() > lo * 1.001 or R.max() < hi * 0.999:
+        got = f"{R.size} converged radii" + (f" over {R.min() * 1e3:.3g}-{R.max() * 1e3:.3g} mm" if R.size else "")
+        raise ParameterError("DATA", got, f">= 4 converged radii covering R = {lo * 1e3:g}-{hi * 1e3:g} mm"
+                             " (the design range; configs/figS2.toml)")
+
+
+def slopes(R_truth, h_truth, n, sigma, n_sims, rng, R_range=DESIGN_RANGE):
     """Fitted log-log slopes of n_sims synthetic datasets of size n (vectorised)."""
     R = np.geomspace(R_range[0], R_range[1], n)
     h = np.exp(np.interp(np.log(R), np.log(R_truth), np.log(h_truth)))

@@ -151,10 +151,35 @@ def scales_for(material: Material, geometry: str = "sphere") -> Scales:
     return cylinder_scales(material) if geometry == "cylinder" else scales(material)
 
 
-def check_lambda(lam) -> float:
-    """Validate a non-dimensional lambda (must be a finite number > 0)."""
+#: The accepted range of lambda, for every model and geometry.  The halfspace solver is
+#: measured to converge over all of it (tests/test_extremes.py); below ~1e-22 its neck
+#: becomes narrower than the mesh family can resolve in double precision, and above 1e20
+#: the scene is rigid to every printed digit.  Outside, a solve is refused at once.
+LAM_MIN = 1e-20
+LAM_MAX = 1e20
+
+
+def check_lambda(lam, source: str = "") -> float:
+    """Validate lambda: a finite number in [LAM_MIN, LAM_MAX].
+
+    source: where a derived lambda came from (e.g. "R = 0.007, E = 1e-60"), for the message.
+    """
+    allowed = f"{LAM_MIN:g} <= lambda <= {LAM_MAX:g}"
     if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not math.isfinite(lam):
-        raise ParameterError("lambda", lam, "a finite number > 0")
-    if lam <= 0:
-        raise ParameterError("lambda", lam, "> 0")
+        raise ParameterError("lambda", lam, "a finite number, " + allowed)
+    if not (LAM_MIN <= lam <= LAM_MAX):
+        hint = f"lambda of {source}" if source else ""
+        raise ParameterError("lambda", float(lam), allowed, hint=hint)
     return float(lam)
+
+
+def checked_scales(material: Material, geometry: str = "sphere") -> Scales:
+    """The scales of a dimensional scene, refusing a lambda outside the accepted range."""
+    try:
+        sc = scales_for(material, geometry)
+    except (OverflowError, ZeroDivisionError):
+        sc = None
+    changed = ", ".join(f"{k} = {v:g}" for k, v in material.asdict().items()
+                        if v != getattr(Material(), k))
+    check_lambda(sc.lam if sc is not None else math.inf, changed or "the Table S2 scene")
+    return sc

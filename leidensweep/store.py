@@ -105,15 +105,38 @@ def solution_to_dataset(sol):
     return annotate(ds)
 
 
+def fsync_replace(tmp: Path, final: Path) -> None:
+    """Flush a finished temporary file to disk, then rename it over `final` (atomic)."""
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, final)
+
+
 def write_atomic(ds, path: str | os.PathLike) -> Path:
-    """Write a Dataset to netCDF4 under a temporary name, then rename it into place."""
+    """Write a Dataset to netCDF4 under a temporary name, fsync it, then rename it into place
+    (a reader never sees a half-written file; a crash leaves the old file or none)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
-        os.replace(tmp, path)
+        fsync_replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def open_result(path: str | os.PathLike):
+    """Open a leidensweep dataset; ValueError (one line) for anything else."""
+    import xarray as xr
+
+    try:
+        ds = xr.open_dataset(path)
+    except Exception as e:  # netCDF4/h5py/xarray raise many types for a foreign file
+        raise ValueError(f"not a netCDF file xarray can read ({type(e).__name__})") from None
+    missing = [v for v in ("h_center", "h_neck", "r_neck", "converged", "r", "h", "p") if v not in ds.variables]
+    if "leidensweep_version" not in ds.attrs or missing:
+        ds.close()
+        raise ValueError("not a leidensweep dataset" + (f" (no {', '.join(missing)})" if missing else ""))
+    return ds

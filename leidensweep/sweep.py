@@ -10,23 +10,32 @@ Owns the execution of `leidensweep run`:
   deflection operators (:func:`leidensweep.mesh.make_mesh`);
 * execution -- chunks go to one :func:`leidensweep.executors.executor` (process pool or
   dask.distributed); a progress bar on a terminal, plain log lines otherwise;
-* checkpoints -- each finished chunk is written atomically to `.<output>.part/` beside the
-  output, with a manifest holding the config digest; a re-run (or `--resume`) loads them and
-  solves only the rest; a different config into the same output is refused unless
-  overwrite;
-* assembly -- the dataset of SPEC section 3 (:mod:`leidensweep.store`), written under a
+* checkpoints -- each finished chunk is written atomically (fsync, rename) to
+  `.<output>.part/chunk-NNNNN.npz`: plain arrays, read back with ``allow_pickle=False`` so a
+  crafted file cannot run code, and tied to the config digest, the run digest (solver
+  settings and package version) and the chunk's grid points.  A re-run (or `--resume`)
+  loads them and solves only the rest; a damaged or foreign chunk is re-solved with a
+  one-line notice.  A different config into the same output is refused unless overwrite;
+* safety -- one run per output at a time (a lock file `.<output>.lock`), temporary files
+  of killed runs removed, the output folder checked before any work, and write failures
+  (disk full) reported in one line with the checkpoints kept;
+* assembly -- the dataset of docs/datasets.md (:mod:`leidensweep.store`), written under a
   temporary name and renamed into place.  Failed points are stored with converged = 0,
-  NaN values and their message.
+  NaN values and their message.  An output made by another package version or other
+  solver settings (its `run_digest`) is stale and solved again.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import json
 import math
 import os
-import pickle
 import shutil
 import sys
+import tempfile
 import time
 from concurrent.futures import as_completed
 from dataclasses import dataclass, field
@@ -39,7 +48,8 @@ from . import api as _api  # noqa: F401  (imported here so forked workers start 
 from .config import Config, solver_settings
 from .errors import ParameterError
 from .executors import default_workers, executor
-from .scales import Material, scales_for
+from .scales import Material, checked_scales, scales_for
+from .store import fsync_replace, write_atomic
 
 SCALARS = ("lam", "h_center", "h_neck", "r_neck", "h0", "p_max", "iterations", "wall_time_s",
            "residual", "force_error", "mass_error")
@@ -77,7 +87,8 @@ def point_lambdas(cfg: Config) -> tuple[list[dict], np.ndarray]:
     if not cfg.dimensional:
         return pts, np.array([p["lam"] for p in pts])
     geo = cfg.scene.get("geometry", "sphere")
-    return pts, np.array([scales_for(Material(**{**cfg.material, **p}), geo).lam for p in pts])
+    # checked: a point whose lambda is outside the accepted range is refused before any work
+    return pts, np.array([checked_scales(Material(**{**cfg.material, **p}), geo).lam for p in pts])
 
 
 def point_keys(cfg: Config, pts, lams) -> list[tuple]:
@@ -142,32 +153,154 @@ def part_dir(path: Path) -> Path:
     return path.with_name(f".{path.name}.part")
 
 
-def _write_chunk(pdir: Path, idx: int, records: list[dict]) -> None:
-    """Checkpoint one finished chunk atomically (write a temporary file, then rename).
-
-    Pickle, not netCDF: these files are private to the run, read back only by
-    :func:`_read_chunk`, and pickling is ~50x cheaper than an npz of many small arrays on
-    the main process, which shares the cores with the workers.
-    """
-    tmp = pdir / f"chunk-{idx:05d}.tmp"
-    with open(tmp, "wb") as fh:
-        pickle.dump({"version": __version__, "records": records}, fh, protocol=5)
-    os.replace(tmp, pdir / f"chunk-{idx:05d}.pkl")
+def chunk_file(pdir: Path, idx: int) -> Path:
+    return pdir / f"chunk-{idx:05d}.npz"
 
 
-def _read_chunk(file: Path) -> list[dict]:
-    with open(file, "rb") as fh:
-        return pickle.load(fh)["records"]
+def run_digest(cfg: Config, settings) -> str:
+    """What a stored result depends on beyond the config: the solver settings that the
+    presets expand to and the package version (a change of either makes it stale)."""
+    blob = json.dumps({"config": cfg.digest(), "settings": settings.asdict(), "version": __version__},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def _existing_digest(path: Path) -> str | None:
+def _encode_chunk(records: list[dict], meta: dict) -> dict:
+    """A chunk as plain arrays (no object arrays: it is read back with allow_pickle=False)."""
+    n = len(records)
+    arrs = {"meta": np.array(json.dumps(meta)), "keys": np.array([r["key"] for r in records], float).reshape(n, 3)}
+    for k in SCALARS:
+        arrs[k] = np.array([float(r.get(k, np.nan)) for r in records])
+    arrs["converged"] = np.array([bool(r["converged"]) for r in records])
+    arrs["message"] = np.array([str(r.get("message", "")) for r in records], dtype=str)
+    arrs["model_used"] = np.array([str(r.get("model_used", "")) for r in records], dtype=str)
+    sizes = np.array([r["r"].size if "r" in r else 0 for r in records], dtype=np.int64)
+    arrs["sizes"] = sizes
+    for k in PROFILES:
+        parts = [np.asarray(r[k], float) for r in records if "r" in r]
+        arrs[k] = np.concatenate(parts) if parts else np.zeros(0)
+    return arrs
+
+
+def _decode_chunk(z) -> list[dict]:
+    out = []
+    offs = np.concatenate(([0], np.cumsum(z["sizes"])))
+    for i, key in enumerate(z["keys"]):
+        rec = {k: float(z[k][i]) for k in SCALARS}
+        rec.update(key=[float(v) for v in key], converged=bool(z["converged"][i]),
+                   message=str(z["message"][i]), model_used=str(z["model_used"][i]))
+        if z["sizes"][i] > 0:
+            for k in PROFILES:
+                rec[k] = np.array(z[k][offs[i] : offs[i + 1]])
+        out.append(rec)
+    return out
+
+
+def _write_chunk(pdir: Path, idx: int, records: list[dict], meta: dict) -> None:
+    """Checkpoint one finished chunk atomically: an npz of plain arrays, fsynced, renamed."""
+    final = chunk_file(pdir, idx)
+    tmp = final.with_suffix(".tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **_encode_chunk(records, {**meta, "chunk": idx}))
+        fsync_replace(tmp, final)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"cannot write checkpoint {final}: {e.strerror or e}; the chunks finished"
+                          f" so far are kept in {pdir}: free space (or fix permissions) and re-run"
+                          " the same command") from None
+
+
+def _read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
+    """The records of a checkpoint, or None (with a one-line notice) when it is damaged or
+    belongs to another run: other config, settings, package version or chunk plan."""
+    why = None
+    try:
+        with np.load(file, allow_pickle=False) as z:
+            got = json.loads(str(z["meta"][()]))
+            if not isinstance(got, dict):
+                why = "no run metadata"
+            else:
+                for k in ("config_digest", "run_digest", "version", "chunk"):
+                    if got.get(k) != meta[k]:
+                        why = f"{k} {got.get(k)!r} differs from this run's {meta[k]!r}"
+                        break
+            if why is None:
+                recs = _decode_chunk(z)
+                if [tuple(r["key"]) for r in recs] != [tuple(k) for k in keys]:
+                    why = "its grid points are not this chunk's"
+    except Exception as e:  # damaged files come in every shape: zip, npy, json, key errors
+        why = f"unreadable ({type(e).__name__})"
+    if why is not None:
+        print(f"leidensweep: notice: re-solving checkpoint {file}: {why}", file=sys.stderr, flush=True)
+        file.unlink(missing_ok=True)
+        return None
+    return recs
+
+
+def _existing_attrs(path: Path) -> dict | None:
     import xarray as xr
 
     try:
         with xr.open_dataset(path) as ds:
-            return ds.attrs.get("config_digest")
-    except (OSError, ValueError):
+            return dict(ds.attrs)
+    except Exception:  # not a netCDF we can read: treat as a foreign file
         return None
+
+
+class OutputBusy(Exception):
+    """Another run is writing the same output."""
+
+
+class OutputError(Exception):
+    """An output or checkpoint could not be written (disk full, permissions)."""
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """Hold an exclusive lock on `.<output>.lock` for the duration of a run."""
+    lock = path.with_name(f".{path.name}.lock")
+    fh = open(lock, "a+")
+    try:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise OutputBusy(f"{path} is busy: another leidensweep run is writing it; wait for it"
+                             " to finish or choose another -o") from None
+        yield
+    finally:
+        fh.close()
+
+
+def _clean_stale_temps(path: Path) -> None:
+    """Remove `.<output>.tmp-PID` files left by a run that was killed while writing."""
+    for tmp in path.parent.glob(f".{path.name}.tmp-*"):
+        try:
+            pid = int(tmp.name.rsplit("-", 1)[1])
+            os.kill(pid, 0)
+            alive = pid != os.getpid()
+        except (ValueError, ProcessLookupError):
+            alive = False
+        except PermissionError:
+            alive = True
+        if not alive:
+            tmp.unlink(missing_ok=True)
+
+
+def check_writable(path: Path, what: str = "output") -> None:
+    """Refuse, before any work, an output whose folder cannot be created or written."""
+    from .errors import ParameterError
+
+    if str(path) in ("", "."):
+        raise ParameterError(what, str(path), "a file name")
+    if path.is_dir():
+        raise ParameterError(what, str(path), "a file name, not a folder")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path.parent):
+            pass
+    except OSError as e:
+        raise ParameterError(what, str(path), "a file in a writable folder", hint=e.strerror or str(e)) from None
 
 
 # -- the run -------------------------------------------------------------------------------
@@ -179,12 +312,9 @@ class _Progress:
         self.last = 0.0
         self.bar = None
         if not quiet and sys.stderr.isatty():
-            try:
-                from tqdm import tqdm
+            from tqdm import tqdm
 
-                self.bar = tqdm(total=total, unit="solve", desc=label, file=sys.stderr)
-            except ImportError:  # pragma: no cover
-                self.bar = None
+            self.bar = tqdm(total=total, unit="solve", desc=label, file=sys.stderr)
 
     def update(self, n: int):
         self.done += n
@@ -208,87 +338,109 @@ class _Progress:
 
 
 def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | None = None,
-        executor_kind: str = "process", scheduler: str | None = None, resume: bool = False,
+        executor_kind: str = "process", scheduler: str | None = None,
         overwrite: bool = False, quiet: bool = False, reuse: bool = True) -> RunReport:
-    """Run a sweep; see the module docstring.  Returns a :class:`RunReport`."""
+    """Run a sweep; see the module docstring.  Returns a :class:`RunReport`.
+
+    Everything that can be refused is refused before the first solve: the output location,
+    a busy output (another run holds its lock), a lambda outside the accepted range, an
+    unreachable scheduler.
+    """
     t0 = time.perf_counter()
     path = Path(out) if out is not None else Path("data") / f"{cfg.name}.nc"
     workers = workers or default_workers()
     if workers < 1:
         raise ParameterError("workers", workers, ">= 1")
+    check_writable(path)
     settings = solver_settings(cfg.scene)
     digest = cfg.digest()
+    rdigest = run_digest(cfg, settings)
     pts, lams = point_lambdas(cfg)
     keys = point_keys(cfg, pts, lams)
     unique = sorted(set(keys))
     chunks = plan_chunks(unique)
     report = RunReport(path=path, n_points=len(pts), n_unique=len(unique), n_chunks=len(chunks))
-
-    pdir = part_dir(path)
-    if path.exists() and not overwrite:
-        d = _existing_digest(path)
-        if d != digest:
-            raise OutputConflict(f"{path} holds a different sweep (config digest {d}, this config"
-                                 f" {digest}); choose another -o or pass --overwrite")
-        report.up_to_date = True
-        report.wall_time_s = time.perf_counter() - t0
-        _failures_from(path, report)
-        return report
-    if pdir.exists():
+    with _locked(path):
+        _clean_stale_temps(path)
+        pdir = part_dir(path)
+        if path.exists() and not overwrite:
+            attrs = _existing_attrs(path)
+            d = (attrs or {}).get("config_digest")
+            if d != digest:
+                raise OutputConflict(f"{path} holds a different sweep (config digest {d}, this config"
+                                     f" {digest}); choose another -o or pass --overwrite")
+            if attrs.get("run_digest") == rdigest:
+                report.up_to_date = True
+                report.wall_time_s = time.perf_counter() - t0
+                _failures_from(path, report)
+                return report
+            if not quiet:
+                print(f"leidensweep: notice: {path} was made by another package version or solver"
+                      " settings; solving it again", file=sys.stderr, flush=True)
+        if pdir.exists():
+            try:
+                man = json.loads((pdir / "manifest.json").read_text())
+            except (OSError, ValueError):
+                man = {}
+            if not isinstance(man, dict) or man.get("digest") != digest:
+                if not overwrite:
+                    raise OutputConflict(f"{pdir} holds checkpoints of a different sweep; pass --overwrite"
+                                         " to discard them")
+                shutil.rmtree(pdir)
+            elif overwrite:
+                shutil.rmtree(pdir)
+        meta = {"config_digest": digest, "run_digest": rdigest, "version": __version__}
         try:
-            man = json.loads((pdir / "manifest.json").read_text())
-        except (OSError, ValueError):
-            man = {}
-        if man.get("digest") != digest:
-            if not overwrite:
-                raise OutputConflict(f"{pdir} holds checkpoints of a different sweep; pass --overwrite"
-                                     " to discard them")
-            shutil.rmtree(pdir)
-        elif overwrite:
-            shutil.rmtree(pdir)
-    pdir.mkdir(parents=True, exist_ok=True)
-    (pdir / "manifest.json").write_text(json.dumps({"digest": digest, "n_chunks": len(chunks),
-                                                    "version": __version__}))
+            pdir.mkdir(parents=True, exist_ok=True)
+            (pdir / "manifest.json").write_text(json.dumps({"digest": digest, "n_chunks": len(chunks),
+                                                            **meta}))
+        except OSError as e:
+            raise OutputError(f"cannot write checkpoints into {pdir}: {e.strerror or e}") from None
 
-    results: dict[float, dict] = {}
-    todo = []
-    for i, ch in enumerate(chunks):
-        f = pdir / f"chunk-{i:05d}.pkl"
-        if f.exists():
-            recs = _read_chunk(f)
+        results: dict[tuple, dict] = {}
+        todo = []
+        for i, ch in enumerate(chunks):
+            f = chunk_file(pdir, i)
+            recs = _read_chunk(f, {**meta, "chunk": i}, ch) if f.exists() else None
+            if recs is None:
+                todo.append((i, ch))
+                continue
             for rec in recs:
                 results[tuple(rec["key"])] = rec
             report.n_from_checkpoint += len(recs)
-        else:
-            todo.append((i, ch))
-    model, geometry = cfg.scene["model"], cfg.scene["geometry"]
-    prog = _Progress(sum(len(c) for _, c in todo), quiet, cfg.name)
-    if todo:
-        with executor(executor_kind, workers, scheduler) as ex:
-            # Smallest lambdas first: they cost the most, and starting the longest jobs
-            # first keeps workers from idling at the end (longest-processing-time order).
-            acc = cfg.scene.get("accuracy", 1e-3)
-            futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse, acc): i
-                    for i, ch in reversed(todo)}
-            try:
-                for fut in as_completed(futs):
-                    recs = fut.result()
-                    _write_chunk(pdir, futs[fut], recs)
-                    for rec in recs:
-                        results[tuple(rec["key"])] = rec
-                    report.n_solved += len(recs)
-                    prog.update(len(recs))
-            except KeyboardInterrupt:
-                for f in futs:
-                    f.cancel()
-                raise
-            finally:
-                prog.close()
-    ds = assemble(cfg, pts, keys, results, settings, digest)
-    from .store import write_atomic
-
-    write_atomic(ds, path)
-    shutil.rmtree(pdir, ignore_errors=True)
+        model, geometry = cfg.scene["model"], cfg.scene["geometry"]
+        n_todo = sum(len(c) for _, c in todo)
+        if todo and not quiet:
+            print(f"[{cfg.name}] {n_todo} solves in {len(todo)} chunks on {workers} {executor_kind}"
+                  f" worker(s)" + (f", {report.n_from_checkpoint} from checkpoints" if report.n_from_checkpoint
+                                   else ""), file=sys.stderr, flush=True)
+        prog = _Progress(n_todo, quiet, cfg.name)
+        if todo:
+            with executor(executor_kind, workers, scheduler) as ex:
+                # Smallest lambdas first: they cost the most, and starting the longest jobs
+                # first keeps workers from idling at the end (longest-processing-time order).
+                acc = cfg.scene.get("accuracy", 1e-3)
+                futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse, acc): i
+                        for i, ch in reversed(todo)}
+                try:
+                    for fut in as_completed(futs):
+                        recs = fut.result()
+                        _write_chunk(pdir, futs[fut], recs, meta)
+                        for rec in recs:
+                            results[tuple(rec["key"])] = rec
+                        report.n_solved += len(recs)
+                        prog.update(len(recs))
+                finally:
+                    for f in futs:
+                        f.cancel()
+                    prog.close()
+        ds = assemble(cfg, pts, keys, results, settings, digest, rdigest)
+        try:
+            write_atomic(ds, path)
+        except OSError as e:
+            raise OutputError(f"cannot write {path}: {e.strerror or e}; every solved chunk is kept in"
+                              f" {pdir}: free space (or fix permissions) and re-run the same command") from None
+        shutil.rmtree(pdir, ignore_errors=True)
     report.failures = [(k[0], results[k]["message"]) for k in unique if not results[k]["converged"]]
     report.wall_time_s = time.perf_counter() - t0
     return report
@@ -305,7 +457,7 @@ def _failures_from(path: Path, report: RunReport) -> None:
             report.failures = sorted({(float(a), str(b)) for a, b in zip(lam, msg)})
 
 
-def assemble(cfg: Config, pts, keys, results, settings, digest):
+def assemble(cfg: Config, pts, keys, results, settings, digest, rdigest=""):
     """The sweep dataset (SPEC section 3)."""
     import xarray as xr
 
@@ -365,7 +517,7 @@ def assemble(cfg: Config, pts, keys, results, settings, digest):
                 var[k] = ((), float(v))
     ds = xr.Dataset(var, coords=coords)
     ds.attrs.update(provenance(cfg.scene["model"], settings.asdict()))
-    ds.attrs.update(config_text=cfg.text, config_digest=digest, config_name=cfg.name,
+    ds.attrs.update(config_text=cfg.text, config_digest=digest, run_digest=rdigest, config_name=cfg.name,
                     grid_mode=cfg.mode, geometry=cfg.scene["geometry"],
                     preset=str(cfg.scene["preset"]))
     ds = annotate(ds)

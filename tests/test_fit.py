@@ -58,7 +58,22 @@ def test_corrected_fit_removes_correction_bias():
                                       ("1e-10<lam<1e-6", ("lam", 1e-10, 1e-6)),
                                       ("R>5e-3", ("R", 5e-3, np.inf))])
 def test_parse_window(expr, out):
-    assert parse_window(expr) == out
+    w = parse_window(expr)
+    assert (w.name, w.lo, w.hi) == out
+
+
+def test_window_bounds_inclusive_only_when_asked():
+    v = np.array([1.0, 10.0, 100.0, 1000.0])
+    assert parse_window("lam>=100").mask(v).tolist() == [False, False, True, True]
+    assert parse_window("lam>100").mask(v).tolist() == [False, False, False, True]
+    assert parse_window("10<=lam<=100").mask(v).tolist() == [False, True, True, False]
+    assert parse_window("10<lam<100").mask(v).tolist() == [False, False, False, False]
+
+
+@pytest.mark.parametrize("expr", ["1e-3<lam<1e-6", "lam", "1<lam>2"])
+def test_window_empty_or_malformed_is_refused(expr):
+    with pytest.raises(ParameterError, match="window"):
+        parse_window(expr)
 
 
 def test_parse_window_rejects():

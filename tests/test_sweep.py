@@ -142,7 +142,7 @@ def test_interrupt_and_resume(tmp_path, sig):
     p = _cli(["run", str(cfgfile), "-o", str(out), "--workers", "1", "--quiet"], start_new_session=True)
     pdir = part_dir(out)
     t0 = time.time()
-    while time.time() - t0 < 120 and len(list(pdir.glob("chunk-*.pkl"))) < 2:
+    while time.time() - t0 < 120 and len(list(pdir.glob("chunk-*.npz"))) < 2:
         time.sleep(0.05)
     assert p.poll() is None, "the sweep finished before it could be interrupted"
     if sig == signal.SIGINT:
@@ -154,7 +154,7 @@ def test_interrupt_and_resume(tmp_path, sig):
     if sig == signal.SIGINT:
         assert p.returncode == 130 and "re-run" in err and "Traceback" not in err
     assert not out.exists()
-    saved = len(list(pdir.glob("chunk-*.pkl")))
+    saved = len(list(pdir.glob("chunk-*.npz")))
     assert saved >= 2
     r = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfgfile), "-o", str(out),
                         "--workers", "1", "--resume", "--quiet"], capture_output=True, text=True, timeout=300)

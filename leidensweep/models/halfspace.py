@@ -54,6 +54,7 @@ class SolverSettings:
     mesh: MeshSpec = field(default_factory=MeshSpec)
     method: str = "newton"
     h_floor: float = 0.2  # a step may shrink the gap to at most this fraction
+    relax: float = 0.5    # method = "picard" only: under-relaxation of the gap update
 
     def asdict(self) -> dict:
         return asdict(self)
@@ -76,6 +77,8 @@ def settings_for(preset: str = "default", **overrides) -> SolverSettings:
     st = SolverSettings(mesh=PRESETS[preset], **overrides)
     if st.method not in ("newton", "picard"):
         raise ParameterError("method", st.method, "one of newton, picard")
+    if not (0 < st.relax <= 1):
+        raise ParameterError("relax", st.relax, "0 < relax <= 1")
     return st
 
 
@@ -89,12 +92,12 @@ class _State:
 class HalfspaceProblem:
     """Discrete system on a fixed mesh: residuals, Jacobian, Newton iteration."""
 
-    def __init__(self, r: np.ndarray, geometry: str = "sphere"):
+    def __init__(self, r: np.ndarray, geometry: str = "sphere", deadline: float | None = None):
         self.r = np.asarray(r, dtype=float)
         self.geometry = geometry
         self.n = self.r.size
         self.m = self.n - 1  # number of pressure unknowns (P_N = 0)
-        self.G = kernels.deflection_matrix(self.r, geometry)
+        self.G = kernels.deflection_matrix(self.r, geometry, deadline=deadline)
         planar = geometry == "cylinder"
         if planar:
             from . import cylinder
@@ -269,6 +272,15 @@ def _solution(prob, s, lam, it, rn, ok, msg, t0, st) -> Solution:
     )
 
 
+def _capped(lam, r, geometry, msg, t0, st) -> Solution:
+    """A solve stopped before it had a state: NaN profiles, converged = False."""
+    nan = np.full(np.asarray(r).size, np.nan)
+    return Solution(lam=lam, r=np.asarray(r, dtype=float).copy(), h=nan, p=nan.copy(), h0=float("nan"),
+                    model="halfspace", geometry=geometry, converged=False, iterations=0,
+                    residual=float("nan"), force_error=float("nan"),
+                    wall_time_s=time.perf_counter() - t0, message=msg, settings=st.asdict())
+
+
 #: The rigid closed form is an accurate enough first guess down to this lambda; below it the
 #: solve starts here and continues in lambda.
 LAM_START = 1e-2
@@ -318,17 +330,22 @@ def solve_halfspace(
     if st.method == "picard":
         from .picard import solve_picard
 
-        return solve_picard(lam, st, r=r, geometry=geometry)
+        return solve_picard(lam, st, r=r, geometry=geometry, relax=st.relax)
+    # One wall-time cap for everything below: operator builds, the coarse pre-solve, Newton.
     t_end = t0 + st.max_time_s
     if r is None:
         r = make_mesh(lam, st.mesh, geometry)
-    prob = HalfspaceProblem(r, geometry)
+    try:
+        prob = HalfspaceProblem(r, geometry, deadline=t_end)
+    except kernels.DeadlineExceeded as e:
+        return _capped(lam, r, geometry, f"time cap of {st.max_time_s} s reached while {e}", t0, st)
     total_it = 0
     ok = False
     if guess is None and lam < LAM_START and prob.n > COARSE_NODES:
         # Walk the continuation path on a mesh of half the resolution (an eighth of the LU
         # cost), then finish here from the interpolated solution.
-        half = replace(st, mesh=replace(st.mesh, refine=0.5 * st.mesh.refine))
+        left = max(t_end - time.perf_counter(), 1e-3)
+        half = replace(st, mesh=replace(st.mesh, refine=0.5 * st.mesh.refine), max_time_s=left)
         coarse = solve_halfspace(lam, half, geometry=geometry)
         if coarse.converged:
             guess = coarse

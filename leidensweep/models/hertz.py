@@ -81,6 +81,8 @@ class HertzSolution(Solution):
     @property
     def _neck(self):
         n = neck(self.lam)
+        if n["r_neck"] <= 0.0:  # lam >~ 0.66: the neck law has left its range; no neck
+            return float(self.h[0]), 0.0
         return n["h_neck"], n["r_neck"]
 
 
@@ -90,7 +92,10 @@ def solve_hertz(lam: float, r: np.ndarray | None = None) -> Solution:
                             1.0 + np.geomspace(1e-6, 5.0, 200)))
     r = np.asarray(r, dtype=float)
     hc = (6.0 * lam) ** 0.25
+    msg = "asymptotic (lam -> 0)"
+    if neck(lam)["r_neck"] <= 0.0:
+        msg += "; far outside its validity (lam << 1): no neck, use model = rigid or halfspace"
     return HertzSolution(
         lam=lam, r=r, h=profile(r, lam), p=pressure(r), h0=hc - 1.0, model="hertz",
-        message="asymptotic (lam -> 0)",
+        message=msg,
     )

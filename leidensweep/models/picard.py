@@ -13,6 +13,11 @@ operators as the Newton solver (:class:`leidensweep.models.halfspace.HalfspacePr
 First guess: the rigid closed form, or for lam < 1e-2 the hertz rung (its best start).
 It stops when the relative change of h in a sweep and the force error are both below tol,
 and reports failure (non-positive gap, NaN, iteration or time cap) like every solver here.
+
+Where it works (default mesh, measured; docs/benchmarks_models.md): the paper's relaxation
+0.5 converges for lam >= 0.1; 0.2 down to lam = 1e-2; 0.05 down to lam = 1e-4; below that
+no fixed relaxation we tried converges within the caps (the Newton solver does).  The
+relaxation is `SolverSettings.relax` (CLI `--relax`).
 """
 
 from __future__ import annotations
@@ -45,9 +50,19 @@ def pressure_for_gap(prob, h: np.ndarray, lam: float) -> np.ndarray:
     return P
 
 
-def solve_picard(lam, settings, r=None, callback=None, relax=0.5, max_inner=200,
+def solve_picard(lam, settings, r=None, callback=None, relax=None, max_inner=200,
                  geometry: str = "sphere") -> Solution:
-    """Fixed-point solve; `callback(state_h, P, h0, iteration)` is called every sweep."""
+    """Fixed-point solve; `callback(state_h, P, h0, iteration)` is called every sweep.
+
+    relax: under-relaxation (default settings.relax).  A diverging iteration overflows on
+    the way; that is reported in the result's message, not as floating-point warnings.
+    """
+    with np.errstate(all="ignore"):
+        return _solve_picard(lam, settings, r, callback, settings.relax if relax is None else relax,
+                             max_inner, geometry)
+
+
+def _solve_picard(lam, settings, r, callback, relax, max_inner, geometry) -> Solution:
     from .halfspace import HalfspaceProblem
 
     t0 = time.perf_counter()
@@ -105,10 +120,16 @@ def solve_picard(lam, settings, r=None, callback=None, relax=0.5, max_inner=200,
     else:
         msg = f"iteration cap of {max_total} reached"
     P = pressure_for_gap(prob, h, lam) if np.all(h > 0) else P
-    R = prob.residual(type(s)(P=P, h=h, h0=h0), lam)
+    state = type(s)(P=P, h=h, h0=h0)
+    R = prob.residual(state, lam)
+    ok = bool(ok and np.all(h > 0) and np.all(np.isfinite(R)))
+    d = prob.diagnostics(state, lam) if ok else {"force_error": float("nan"), "mass_error": float("nan")}
+    if not ok:
+        msg += f" (relax = {relax:g}; smaller relaxations reach smaller lambda: see --relax)"
     return Solution(
         lam=lam, r=prob.r.copy(), h=h, p=P, h0=float(h0), model="halfspace",
-        converged=bool(ok and np.all(h > 0)), iterations=it, residual=float(np.max(np.abs(R))),
-        force_error=float(abs((prob.w @ P) / prob.target - 1.0)), geometry=geometry, wall_time_s=time.perf_counter() - t0,
-        message=f"picard: {msg}", settings={**st.asdict(), "method": "picard"},
+        converged=ok, iterations=it, residual=float(np.max(np.abs(R))),
+        force_error=float(d["force_error"]), mass_error=float(d["mass_error"]), geometry=geometry,
+        wall_time_s=time.perf_counter() - t0,
+        message=f"picard: {msg}", settings={**st.asdict(), "method": "picard", "relax": relax},
     )
