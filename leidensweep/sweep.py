@@ -220,11 +220,14 @@ def _read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
             got = json.loads(str(z["meta"][()]))
             if not isinstance(got, dict):
                 why = "no run metadata"
-            else:
-                for k in ("config_digest", "run_digest", "version", "chunk"):
-                    if got.get(k) != meta[k]:
-                        why = f"{k} {got.get(k)!r} differs from this run's {meta[k]!r}"
-                        break
+            elif got.get("version") != meta["version"]:
+                why = f"made by leidensweep {got.get('version')}, this is {meta['version']}"
+            elif got.get("config_digest") != meta["config_digest"]:
+                why = "it belongs to another config"
+            elif got.get("run_digest") != meta["run_digest"]:
+                why = "it was solved with other solver settings"
+            elif got.get("chunk") != meta["chunk"]:
+                why = f"it holds chunk {got.get('chunk')}, not {meta['chunk']}"
             if why is None:
                 recs = _decode_chunk(z)
                 if [tuple(r["key"]) for r in recs] != [tuple(k) for k in keys]:
@@ -285,6 +288,17 @@ def _clean_stale_temps(path: Path) -> None:
             alive = True
         if not alive:
             tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def _drop_if_empty(pdir: Path, fresh: bool):
+    """A run that fails before its first checkpoint (e.g. no scheduler) leaves no folder."""
+    try:
+        yield
+    except BaseException:
+        if fresh and not any(pdir.glob("chunk-*.npz")):
+            shutil.rmtree(pdir, ignore_errors=True)
+        raise
 
 
 def check_writable(path: Path, what: str = "output") -> None:
@@ -390,6 +404,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
             elif overwrite:
                 shutil.rmtree(pdir)
         meta = {"config_digest": digest, "run_digest": rdigest, "version": __version__}
+        fresh = not pdir.exists()
         try:
             pdir.mkdir(parents=True, exist_ok=True)
             (pdir / "manifest.json").write_text(json.dumps({"digest": digest, "n_chunks": len(chunks),
@@ -416,7 +431,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
                                    else ""), file=sys.stderr, flush=True)
         prog = _Progress(n_todo, quiet, cfg.name)
         if todo:
-            with executor(executor_kind, workers, scheduler) as ex:
+            with _drop_if_empty(pdir, fresh), executor(executor_kind, workers, scheduler) as ex:
                 # Smallest lambdas first: they cost the most, and starting the longest jobs
                 # first keeps workers from idling at the end (longest-processing-time order).
                 acc = cfg.scene.get("accuracy", 1e-3)

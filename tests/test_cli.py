@@ -75,3 +75,101 @@ def test_help():
     for args in (["--help"], ["solve", "--help"]):
         p = run(*args)
         assert p.returncode == 0 and "Usage" in p.stdout
+
+
+def one_line(p):
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert "Traceback" not in p.stderr and len(lines) == 1, p.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize("args", [["--lambda", "1e-100"], ["--E", "1e-60"], ["--lambda", "1e300"],
+                                  ["--lambda", "1e-300", "--model", "rigid"],
+                                  ["--lambda", "1e300", "--model", "hertz"]])
+def test_lambda_outside_accepted_range_is_refused_at_once(args):
+    p = run("solve", *args)  # before: a hang, an OverflowError, a ZeroDivisionError
+    assert p.returncode == 2 and "1e-20 <= lambda <= 1e+20" in one_line(p)
+
+
+def test_hertz_rung_far_outside_its_validity_has_no_neck():
+    p = run("solve", "--lambda", "1e6", "--model", "hertz", "--format", "json")
+    d = json.loads(p.stdout)
+    assert d["r_neck"] == 0.0 and d["h_neck"] == d["h_center"] and "outside its validity" in d["message"]
+
+
+def test_picard_divergence_is_a_message_not_a_warning():
+    p = run("solve", "--lambda", "1e-4", "--method", "picard")
+    assert p.returncode == 3 and "Warning" not in p.stderr and "nan" not in p.stdout
+    assert "NOT CONVERGED" in p.stdout and "--relax" in p.stdout and "not a result" in p.stdout
+    p = run("solve", "--lambda", "1e-4", "--method", "picard", "--relax", "0.05", "--format", "json")
+    assert p.returncode == 0, p.stdout
+    newton = json.loads(run("solve", "--lambda", "1e-4", "--format", "json").stdout)
+    assert json.loads(p.stdout)["h_center"] == pytest.approx(newton["h_center"], rel=1e-6)
+
+
+def _cfg(tmp_path, text, name="c.toml"):
+    f = tmp_path / name
+    f.write_text(text)
+    return str(f)
+
+
+def test_run_refusals_are_one_line(tmp_path):
+    ok = _cfg(tmp_path, "[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0]\n")
+    (tmp_path / "afile").write_text("x")
+    cases = [
+        (["run", "/dev/zero"], "regular file"),
+        (["run", ok, "-o", ""], "output"),
+        (["run", ok, "-o", str(tmp_path / "afile" / "x.nc")], "output"),
+        (["run", ok, "--max-points", "1"], "--max-points"),
+        (["run", _cfg(tmp_path, "[grid]\nE = [5e23]\n", "hugeE.toml")], "lambda"),
+        (["run", _cfg(tmp_path, "[scene]\nmodel = \"fem\"\ngeometry = \"cylinder\"\n[grid]\nR = [0.01]\n",
+                      "cyl.toml")], "cylinder"),
+        (["solve", "--lambda", "1", "--save", str(tmp_path / "afile" / "x.nc")], "save"),
+    ]
+    for args, word in cases:
+        p = run(*args)
+        assert p.returncode == 2, (args, p.stderr)
+        assert word in one_line(p), (args, p.stderr)
+        assert not list(tmp_path.glob(".*.part")), args
+
+
+def test_fit_figures_power_refuse_foreign_or_empty_data(tmp_path):
+    import numpy as np
+    import xarray as xr
+
+    foreign = tmp_path / "foreign.nc"
+    xr.Dataset({"a": ("x", np.arange(3.0))}).to_netcdf(foreign)
+    garbage = tmp_path / "garbage.nc"
+    garbage.write_bytes(b"not a netCDF")
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "fig2c.nc").write_bytes(foreign.read_bytes())
+    # a real sweep whose points all failed (iteration cap 1), and a 2-point one
+    failed = _cfg(tmp_path, "[scene]\nmodel = \"halfspace\"\nmax_iter = 1\n[grid]\nlam = [1e-8, 1e-9, 1e-10]\n", "f.toml")
+    assert run("run", failed, "-o", str(tmp_path / "failed.nc"), "--quiet").returncode == 3
+    two = _cfg(tmp_path, "[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1e3, 1e4]\n", "two.toml")
+    assert run("run", two, "-o", str(tmp_path / "two.nc"), "--quiet").returncode == 0
+    narrow = _cfg(tmp_path, "[scene]\nmodel = \"hertz\"\n[grid]\nR = [5e-3, 6e-3, 7e-3, 8e-3]\n", "n.toml")
+    assert run("run", narrow, "-o", str(tmp_path / "narrow.nc"), "--quiet").returncode == 0
+    cases = [
+        (["fit", str(foreign)], "leidensweep netCDF dataset"),
+        (["fit", str(garbage)], "leidensweep netCDF dataset"),
+        (["figures", "--data", str(tmp_path / "d")], "leidensweep netCDF dataset"),
+        (["fit", str(tmp_path / "failed.nc")], "0 converged of 3"),
+        (["fit", str(tmp_path / "two.nc")], ">= 3 converged"),
+        (["fit", str(tmp_path / "two.nc"), "--window", "1e-3<lam<1e-6"], "window"),
+        (["power", str(tmp_path / "narrow.nc")], "covering R = 2-20 mm"),
+        (["power", str(tmp_path / "narrow.nc"), "--seed", "-1"], "seed"),
+        (["power", str(tmp_path / "narrow.nc"), "--n-sims", "1000000000"], "n-sims"),
+    ]
+    for args, word in cases:
+        p = run(*args, "-o", str(tmp_path / "res")) if args[0] != "figures" else run(*args, "-o", str(tmp_path / "f"))
+        assert p.returncode == 2, (args, p.stderr)
+        assert word in one_line(p), (args, p.stderr)
+
+
+def test_fit_window_bound_inclusive(tmp_path):
+    cfg = _cfg(tmp_path, "[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1e2, 1e3, 1e4, 1e5]\n")
+    assert run("run", cfg, "-o", str(tmp_path / "r.nc"), "--quiet").returncode == 0
+    p = run("fit", str(tmp_path / "r.nc"), "-o", str(tmp_path / "res"), "--window", "lam>=1e3")
+    assert p.returncode == 0, p.stderr
+    assert "| 3 |" in p.stdout  # 1e3, 1e4, 1e5: the bound itself is inside

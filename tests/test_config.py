@@ -102,3 +102,47 @@ def test_digest_tracks_content_not_comments():
     b = loads("# comment\n[grid]\nR = [\"1 mm\", 2e-3]\n")
     c = loads("[grid]\nR = [1e-3, 3e-3]\n")
     assert a.digest() == b.digest() != c.digest()
+
+
+# -- unbounded or hostile input ------------------------------------------------------------
+def test_device_and_binary_files_are_refused(tmp_path):
+    with pytest.raises(ConfigError, match="not a regular file"):
+        load("/dev/zero")
+    f = tmp_path / "bin.toml"
+    f.write_bytes(b"\xff\xfe\x00[scene]")
+    with pytest.raises(ConfigError, match="not UTF-8"):
+        load(f)
+    big = tmp_path / "big.toml"
+    big.write_text("# " + "x" * (2 << 20))
+    with pytest.raises(ConfigError, match="larger than"):
+        load(big)
+
+
+@pytest.mark.parametrize("grid", ["R = { log = [1e-3, 1e-1], num = 10000000 }",
+                                  "R = { log = [1e-3, 1e-1], num = 1000000000000 }",
+                                  "R = { log = [1e-3, 1e-1], num = 2000 }\nE = { log = [1e3, 1e6], num = 2000 }"])
+def test_huge_grid_refused_before_planning(grid):
+    with pytest.raises(ConfigError) as e:
+        loads(f"[grid]\n{grid}\n")
+    msg = str(e.value)
+    assert "exceed the limit of 1000000" in msg and "GB" in msg and "--max-points" in msg
+
+
+def test_grid_limit_can_be_raised():
+    cfg = loads("[grid]\nR = { log = [1e-3, 1e-1], num = 30 }\nE = { log = [1e3, 1e6], num = 30 }\n",
+                max_points=1000)
+    assert cfg.shape == (30, 30)
+    with pytest.raises(ConfigError, match="limit of 100"):
+        loads("[grid]\nR = { log = [1e-3, 1e-1], num = 30 }\nE = { log = [1e3, 1e6], num = 30 }\n",
+              max_points=100)
+
+
+@pytest.mark.parametrize("model", ["auto", "fem"])
+def test_cylinder_needs_a_sphere_free_model(model):
+    with pytest.raises(ConfigError, match="geometry = \"cylinder\""):
+        loads(f"[scene]\nmodel = \"{model}\"\ngeometry = \"cylinder\"\n[grid]\nR = [0.01, 0.02]\n")
+
+
+def test_lambda_axis_outside_accepted_range():
+    with pytest.raises(ConfigError, match="1e-20 <= lambda <= 1e\\+20"):
+        loads("[grid]\nlam = [1e-30, 1.0]\n")

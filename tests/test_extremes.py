@@ -55,3 +55,33 @@ def test_caps_end_a_solve():
     assert not s.converged and "cap" in s.message
     s = solve_halfspace(1e-12, SolverSettings(max_iter=2))
     assert not s.converged and s.message
+
+
+@pytest.mark.parametrize("lam", [1e-20, 1e20])
+def test_accepted_range_ends_converge(lam):
+    from leidensweep.scales import LAM_MAX, LAM_MIN
+
+    assert lam in (LAM_MIN, LAM_MAX)
+    s = solve(lam=lam)
+    check(s)
+    assert s.converged, s.message
+
+
+@pytest.mark.parametrize("kw", [{"lam": 1e-100}, {"lam": 1e-21}, {"lam": 1e300}, {"E": 1e-60},
+                                {"lam": 1e-300, "model": "rigid"}])
+def test_outside_range_refused_before_any_work(kw):
+    from leidensweep.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="lambda"):
+        solve(**kw)
+
+
+def test_time_cap_covers_operator_build():
+    """A mesh whose operator alone takes longer than the cap stops at the cap."""
+    from leidensweep.mesh import MeshSpec
+
+    st = SolverSettings(max_time_s=0.3, mesh=MeshSpec(refine=16.0))
+    s = solve_halfspace(1e-8, st)
+    assert not s.converged and "time cap" in s.message and "operator" in s.message
+    assert s.wall_time_s < 0.3 + 2.0  # the cap plus at most one 64-row block of the build
+    assert np.all(np.isnan(s.h))      # no state: nothing that could be mistaken for a result

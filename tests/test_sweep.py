@@ -6,6 +6,8 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -185,3 +187,157 @@ def test_auto_model_records_choice(tmp_path):
         ref = solve(lam=lam, preset="fine")
         assert abs(float(ds.h_center.sel(lam=lam)) / ref.h_center - 1) < 1e-3
     ds.close()
+
+
+# -- checkpoints are data, tied to their run ----------------------------------------------
+FAST_CFG = "[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[grid]\nlam = { log = [1e-6, 1e2], num = 9 }\n"
+
+
+def _prepare_checkpoints(tmp_path, cfg_text=FAST_CFG):
+    """A finished run's checkpoints, as an interrupted run leaves them."""
+    import shutil
+
+    from leidensweep import sweep
+
+    out = tmp_path / "c.nc"
+    real = shutil.rmtree
+    keep = part_dir(out)
+    try:  # run to the end but keep the part folder
+        sweep.shutil.rmtree = lambda p, *a, **k: None if Path(p) == keep else real(p, *a, **k)
+        run(loads(cfg_text, name="c"), out, workers=1, quiet=True)
+    finally:
+        sweep.shutil.rmtree = real
+    out.unlink()
+    return out, sorted(keep.glob("chunk-*.npz"))
+
+
+class _Evil:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (str(self.marker), "w"))
+
+
+def test_crafted_pickle_checkpoint_runs_no_code(tmp_path, capsys):
+    import pickle
+
+    out, files = _prepare_checkpoints(tmp_path)
+    marker = tmp_path / "pwned"
+    for f in files[:2]:
+        f.write_bytes(pickle.dumps({"records": _Evil(marker)}))
+    # an npz whose member is a pickled object array is refused too
+    with open(files[2], "wb") as fh:
+        np.savez(fh, meta=np.array([_Evil(marker)], dtype=object))
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert not marker.exists()
+    assert rep.exit_code == 0 and rep.n_solved == 6 and rep.n_from_checkpoint == 3  # chunks of 2,2,2,2,1
+    err = capsys.readouterr().err
+    assert err.count("re-solving checkpoint") == 3 and "Traceback" not in err
+
+
+def test_damaged_checkpoints_are_resolved(tmp_path, capsys):
+    out, files = _prepare_checkpoints(tmp_path)
+    files[0].write_bytes(b"")                              # zero length, as a crash leaves it
+    files[1].write_bytes(files[1].read_bytes()[:100])      # truncated
+    files[2].write_bytes(os.urandom(500))                  # garbage
+    files[3].write_bytes(files[4].read_bytes())            # another chunk's points
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.exit_code == 0 and rep.n_solved == 8 and rep.n_from_checkpoint == 1
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "re-solving checkpoint" in ln]
+    assert len(lines) == 4 and all(str(part_dir(out)) in ln for ln in lines)
+    ref = run(loads(FAST_CFG, name="c"), tmp_path / "ref.nc", workers=1, quiet=True)
+    assert ref.n_solved == 9
+    a, b = xr.open_dataset(out), xr.open_dataset(tmp_path / "ref.nc")
+    np.testing.assert_array_equal(a.h_center.values, b.h_center.values)
+    a.close()
+    b.close()
+
+
+def test_checkpoint_of_other_settings_or_version_is_not_merged(tmp_path, capsys, monkeypatch):
+    import leidensweep.sweep as sweep
+
+    out, files = _prepare_checkpoints(tmp_path)
+    # same config digest, other package version: stale, so every chunk is solved again
+    monkeypatch.setattr(sweep, "__version__", "9.9.9")
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.n_solved == 9 and rep.n_from_checkpoint == 0
+    from leidensweep import __version__
+
+    assert capsys.readouterr().err.count(f"made by leidensweep {__version__}, this is 9.9.9") == len(files)
+    monkeypatch.undo()
+    # same config and version, other solver settings (a preset redefined): not merged either
+    out, files = _prepare_checkpoints(tmp_path)
+    real = sweep.solver_settings
+    monkeypatch.setattr(sweep, "solver_settings", lambda scene: replace(real(scene), tol=1e-10))
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.n_solved == 9 and rep.n_from_checkpoint == 0
+    assert capsys.readouterr().err.count("other solver settings") == len(files)
+
+
+def test_second_run_on_same_output_is_refused(tmp_path):
+    from leidensweep.sweep import OutputBusy
+
+    cfgfile = tmp_path / "slow.toml"
+    cfgfile.write_text(SLOW_CFG)
+    out = tmp_path / "slow.nc"
+    p = _cli(["run", str(cfgfile), "-o", str(out), "--workers", "1", "--quiet"], start_new_session=True)
+    t0 = time.time()
+    while time.time() - t0 < 60 and not part_dir(out).exists():
+        time.sleep(0.05)
+    try:
+        with pytest.raises(OutputBusy, match="busy"):
+            run(loads(SLOW_CFG, name="slow"), out, workers=1, quiet=True)
+        r = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfgfile), "-o", str(out),
+                            "--quiet"], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and "busy" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    finally:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate(timeout=30)
+
+
+def test_stale_temp_of_a_killed_run_is_removed(tmp_path):
+    out = tmp_path / "t.nc"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    stale = tmp_path / f".t.nc.tmp-{dead}"
+    stale.write_bytes(b"half a netCDF")
+    run(loads("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0]\n"), out, workers=1, quiet=True)
+    assert out.exists() and not stale.exists()
+
+
+@pytest.mark.parametrize("where", ["checkpoint", "final"])
+def test_disk_full_keeps_finished_work(tmp_path, monkeypatch, where):
+    import errno
+
+    import leidensweep.sweep as sweep
+    from leidensweep.sweep import OutputError
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    out = tmp_path / "d.nc"
+    cfg = loads(FAST_CFG, name="d")
+    with monkeypatch.context() as m:
+        if where == "checkpoint":
+            real = sweep._encode_chunk
+            calls = []
+
+            def encode(*a):  # the fourth checkpoint finds the disk full
+                calls.append(1)
+                if len(calls) == 4:
+                    full()
+                return real(*a)
+
+            m.setattr(sweep, "_encode_chunk", encode)
+        else:
+            m.setattr(sweep, "write_atomic", full)
+        with pytest.raises(OutputError, match="No space left"):
+            run(cfg, out, workers=1, quiet=True)
+    assert not out.exists()
+    chunks = list(part_dir(out).glob("chunk-*.npz"))
+    assert len(chunks) == (3 if where == "checkpoint" else 5)
+    kept = sum(np.load(f)["keys"].shape[0] for f in chunks)
+    rep = run(cfg, out, workers=1, quiet=True)  # space freed: the same command finishes
+    assert rep.exit_code == 0 and rep.n_from_checkpoint == kept and rep.n_solved == 9 - kept
