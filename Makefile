@@ -10,7 +10,7 @@ PKG := $(wildcard leidensweep/*.py leidensweep/models/*.py)
 FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder figS4
 DATA := $(FIGS:%=data/%.nc)
 
-.PHONY: install example test bench figures clean
+.PHONY: install example test test-all bench figures clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -24,11 +24,15 @@ install: $(STAMP)
 example: $(STAMP)
 	$(LS) solve --R 7e-3 --E 50e3
 
+## The unit tests (under 3 minutes on 2 cores); test-all adds the slow convergence studies.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+test-all: $(STAMP)
+	$(BIN)/python -m pytest -q -m "slow or not slow"
+
 data/%.nc: configs/%.toml $(PKG) $(STAMP)
-	$(LS) run $< -o $@ --overwrite --quiet
+	$(LS) run $< -o $@ --overwrite
 
 results/figS4_fit.md: data/figS4.nc
 	@echo "figS4 is a zip grid of three spheres: no exponents to fit" > $@
@@ -50,6 +54,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_solver.py
 	$(BIN)/python scripts/bench_models.py
 	$(BIN)/python scripts/bench_sweep.py
+	$(BIN)/python scripts/bench_threads.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

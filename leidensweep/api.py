@@ -1,4 +1,4 @@
-"""The Python entry point: :func:`solve` (SPEC section 3).
+"""The Python entry point: :func:`solve` (docs/datasets.md).
 
 `solve(lam=1e-6)` solves the non-dimensional problem; `solve(R=7e-3, E=50e3, ...)` maps a
 dimensional scene to lambda and the Hertzian scales (:mod:`leidensweep.scales`) and
@@ -38,7 +38,7 @@ def solve(
     Parameters
     ----------
     lam : elastic Leidenfrost number (Eq. 4); give either this or dimensional parameters.
-    model : "rigid" | "hertz" | "halfspace" | "auto" | "fem" (SPEC section 2).  "fem" is
+    model : "rigid" | "hertz" | "halfspace" | "auto" | "fem" (docs/physics.md).  "fem" is
         the finite elastic sphere (:mod:`leidensweep.models.fem`); it needs l_H/R and nu,
         taken from a dimensional call or given as `lH_over_R` (and `nu`) with `lam`.  "auto" picks the
         cheapest rung whose measured error at this lambda meets `accuracy`

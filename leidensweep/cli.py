@@ -165,7 +165,7 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     cfg = cfgmod.load(config_path, max_points=max_points or cfgmod.MAX_POINTS)
     # SIGTERM (kill, a batch scheduler) stops a run the way Ctrl-C does: workers killed,
     # finished chunks kept, one line.
-    signal.signal(signal.SIGTERM, _terminated)
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         rep = sweep.run(cfg, output, workers=workers, executor_kind=executor_kind,
                         scheduler=scheduler, overwrite=overwrite, quiet=quiet)
@@ -175,6 +175,8 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
         click.echo(f"leidensweep: {how}; finished chunks are kept beside {out}:"
                    " re-run the same command (or add --resume) to continue", err=True)
         sys.exit(143 if isinstance(e, _Terminated) else 130)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     if rep.up_to_date:
         click.echo(f"{rep.path}: up to date ({rep.n_points} points, nothing to solve)")
     else:

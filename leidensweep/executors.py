@@ -29,7 +29,8 @@ from concurrent.futures import ProcessPoolExecutor
 from .errors import ParameterError
 
 KINDS = ("process", "dask")
-#: Seconds to wait for a dask scheduler before giving up with one line.
+#: Seconds to wait for a dask scheduler before giving up with one line
+#: (environment LEIDENSWEEP_CONNECT_TIMEOUT_S overrides it).
 CONNECT_TIMEOUT_S = 10.0
 
 
@@ -83,7 +84,8 @@ def _connect(scheduler: str):
     from distributed import Client
 
     try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        timeout = float(os.environ.get("LEIDENSWEEP_CONNECT_TIMEOUT_S", CONNECT_TIMEOUT_S))
+        return Client(scheduler, timeout=timeout)
     except (OSError, TimeoutError, ValueError, TypeError) as e:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ParameterError("scheduler", scheduler,

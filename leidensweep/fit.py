@@ -8,7 +8,7 @@ CLI writes the tables).  For every swept axis and quantity it fits
 * for the neck quantities, whose approach to scaling is slow, a fit with the leading
   correction to scaling  q = C x^a (1 + b lam^w)  (``scipy.optimize.curve_fit``).
 
-Theory exponents (SPEC section 4) are given in lambda (contact 1/4, neck 9/32, neck offset
+Theory exponents (docs/physics.md) are given in lambda (contact 1/4, neck 9/32, neck offset
 3/16, neck pressure 3/32, rigid 1/2) and carried to a dimensional axis x by the chain rule
 a_x = a_lam dln(lam)/dln(x) + dln(delta_H)/dln(x) for heights in metres (both derivatives
 are exact power laws, read off the dataset's own lam and delta_H).  For R and E this gives
@@ -31,7 +31,7 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import curve_fit
 
-#: Exponents of the non-dimensional laws (SPEC section 4), per quantity and regime.
+#: Exponents of the non-dimensional laws (docs/physics.md), per quantity and regime.
 THEORY_LAM = {
     ("h_center", "hertz"): 1 / 4,
     ("h_neck", "hertz"): 9 / 32,

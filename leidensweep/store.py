@@ -1,6 +1,6 @@
 """Storage: results as xarray Datasets written with netCDF4.
 
-Owns the variable names, units and long names of SPEC section 3, and the provenance
+Owns the variable names, units and long names of docs/datasets.md, and the provenance
 attributes (package version, model, solver settings, creation time, git commit).
 """
 

@@ -473,7 +473,7 @@ def _failures_from(path: Path, report: RunReport) -> None:
 
 
 def assemble(cfg: Config, pts, keys, results, settings, digest, rdigest=""):
-    """The sweep dataset (SPEC section 3)."""
+    """The sweep dataset (docs/datasets.md)."""
     import xarray as xr
 
     from .store import annotate, provenance

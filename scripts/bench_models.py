@@ -9,10 +9,9 @@ measured side by side in this run, with one BLAS thread.
 
 from __future__ import annotations
 
-import os
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_v] = "1"
+# No thread settings here: the product pins BLAS to one thread per solve and per worker
+# (leidensweep.threads), and the benchmarks measure what users get.
 
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
@@ -255,4 +254,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    from leidensweep.threads import pinned
+
+    with pinned():  # the solver internals called here get the setting solve() applies
+        main()

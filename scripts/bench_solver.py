@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import os
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_v] = "1"
+# No thread settings here: the product pins BLAS to one thread per solve and per worker
+# (leidensweep.threads), and the benchmarks measure what users get.
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
@@ -105,4 +105,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    from leidensweep.threads import pinned
+
+    with pinned():  # the solver internals called here get the setting solve() applies
+        main()

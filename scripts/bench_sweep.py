@@ -12,14 +12,13 @@ Measured side by side in one run (medians of `--repeats`):
 from __future__ import annotations
 
 import argparse
-import os
 import resource
 import tempfile
 import time
 from pathlib import Path
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_v] = "1"
+# No thread settings here: the product pins BLAS to one thread per solve and per worker
+# (leidensweep.threads), and the benchmarks measure what users get.
 
 import numpy as np  # noqa: E402
 

@@ -1,4 +1,4 @@
-"""The command line: contracts of SPEC section 3 and one-line errors without tracebacks."""
+"""The command line: contracts of docs/datasets.md and one-line errors without tracebacks."""
 
 import json
 import subprocess
@@ -83,6 +83,24 @@ def one_line(p):
     return lines[0]
 
 
+class _Done:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+@pytest.fixture
+def cli(capsys):
+    """The CLI in this process (what `leidensweep ARGS` runs, without a Python start-up)."""
+    from leidensweep.cli import main
+
+    def call(*args):
+        code = main(list(args))
+        out = capsys.readouterr()
+        return _Done(code, out.out, out.err)
+
+    return call
+
+
 @pytest.mark.parametrize("args", [["--lambda", "1e-100"], ["--E", "1e-60"], ["--lambda", "1e300"],
                                   ["--lambda", "1e-300", "--model", "rigid"],
                                   ["--lambda", "1e300", "--model", "hertz"]])
@@ -113,7 +131,7 @@ def _cfg(tmp_path, text, name="c.toml"):
     return str(f)
 
 
-def test_run_refusals_are_one_line(tmp_path):
+def test_run_refusals_are_one_line(tmp_path, cli):
     ok = _cfg(tmp_path, "[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0]\n")
     (tmp_path / "afile").write_text("x")
     cases = [
@@ -127,13 +145,13 @@ def test_run_refusals_are_one_line(tmp_path):
         (["solve", "--lambda", "1", "--save", str(tmp_path / "afile" / "x.nc")], "save"),
     ]
     for args, word in cases:
-        p = run(*args)
+        p = cli(*args)
         assert p.returncode == 2, (args, p.stderr)
         assert word in one_line(p), (args, p.stderr)
         assert not list(tmp_path.glob(".*.part")), args
 
 
-def test_fit_figures_power_refuse_foreign_or_empty_data(tmp_path):
+def test_fit_figures_power_refuse_foreign_or_empty_data(tmp_path, cli):
     import numpy as np
     import xarray as xr
 
@@ -145,11 +163,11 @@ def test_fit_figures_power_refuse_foreign_or_empty_data(tmp_path):
     (tmp_path / "d" / "fig2c.nc").write_bytes(foreign.read_bytes())
     # a real sweep whose points all failed (iteration cap 1), and a 2-point one
     failed = _cfg(tmp_path, "[scene]\nmodel = \"halfspace\"\nmax_iter = 1\n[grid]\nlam = [1e-8, 1e-9, 1e-10]\n", "f.toml")
-    assert run("run", failed, "-o", str(tmp_path / "failed.nc"), "--quiet").returncode == 3
+    assert cli("run", failed, "-o", str(tmp_path / "failed.nc"), "--quiet").returncode == 3
     two = _cfg(tmp_path, "[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1e3, 1e4]\n", "two.toml")
-    assert run("run", two, "-o", str(tmp_path / "two.nc"), "--quiet").returncode == 0
+    assert cli("run", two, "-o", str(tmp_path / "two.nc"), "--quiet").returncode == 0
     narrow = _cfg(tmp_path, "[scene]\nmodel = \"hertz\"\n[grid]\nR = [5e-3, 6e-3, 7e-3, 8e-3]\n", "n.toml")
-    assert run("run", narrow, "-o", str(tmp_path / "narrow.nc"), "--quiet").returncode == 0
+    assert cli("run", narrow, "-o", str(tmp_path / "narrow.nc"), "--quiet").returncode == 0
     cases = [
         (["fit", str(foreign)], "leidensweep netCDF dataset"),
         (["fit", str(garbage)], "leidensweep netCDF dataset"),
@@ -162,14 +180,14 @@ def test_fit_figures_power_refuse_foreign_or_empty_data(tmp_path):
         (["power", str(tmp_path / "narrow.nc"), "--n-sims", "1000000000"], "n-sims"),
     ]
     for args, word in cases:
-        p = run(*args, "-o", str(tmp_path / "res")) if args[0] != "figures" else run(*args, "-o", str(tmp_path / "f"))
+        p = cli(*args, "-o", str(tmp_path / "res")) if args[0] != "figures" else cli(*args, "-o", str(tmp_path / "f"))
         assert p.returncode == 2, (args, p.stderr)
         assert word in one_line(p), (args, p.stderr)
 
 
-def test_fit_window_bound_inclusive(tmp_path):
+def test_fit_window_bound_inclusive(tmp_path, cli):
     cfg = _cfg(tmp_path, "[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1e2, 1e3, 1e4, 1e5]\n")
-    assert run("run", cfg, "-o", str(tmp_path / "r.nc"), "--quiet").returncode == 0
-    p = run("fit", str(tmp_path / "r.nc"), "-o", str(tmp_path / "res"), "--window", "lam>=1e3")
+    assert cli("run", cfg, "-o", str(tmp_path / "r.nc"), "--quiet").returncode == 0
+    p = cli("fit", str(tmp_path / "r.nc"), "-o", str(tmp_path / "res"), "--window", "lam>=1e3")
     assert p.returncode == 0, p.stderr
     assert "| 3 |" in p.stdout  # 1e3, 1e4, 1e5: the bound itself is inside

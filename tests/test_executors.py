@@ -110,7 +110,8 @@ def test_unreachable_scheduler_is_one_line(tmp_path):
     out = tmp_path / "c.nc"
     p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfg), "-o", str(out), "--quiet",
                         "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"],
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "LEIDENSWEEP_CONNECT_TIMEOUT_S": "2"})
     assert p.returncode == 2
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "scheduler" in lines[0], p.stderr

@@ -77,6 +77,7 @@ def problems():
     return {rc: fem.FemProblem(1e-4, rc, 0.5) for rc in (0.38, 0.26, 0.13)}
 
 
+@pytest.mark.slow  # 37 s of FE assembly on 2 cores: make test-all / make bench
 def test_dry_hertz_approaches_halfspace(problems):
     """Hertz pressure on the sphere (weight balancing it): the gap inside the contact,
     s + u_g + u - (same at r = 0), tends to the half-space value 0 as l_H/R -> 0."""
@@ -93,7 +94,7 @@ def test_dry_hertz_approaches_halfspace(problems):
     assert dev[0.13] < 0.3 * dev[0.38]
 
 
-def test_coupled_converges_to_halfspace(problems):
+def test_coupled_converges_to_halfspace():
     lam = 1e-4
     hs = solve_halfspace(lam)
     dc, dn = {}, {}
@@ -108,6 +109,7 @@ def test_coupled_converges_to_halfspace(problems):
     assert dc[0.13] < 0.01
 
 
+@pytest.mark.slow  # 15 s: make test-all / make bench
 def test_mixed_matches_displacement_at_nu_03():
     a = fem.FemProblem(1e-4, 0.2, 0.3, fem.FemSpec(mixed=True)).prob
     b = fem.FemProblem(1e-4, 0.2, 0.3, fem.FemSpec(mixed=False)).prob

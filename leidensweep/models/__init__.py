@@ -1,4 +1,4 @@
-"""The model ladder (SPEC section 2): rigid and hertz closed forms, the halfspace solver."""
+"""The model ladder (docs/physics.md): rigid and hertz closed forms, the halfspace solver."""
 
 from .result import Solution
 from .rigid import solve_rigid

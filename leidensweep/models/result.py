@@ -1,4 +1,4 @@
-"""The result object shared by every model (SPEC section 3)."""
+"""The result object shared by every model (docs/datasets.md)."""
 
 from __future__ import annotations
 
@@ -102,7 +102,7 @@ class Solution:
         return self.h_neck * self._s().delta_H
 
     def summary(self) -> dict:
-        """The JSON contract of ``leidensweep solve --format json`` (SPEC section 3)."""
+        """The JSON contract of ``leidensweep solve --format json`` (docs/datasets.md)."""
         out = {
             "lam": self.lam,
             "h_center": self.h_center,
