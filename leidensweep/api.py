@@ -1,22 +1,84 @@
-"""The Python entry point: :func:`solve` (docs/datasets.md).
+"""The Python entry point: :func:`solve` (contracts: docs/datasets.md).
 
 `solve(lam=1e-6)` solves the non-dimensional problem; `solve(R=7e-3, E=50e3, ...)` maps a
-dimensional scene to lambda and the Hertzian scales (:mod:`leidensweep.scales`) and
-attaches them to the result, so dimensional heights are `sol.h_center_m`, `sol.h_neck_m`.
+dimensional scene to lambda and the Hertzian scales (its geometry's, :mod:`leidensweep.geometry`)
+and attaches them to the result, so dimensional heights are `sol.h_center_m`, `sol.h_neck_m`.
+
+The steps, each in one place: the :class:`~leidensweep.scene.Scene` validates the choice of
+model, geometry, preset and settings; :func:`scene_point` validates the point (lambda or
+material); `auto` resolves to a rung (:mod:`leidensweep.models.auto`); the rung's solver in
+RUNGS solves; :func:`validity_warnings` checks the model's physical assumptions.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
+from . import regimes
 from .errors import ParameterError
-from .models import Solution, solve_hertz, solve_rigid
-from .models.halfspace import PRESETS, SolverSettings, settings_for, solve_halfspace
-from .scales import Material, check_lambda, checked_scales, scales
+from .geometry import get as get_geometry
+from .models import auto
+from .models.fem import solve_fem
+from .models.halfspace import solve_halfspace
+from .models.result import Solution
+from .scales import Material, Scales, check_lambda, scales
+from .scene import GEOMETRIES, MODELS, PRESET_NAMES, Scene
+from .settings import PRESETS, SolverSettings
 from .threads import pinned
 
-MODELS = ("rigid", "hertz", "halfspace", "auto", "fem")
-GEOMETRIES = ("sphere", "cylinder")
+
+@dataclass(frozen=True)
+class Point:
+    """One validated scene point: lambda, and for a dimensional call its material and scales;
+    l_H/R and nu for the finite sphere."""
+
+    lam: float
+    material: Material | None = None
+    scales: Scales | None = None
+    lH_over_R: float | None = None
+    nu: float = 0.5
+
+
+def scene_point(lam, scene: Scene, lH_over_R=None, material: dict | None = None) -> Point:
+    """Validate lambda or the dimensional parameters of a scene (ParameterError on bad input)."""
+    material = dict(material or {})
+    unknown = set(material) - set(Material.names())
+    if unknown:
+        name = sorted(unknown)[0]
+        raise ParameterError(name, material[name], "a parameter among " + ", ".join(Material.names()))
+    if lam is not None:
+        nu = 0.5
+        if scene.model == "fem" and set(material) <= {"nu"}:
+            nu = Material(nu=material.pop("nu", 0.5)).nu  # validates nu
+        if material:
+            raise ParameterError("lambda", lam, "either lambda or dimensional parameters, not both")
+        return Point(check_lambda(lam), lH_over_R=lH_over_R, nu=nu)
+    mat = Material(**material)
+    sc = scene.geo.checked_scales(mat)
+    return Point(sc.lam, mat, sc, sc.lH_over_R, mat.nu)
+
+
+def _rigid(pt, scene, st, guess):
+    return scene.geo.solve_rigid(pt.lam)
+
+
+def _hertz(pt, scene, st, guess):
+    return scene.geo.solve_hertz(pt.lam)
+
+
+def _halfspace(pt, scene, st, guess):
+    return solve_halfspace(pt.lam, st, guess=guess, geometry=scene.geo)
+
+
+def _fem(pt, scene, st, guess):
+    if pt.lH_over_R is None or not (0 < pt.lH_over_R < regimes.FEM_MAX_LH_OVER_R):
+        raise ParameterError("lH_over_R", pt.lH_over_R, f"0 < l_H/R < {regimes.FEM_MAX_LH_OVER_R} for model"
+                             " fem (or a dimensional call)")
+    return solve_fem(pt.lam, pt.lH_over_R, pt.nu, settings=replace(st, method="newton"), start=guess)
+
+
+#: The rungs of the ladder by model name (auto resolves to one of the first three).
+RUNGS = {"rigid": _rigid, "hertz": _hertz, "halfspace": _halfspace, "fem": _fem}
 
 
 @pinned()  # BLAS on one thread per process during a solve (leidensweep.threads)
@@ -31,93 +93,48 @@ def solve(
     guess: Solution | None = None,
     accuracy: float = 1e-3,
     lH_over_R: float | None = None,
+    scene: Scene | None = None,
     **material,
 ) -> Solution:
     """Steady floating state for one scene.
 
     Parameters
     ----------
-    lam : elastic Leidenfrost number (Eq. 4); give either this or dimensional parameters.
+    lam : elastic Leidenfrost number (Eq. 4), 1e-20 <= lam <= 1e20; give either this or
+        dimensional parameters.
     model : "rigid" | "hertz" | "halfspace" | "auto" | "fem" (docs/physics.md).  "fem" is
         the finite elastic sphere (:mod:`leidensweep.models.fem`); it needs l_H/R and nu,
-        taken from a dimensional call or given as `lH_over_R` (and `nu`) with `lam`.  "auto" picks the
-        cheapest rung whose measured error at this lambda meets `accuracy`
+        taken from a dimensional call or given as `lH_over_R` (and `nu`) with `lam`.  "auto"
+        picks the cheapest rung whose measured error at this lambda meets `accuracy`
         (:mod:`leidensweep.models.auto`); the choice is in `sol.settings["rung"]`.
+    geometry : "sphere" | "cylinder" (:mod:`leidensweep.geometry`).
     preset : accuracy preset of the halfspace solver ("fast", "default", "fine").
     method : "newton" (default) or "picard" (the paper's fixed-point scheme, a baseline).
     settings : explicit :class:`SolverSettings` (overrides preset and method).
     guess : an earlier solution to continue from (sweeps).
+    scene : a validated :class:`~leidensweep.scene.Scene` (instead of model ... accuracy).
     **material : R [m], E [Pa], nu, rho_solid [kg/m^3], g [m/s^2], eta [Pa s],
         kappa [W/m/K], latent_heat [J/kg], rho_vapor [kg/m^3], delta_T [K]; unspecified
         ones take the Table S2 defaults (:class:`leidensweep.scales.Material`).
     """
-    if model not in MODELS:
-        raise ParameterError("model", model, "one of " + ", ".join(MODELS))
-    if geometry not in GEOMETRIES:
-        raise ParameterError("geometry", geometry, "one of " + ", ".join(GEOMETRIES))
-    unknown = set(material) - set(Material.names())
-    if unknown:
-        name = sorted(unknown)[0]
-        raise ParameterError(name, material[name], "a parameter among " + ", ".join(Material.names()))
-    mat = sc = None
-    if model == "fem" and geometry != "sphere":
-        raise ParameterError("geometry", geometry, "sphere for model fem")
-    nu_fem = 0.5
-    if lam is not None:
-        if model == "fem" and set(material) <= {"nu"}:
-            nu_fem = material.pop("nu", 0.5)
-            Material(nu=nu_fem)  # validates nu
-        if material:
-            raise ParameterError("lam", lam, "either lam or dimensional parameters, not both")
-        lam = check_lambda(lam)
-    else:
-        mat = Material(**material)
-        sc = checked_scales(mat, geometry)
-        lam = sc.lam
-    note = ""
-    if model == "auto" and geometry == "cylinder":
-        raise ParameterError("model", "auto", "rigid, hertz or halfspace for geometry cylinder"
-                             " (the measured ladder is the sphere's)")
-    if model == "auto":
-        from .models import auto
-
-        if not (isinstance(accuracy, (int, float)) and 0 < accuracy < 1):
-            raise ParameterError("accuracy", accuracy, "0 < accuracy < 1 (relative)")
-        rung, _, note = auto.choose(lam, accuracy)
-        model, _, preset = rung.partition(":")
-        if settings is not None and model == "halfspace":  # keep caps/tolerances, take the mesh
-            settings = replace(settings, mesh=PRESETS[preset])
-    if model == "fem":
-        from .models.fem import solve_fem
-
-        if sc is not None:
-            lH_over_R, nu_fem = sc.lH_over_R, mat.nu
-        if lH_over_R is None or not (0 < lH_over_R < 0.6):
-            raise ParameterError("lH_over_R", lH_over_R, "0 < l_H/R < 0.6 for model fem (or a dimensional call)")
-        st = settings if settings is not None else settings_for(preset, method="newton")
-        sol = solve_fem(lam, lH_over_R, nu_fem, settings=st, start=guess)
-    elif model in ("rigid", "hertz") and geometry == "cylinder":
-        from .models import cylinder
-
-        sol = cylinder.solve_rigid(lam) if model == "rigid" else cylinder.solve_hertz(lam)
-    elif model == "rigid":
-        sol = solve_rigid(lam)
-    elif model == "hertz":
-        sol = solve_hertz(lam)
-    else:
-        st = settings if settings is not None else settings_for(preset, method=method)
-        sol = solve_halfspace(lam, st, guess=guess, geometry=geometry)
-    sol.material, sol.scales, sol.geometry = mat, sc, geometry
-    if model == "fem":
-        rung = "fem"
-    elif model == "halfspace":
-        mesh = (settings or settings_for(preset)).mesh
-        name = next((k for k, v in PRESETS.items() if v == mesh), "custom")
-        rung = f"halfspace:{name}"
-    else:
-        rung = model
-    sol.settings = {**sol.settings, "rung": rung}
-    if sc is not None:
+    if scene is None:
+        scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy)
+    pt = scene_point(lam, scene, lH_over_R, material)
+    st = settings if settings is not None else scene.settings()
+    rung, note = scene.model, ""
+    if rung == "auto":
+        choice, _, note = auto.choose(pt.lam, scene.accuracy)
+        rung, _, preset_name = choice.partition(":")
+        if rung == "halfspace":  # keep caps and tolerances, take the measured preset's mesh
+            st = replace(st, mesh=PRESETS[preset_name])
+    sol = RUNGS[rung](pt, scene, st, guess if rung != "fem" else None)
+    sol.material, sol.scales = pt.material, pt.scales
+    label = rung
+    if rung == "halfspace":
+        name = preset_name if note else scene.preset
+        label = f"halfspace:{name if st.mesh == PRESETS[name] else 'custom'}"
+    sol.settings = {**sol.settings, "rung": label}
+    if pt.scales is not None:
         sol.warnings = validity_warnings(sol)
     if note:
         sol.message = f"{note}; {sol.message}"
@@ -125,25 +142,26 @@ def solve(
 
 
 #: Where the half-space model stops being physical (docs/physics.md).
-MAX_LH_OVER_R = 0.3
-MAX_SLENDERNESS = 0.1
+MAX_LH_OVER_R = regimes.MAX_LH_OVER_R
+MAX_SLENDERNESS = regimes.MAX_SLENDERNESS
 
 
 def validity_warnings(sol: Solution) -> list[str]:
     """Physical-validity checks of a dimensional result (the model's own assumptions)."""
-    from .mesh import lateral_scale
-
     out = []
     lr = sol.scales.lH_over_R
     if lr > MAX_LH_OVER_R and sol.model != "fem":
         out.append(f"l_H/R = {lr:.3g} > {MAX_LH_OVER_R}: the contact is not small against the sphere,"
-                   " so the half-space elasticity of this model is not physical here (use model = fem)")
+                   " so the half-space elasticity of this model is not physical here"
+                   + (" (use model = fem)" if lr < regimes.FEM_MAX_LH_OVER_R else
+                      f" (nor is any model here: fem is built for l_H/R < {regimes.FEM_MAX_LH_OVER_R})"))
     if sol.converged:
-        slender = sol.h_center_m / (lateral_scale(sol.lam, sol.geometry) * sol.l_H)
+        slender = sol.h_center_m / (get_geometry(sol.geometry).lateral_scale(sol.lam) * sol.l_H)
         if slender > MAX_SLENDERNESS:
             out.append(f"gap / lateral scale = {slender:.3g} > {MAX_SLENDERNESS}: the film is not thin,"
                        " so lubrication theory does not apply")
     return out
 
 
-__all__ = ["solve", "MODELS", "GEOMETRIES", "PRESETS", "Material", "scales"]
+__all__ = ["solve", "scene_point", "validity_warnings", "MODELS", "GEOMETRIES", "PRESET_NAMES",
+           "PRESETS", "Material", "scales", "Scene"]

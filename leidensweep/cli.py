@@ -15,11 +15,12 @@ from pathlib import Path
 import click
 
 from . import __version__, threads
-from .api import GEOMETRIES, MODELS, PRESETS, solve
+from .api import solve
 from .config import ConfigError
 from .errors import ParameterError
-from .sweep import OutputBusy, OutputConflict, OutputError
 from .scales import Material
+from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, Scene
+from .sweep import OutputBusy, OutputConflict, OutputError, check_writable
 
 _MATERIAL_OPTS = {
     "R": ("--R", "sphere radius [m]"),
@@ -63,9 +64,9 @@ def _material_options(f):
 @_material_options
 @click.option("--model", type=click.Choice(MODELS), default="halfspace", show_default=True)
 @click.option("--geometry", type=click.Choice(GEOMETRIES), default="sphere", show_default=True)
-@click.option("--preset", type=click.Choice(list(PRESETS)), default="default", show_default=True,
+@click.option("--preset", type=click.Choice(PRESET_NAMES), default="default", show_default=True,
               help="accuracy preset of the halfspace solver")
-@click.option("--method", type=click.Choice(["newton", "picard"]), default="newton",
+@click.option("--method", type=click.Choice(METHODS), default="newton",
               show_default=True, help="newton (the solver) or picard (the paper's scheme)")
 @click.option("--accuracy", type=float, default=1e-3, show_default=True,
               help="relative accuracy target of --model auto")
@@ -83,38 +84,16 @@ def _material_options(f):
               help="write r, h, p (with units) to this netCDF file")
 def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax, lh_over_r, fmt, save, **mat):
     """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
-    from .sweep import check_writable
-
     material = {k: v for k, v in mat.items() if v is not None}
     if save is not None:
         check_writable(Path(save), "save")
-    if relax is not None and method != "picard":
-        raise ParameterError("relax", relax, "only with --method picard")
-    extra = {}
-    if model == "fem" and lam is not None:
-        extra = {"lH_over_R": lh_over_r, **({"nu": material.pop("nu")} if "nu" in material else {})}
-    if lam is not None and material:
+    scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy,
+                  refine=refine, tol=tol, relax=relax)
+    if lam is not None and set(material) - ({"nu"} if model == "fem" else set()):
         raise ParameterError("lambda", lam, "either --lambda or dimensional parameters, not both")
     if lam is None and not material:
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
-    settings = None
-    if refine is not None or tol is not None or relax is not None:
-        from dataclasses import replace
-
-        from .config import solver_settings
-
-        scene = {"preset": preset, "method": method, "refine": refine, "tol": tol}
-        if refine is not None and not (0.25 <= refine <= 16):
-            raise ParameterError("refine", refine, "0.25 <= refine <= 16")
-        if tol is not None and not (0 < tol < 1):
-            raise ParameterError("tol", tol, "0 < tol < 1")
-        if relax is not None and not (0 < relax <= 1):
-            raise ParameterError("relax", relax, "0 < relax <= 1")
-        settings = solver_settings(scene)
-        if relax is not None:
-            settings = replace(settings, relax=relax)
-    sol = solve(lam, model=model, geometry=geometry, preset=preset, method=method,
-                settings=settings, accuracy=accuracy, **material, **extra)
+    sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)
     if save:
         from .store import solution_to_dataset, write_atomic
 
@@ -199,15 +178,6 @@ def _terminated(signum, frame):
     raise _Terminated()
 
 
-def _open(path):
-    from .store import open_result
-
-    try:
-        return open_result(path)
-    except ValueError as e:
-        raise ParameterError("DATA", str(path), "a leidensweep netCDF dataset", hint=str(e)) from None
-
-
 @cli.command("fit")
 @click.argument("data", metavar="DATA.nc", type=click.Path(dir_okay=False))
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default="results", show_default=True)
@@ -216,26 +186,12 @@ def _open(path):
               help="local-slope tolerance of the automatic window rule")
 def fit_cmd(data, outdir, window, settle):
     """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
-    from pathlib import Path
+    from . import reports
 
-    import pandas as pd
-
-    from . import figures
-    from .fit import fit_dataset, table_markdown
-
-    ds = _open(data)
-    rows = fit_dataset(ds, window=window, settle=settle)
     stem = Path(data).stem
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    df = pd.DataFrame([r.asdict() for r in rows])
-    df.to_csv(out / f"{stem}_fit.csv", index=False)
-    (out / f"{stem}_fit.json").write_text(df.to_json(orient="records", indent=2))
-    md = table_markdown(rows)
-    (out / f"{stem}_fit.md").write_text(f"# Exponents of {stem}\n\n{md}\n")
-    figures.fit_overview(ds, rows, out, f"{stem}_fit")
+    md = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle)
     click.echo(md)
-    click.echo(f"wrote {out}/{stem}_fit.{{csv,md,json,png,pdf}}")
+    click.echo(f"wrote {outdir}/{stem}_fit.{{csv,md,json,png,pdf}}")
 
 
 @cli.command("figures")
@@ -243,40 +199,9 @@ def fit_cmd(data, outdir, window, settle):
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default="figures", show_default=True)
 def figures_cmd(datadir, outdir):
     """Draw every paper figure whose dataset exists in DATA (run the configs first)."""
-    from pathlib import Path
+    from . import reports
 
-    from . import figures
-    from .fit import fit_dataset
-
-    d = Path(datadir)
-    made = []
-
-    def have(name):
-        return (d / f"{name}.nc").exists()
-
-    if have("fig3"):
-        ds3 = _open(d / "fig3.nc")
-        made += figures.fig2a(ds3, outdir) + figures.fig3(ds3, outdir)
-    if have("fig2b"):
-        made += figures.height_vs_axis(_open(d / "fig2b.nc"), outdir, "fig2b", "E", "E [Pa]",
-                                       title="R = 40 mm")
-    if have("fig2c"):
-        made += figures.height_vs_axis(_open(d / "fig2c.nc"), outdir, "fig2c", "R", "R [mm]", xscale=1e3,
-                                       title="E = 50 kPa")
-    if have("figS3"):
-        ds = _open(d / "figS3.nc")
-        rows = [r for r in fit_dataset(ds) if r.quantity == "h_neck_m" and r.fit == "line" and r.regime == "hertz"]
-        made += figures.figS3(ds, outdir, rows[0] if rows else None)
-    if have("crossover"):
-        made += figures.crossover(_open(d / "crossover.nc"), outdir)
-    if have("figS4"):
-        made += figures.figS4(_open(d / "figS4.nc"), _open(d / "fig3.nc") if have("fig3") else None, outdir)
-    if have("cylinder"):
-        ds = _open(d / "cylinder.nc")
-        made += figures.cylinder(ds, outdir, fit_dataset(ds))
-    if not made:
-        raise ParameterError("data", datadir, "a folder holding sweep datasets (run `make figures`)")
-    for p in made:
+    for p in reports.draw_figures(datadir, outdir):
         click.echo(f"wrote {p}")
 
 
@@ -288,43 +213,11 @@ def figures_cmd(datadir, outdir):
 @click.option("--seed", type=int, default=0, show_default=True)
 def power_cmd(data, outdir, figdir, n_sims, seed):
     """Fig S2: Monte-Carlo power to tell the neck law R^(43/96) from the contact law R^(7/12)."""
-    from pathlib import Path
+    from . import reports
 
-    import numpy as np
-    import pandas as pd
-
-    from . import power
-
-    if not (100 <= n_sims <= 1_000_000):
-        raise ParameterError("n-sims", n_sims, "100 <= n-sims <= 1000000")
-    if seed < 0:
-        raise ParameterError("seed", seed, ">= 0")
-    ds = _open(data)
-    if "R" not in ds.dims or "h_neck_m" not in ds:
-        raise ParameterError("DATA", data, "a dimensional R sweep (configs/figS2.toml)")
-    R, h = power.truth_from_dataset(ds)
-    power.check_coverage(R)
-    ns = np.arange(4, 61, 2)
-    sigmas = np.round(np.geomspace(0.1e-6, 5e-6, 25), 12)
-    res = power.power_grid(R, h, ns, sigmas, n_sims=n_sims, seed=seed)
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    rows = [{"n": int(n), "sigma_m": float(s), "Sigma": float(res.Sigma[i, j]), "mean_slope": float(res.mean[i, j]),
-             "std_slope": float(res.std[i, j]), "dropped_fraction": float(res.dropped[i, j])}
-            for i, n in enumerate(ns) for j, s in enumerate(sigmas)]
-    pd.DataFrame(rows).to_csv(out / "power.csv", index=False)
-    power.figure(res, R, h, figdir)
-    lines = [f"ground-truth neck slope over R = 2-20 mm: {res.truth_slope:.4f} (43/96 = {43 / 96:.4f};"
-             " the range is pre-asymptotic)",
-             f"{n_sims} synthetic datasets per (n, sigma); Sigma = |mean slope - 7/12| / std"]
-    for s in (0.5e-6, 1e-6, 2e-6):
-        j = int(np.argmin(np.abs(sigmas - s)))
-        need = res.n_needed(s)
-        lines.append(f"sigma = {sigmas[j] * 1e6:.2f} um: " + (f"n >= {need} for 3 Sigma" if need else
-                     f"3 Sigma not reached for n <= {ns[-1]}"))
-    (out / "power.md").write_text("# Experiment design (Fig S2)\n\n" + "\n".join(f"- {ln}" for ln in lines) + "\n")
+    lines = reports.power_report(reports.open_dataset(data), outdir, figdir, n_sims=n_sims, seed=seed)
     click.echo("\n".join(lines))
-    click.echo(f"wrote {out}/power.csv, {out}/power.md, {figdir}/figS2.png")
+    click.echo(f"wrote {outdir}/power.csv, {outdir}/power.md, {figdir}/figS2.png")
 
 
 def _text(sol) -> str:

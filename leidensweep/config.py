@@ -2,7 +2,7 @@
 
 A config has three sections (reference: docs/configs.md):
 
-    [scene]     model, geometry, preset, and explicit solver settings
+    [scene]     model, geometry, preset, and explicit solver settings (:class:`leidensweep.scene.Scene`)
     [material]  fixed dimensional parameters (Table S2 defaults for anything omitted)
     [grid]      mode = "product" | "zip", and one entry per swept axis:
                 a list of values, { log = [lo, hi], num = n } or { lin = [lo, hi], num = n }
@@ -28,21 +28,11 @@ import numpy as np
 
 from .errors import ParameterError
 from .scales import UNITS, Material, check_lambda
+from .scene import Scene, check_field
 
-SCENE_KEYS = {
-    "model": ("auto", "auto | rigid | hertz | halfspace | fem"),
-    "accuracy": (1e-3, "relative accuracy target of model = auto, 0 < accuracy < 1"),
-    "geometry": ("sphere", "sphere | cylinder"),
-    "preset": ("default", "fast | default | fine"),
-    "method": ("newton", "newton"),
-    "tol": (None, "scaled residual tolerance, 0 < tol < 1"),
-    "max_iter": (None, "Newton iteration cap per solve, integer >= 1"),
-    "max_time_s": (None, "wall-time cap per solve [s], > 0"),
-    "refine": (None, "uniform mesh refinement factor, 0.25 <= refine <= 16"),
-}
-MODELS = ("auto", "rigid", "hertz", "halfspace", "fem")
-GEOMETRIES = ("sphere", "cylinder")
-PRESETS = ("fast", "default", "fine")
+#: [scene] keys: the fields of :class:`leidensweep.scene.Scene`; a config's default model is
+#: "auto" (the cheapest rung that meets `accuracy` at each point).
+SCENE_DEFAULTS = {**Scene().asdict(), "model": "auto"}
 AXES = ("lam",) + Material.names()
 
 # Accepted unit spellings per SI unit of UNITS (factor to SI).
@@ -90,7 +80,7 @@ class Config:
 
     name: str
     text: str
-    scene: dict
+    scene: Scene
     material: dict
     axes: list[Axis]
     mode: str = "product"
@@ -122,7 +112,7 @@ class Config:
     def canonical(self) -> dict:
         """Normalised content: what a run's result depends on (used for its hash)."""
         return {
-            "scene": self.scene,
+            "scene": self.scene.asdict(),
             "material": self.material,
             "mode": self.mode,
             "axes": {a.name: [float(v) for v in a.values] for a in self.axes},
@@ -273,28 +263,24 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
             raw[sec] = {}
 
     # [scene]
-    scene = {k: d for k, (d, _) in SCENE_KEYS.items()}
+    given = {}
     for k, v in raw.get("scene", {}).items():
         where = f"{source}: [scene] {k}"
-        if k not in SCENE_KEYS:
-            problems.append(f"{where}: unknown key{_near(k, SCENE_KEYS)}")
+        if k not in SCENE_DEFAULTS:
+            problems.append(f"{where}: unknown key{_near(k, SCENE_DEFAULTS)}")
             continue
-        ok = True
-        if k in ("model", "geometry", "preset", "method"):
-            choices = {"model": MODELS, "geometry": GEOMETRIES, "preset": PRESETS, "method": ("newton",)}[k]
-            ok = isinstance(v, str) and v in choices
-        elif k == "max_iter":
-            ok = isinstance(v, int) and not isinstance(v, bool) and v >= 1
-        elif k in ("tol", "accuracy"):
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1
-        elif k == "max_time_s":
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
-        elif k == "refine":
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0.25 <= v <= 16
-        if not ok:
-            problems.append(f"{where} = {v!r}: allowed {SCENE_KEYS[k][1]}")
-        else:
-            scene[k] = v
+        try:
+            check_field(k, v)
+        except ParameterError as e:
+            problems.append(f"{where} = {v!r}: allowed {e.allowed}")
+            continue
+        given[k] = v
+    scene = None
+    try:
+        scene = Scene(**{**SCENE_DEFAULTS, **given})
+    except ParameterError as e:
+        if not any("[scene]" in p for p in problems):
+            problems.append(f"{source}: [scene] {e.field} = {e.value!r}: allowed {e.allowed}")
 
     # [material]
     material = {}
@@ -338,15 +324,11 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
     names = [a.name for a in axes]
     if "lam" in names and len(names) > 1:
         problems.append(f"{source}: [grid] lam: cannot be mixed with dimensional axes ({', '.join(n for n in names if n != 'lam')})")
-    if "lam" in names and scene.get("model") == "fem":
+    if "lam" in names and scene is not None and scene.model == "fem":
         problems.append(f"{source}: [scene] model = \"fem\": the finite sphere also depends on l_H/R;"
                         " sweep dimensional axes (R, E, ...) instead of lam")
     if "lam" in names and material:
         problems.append(f"{source}: [material]: a lam sweep is non-dimensional; remove [material]")
-    if scene.get("geometry") == "cylinder" and scene.get("model") in ("auto", "fem"):
-        problems.append(f"{source}: [scene] model = {scene['model']!r}: allowed rigid, hertz or halfspace"
-                        " for geometry = \"cylinder\" (the measured ladder and the finite sphere are"
-                        " the sphere's)")
     n_points = (math.prod(a.values.size for a in axes) if mode == "product"
                 else max((a.values.size for a in axes), default=0))
     big = grid_size_problem(n_points, max_points)
@@ -361,18 +343,4 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
                   source=source)
 
 
-def solver_settings(scene: dict):
-    """SolverSettings for a [scene] table (preset plus explicit overrides)."""
-    from dataclasses import replace
-
-    from .models.halfspace import settings_for
-
-    over = {k: scene[k] for k in ("tol", "max_iter", "max_time_s") if scene.get(k) is not None}
-    st = settings_for(scene.get("preset", "default"), method=scene.get("method", "newton"), **over)
-    if scene.get("refine") is not None:
-        st = replace(st, mesh=replace(st.mesh, refine=st.mesh.refine * scene["refine"]))
-    return st
-
-
-__all__ = ["Config", "ConfigError", "Axis", "load", "loads", "parse_quantity", "solver_settings",
-           "MAX_POINTS"]
+__all__ = ["Config", "ConfigError", "Axis", "load", "loads", "parse_quantity", "MAX_POINTS"]

@@ -3,23 +3,31 @@
 Each function takes opened xarray datasets and an output directory and writes NAME.png and
 NAME.pdf.  Theory lines come from the theory formulas (models.rigid, models.hertz)
 evaluated on the dataset's own lambda and delta_H; regimes are shaded by lambda
-(Hertzian lam < 1e-3, transition 1e-3..10, rigid lam > 10).
+(:mod:`leidensweep.regimes`: Hertzian lam < 1e-3, transition 1e-3..10, rigid lam > 10).
+
+Figures are drawn on :class:`matplotlib.figure.Figure` objects, never through pyplot's
+global state, so importing this module leaves the caller's backend (a notebook's) alone.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .models import hertz, rigid  # noqa: E402
+from . import regimes
+from .models import hertz, rigid
 
 C_CONTACT, C_NECK, C_RIGID = "#6a3d9a", "#ff7f00", "black"
-REGIME_EDGES = (1e-3, 10.0)
+REGIME_EDGES = (regimes.HERTZIAN, regimes.RIGID)
+
+
+def subplots(nrows=1, ncols=1, *, figsize, **kw):
+    """(Figure, axes) like pyplot.subplots, without pyplot (see the module docstring)."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kw)
 
 
 def save(fig, outdir, name) -> list[Path]:
@@ -28,7 +36,6 @@ def save(fig, outdir, name) -> list[Path]:
     paths = [outdir / f"{name}.png", outdir / f"{name}.pdf"]
     fig.savefig(paths[0], dpi=150, bbox_inches="tight")
     fig.savefig(paths[1], bbox_inches="tight")
-    plt.close(fig)
     return paths
 
 
@@ -79,7 +86,7 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
     x = ds[axis].values * xscale
     ok = ds.converged.values.astype(bool)
     laws = _laws(ds)
-    fig, ax = plt.subplots(figsize=(5.2, 4))
+    fig, ax = subplots(figsize=(5.2, 4))
     shade_regimes(ax, x, ds.lam.values)
     lab = laws["labels"]
     ax.plot(x, laws["rigid"] * 1e6, "-", color=C_RIGID, lw=1.2, label=lab[0])
@@ -102,9 +109,9 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
 
 def fig2a(ds3, outdir):
     """Underbelly gap profiles h~(r~) approaching the Hertzian limit, with the neck marked."""
-    fig, ax = plt.subplots(figsize=(5.2, 4))
+    fig, ax = subplots(figsize=(5.2, 4))
     lams = ds3.lam.values
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     for i, lam in enumerate(lams):
         d = ds3.sel(lam=lam)
         if not int(d.converged):
@@ -129,9 +136,9 @@ def fig2a(ds3, outdir):
 
 def fig3(ds3, outdir):
     """h~, P~ profiles approaching Hertz, and the contact and neck collapses."""
-    fig, axs = plt.subplots(2, 3, figsize=(13, 7.5))
+    fig, axs = subplots(2, 3, figsize=(13, 7.5))
     lams = ds3.lam.values
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     rr = np.linspace(0, 1.5, 400)
     for i, lam in enumerate(lams):
         d = ds3.sel(lam=lam)
@@ -179,7 +186,7 @@ def figS3(ds, outdir, fit_row=None):
     R = ds.R.values * 1e3
     h = ds.h_neck_m.values * 1e6
     ok = ds.converged.values.astype(bool)
-    fig, ax = plt.subplots(figsize=(5.2, 4))
+    fig, ax = subplots(figsize=(5.2, 4))
     inwin = np.zeros_like(ok)
     if fit_row is not None:
         lo, hi = (float(v) * 1e3 for v in fit_row.window.split(".."))
@@ -208,7 +215,7 @@ def crossover(ds, outdir):
     lam = ds.lam.values
     hc = ds.h_center.values
     ok = ds.converged.values.astype(bool)
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    fig, axs = subplots(1, 2, figsize=(10, 4))
     for ax, y, r_as, h_as, ylab in (
         (axs[0], hc, rigid.h0_rigid_array(lam), (6 * lam) ** 0.25, r"$\tilde h(0)$"),
         (axs[1], hc / lam**0.25, rigid.h0_rigid_array(lam) / lam**0.25, np.full_like(lam, 6**0.25),
@@ -238,7 +245,7 @@ def fit_overview(ds, rows, outdir, name):
     x = ds[axis].values
     qs = quantities(ds, "delta_H" in ds)
     names = [q for q in qs if any(r.quantity == q for r in rows)]
-    fig, axs = plt.subplots(1, max(1, len(names)), figsize=(3.4 * max(1, len(names)), 3.2), squeeze=False)
+    fig, axs = subplots(1, max(1, len(names)), figsize=(3.4 * max(1, len(names)), 3.2), squeeze=False)
     for ax, q in zip(axs[0], names):
         ax.plot(x, qs[q], "o", ms=3, color="0.4")
         for r in rows:
@@ -284,8 +291,8 @@ def figS4(ds4, ds3, outdir):
     """Finite-size effects at lambda ~ 1e-8: sphere-model P~ and h~/lam^(1/4) profiles for
     three l_H/R against the halfspace solution (fig3 dataset, lambda = 1e-8) and the
     asymptotic contact solution."""
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-    cmap = plt.get_cmap("plasma")
+    fig, axs = subplots(1, 2, figsize=(11, 4))
+    cmap = colormaps["plasma"]
     n = ds4.sizes["point"]
     for i in range(n):
         d = ds4.isel(point=i)

@@ -2,7 +2,7 @@
 
 Owns:
 
-* :func:`deflection_matrix` -- the elastic deflection operator of Eq. S12,
+* :func:`deflection_matrix_uncached` -- the elastic deflection operator of Eq. S12,
   u(r) = (8/pi^2) int P(r') r'/(r + r') K(m) dr',  m = 4 r r' / (r + r')^2,
   for a pressure that is piecewise linear on the radial mesh, evaluated at the nodes.
   K has a logarithmic singularity at r' = r (K ~ ln 4 - ln(1-m)/2); elements that touch the
@@ -15,8 +15,8 @@ Owns:
   (1/r) d/dr (r h^3/12 dP/dr) = -lambda/h  on vertex-centred control volumes, with its
   derivatives with respect to P and h (used to build the exact Newton Jacobian).
 
-Operators are cached per mesh (keyed by the node coordinates), so a sweep that reuses a
-mesh pays the O(N^2) construction once.
+Operators are cached per mesh (:func:`cached_operator`, keyed by the node coordinates), so
+a sweep that reuses a mesh pays the O(N^2) construction once.
 """
 
 from __future__ import annotations
@@ -130,21 +130,19 @@ _CACHE_SIZE = 8
 cache_stats = {"hits": 0, "misses": 0}
 
 
-def deflection_matrix(r: np.ndarray, geometry: str = "sphere", deadline: float | None = None) -> np.ndarray:
-    """Cached deflection operator of a geometry (LRU over the last few meshes):
-    :func:`deflection_matrix_uncached` (sphere) or :func:`line_deflection_matrix_uncached`
-    (cylinder).  The returned array is shared: do not modify it in place.  deadline: a
-    time.perf_counter() value past which a sphere build stops with :class:`DeadlineExceeded`.
+def cached_operator(name: str, r: np.ndarray, build) -> np.ndarray:
+    """The operator `name` on mesh r, from an LRU cache over the last few meshes, else
+    `build()` (then cached).  The returned array is shared and read-only.  Each geometry
+    (:mod:`leidensweep.geometry`) caches its deflection operator here under its own name.
     """
-    k = geometry + ":" + _key(r)
+    k = name + ":" + _key(r)
     G = _CACHE.get(k)
     if G is not None:
         _CACHE.move_to_end(k)
         cache_stats["hits"] += 1
         return G
     cache_stats["misses"] += 1
-    G = (deflection_matrix_uncached(r, deadline=deadline) if geometry == "sphere"
-         else line_deflection_matrix_uncached(r))
+    G = build()
     G.setflags(write=False)
     _CACHE[k] = G
     while len(_CACHE) > _CACHE_SIZE:

@@ -3,7 +3,8 @@
 The solution has three length scales (SM section II):
 
 * the lateral scale of the underbelly, a = max(1, rigid scale) with the rigid scale
-  sqrt(2 h0_rigid) = sqrt(6) (lambda/2)^(1/4) (h0_rigid = 3 sqrt(lambda/2), models.rigid);
+  sqrt(2 h0_rigid) (the geometry's, :meth:`leidensweep.geometry.Geometry.lateral_scale`;
+  sqrt(6) (lambda/2)^(1/4) for the sphere);
 * for lambda -> 0, the neck at r~ = 1 of width delta = lambda^(3/16) (Eq. S30);
 * the far field, where the pressure decays like ln(r)/r^6 and the mesh grows
   geometrically out to the truncation radius r_max = trunc * a.
@@ -23,6 +24,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from .geometry import SPHERE, Geometry
+
 
 @dataclass(frozen=True)
 class MeshSpec:
@@ -41,28 +44,16 @@ class MeshSpec:
     band_decades: float = 0.5  # single-lambda meshes are shared over bands this wide
 
 
-def lateral_scale(lam: float, geometry: str = "sphere") -> float:
-    """a(lambda) = max(1, sqrt(2 h0_rigid)): contact radius (half-width) or rigid film scale.
-
-    Sphere: sqrt(6) (lambda/2)^(1/4); cylinder: see models.cylinder.lateral_scale.
-    """
-    if geometry == "cylinder":
-        from .models.cylinder import lateral_scale as cyl
-
-        return cyl(lam)
-    return max(1.0, math.sqrt(6.0) * (lam / 2.0) ** 0.25)
-
-
 def neck_width(lam: float) -> float:
     """delta = lambda^(3/16) (Eq. S30)."""
     return lam ** (3.0 / 16.0)
 
 
 def spacing(r: np.ndarray | float, lam_lo: float, lam_hi: float, spec: MeshSpec,
-            geometry: str = "sphere"):
+            geometry: Geometry = SPHERE):
     """Target node spacing at r for a mesh valid over lambda in [lam_lo, lam_hi]."""
-    a_lo = lateral_scale(lam_lo, geometry)
-    a_hi = lateral_scale(lam_hi, geometry)
+    a_lo = geometry.lateral_scale(lam_lo)
+    a_hi = geometry.lateral_scale(lam_hi)
     s_core = a_lo / spec.n_core
     # Below lam ~ 1e-3 the film pressure outside the contact is O(lam) and the core can
     # stop just outside r = 1; in the rigid regime the pressure tail needs ~3 scales.
@@ -80,7 +71,7 @@ def spacing(r: np.ndarray | float, lam_lo: float, lam_hi: float, spec: MeshSpec,
 
 
 def make_mesh(lam: float | tuple[float, float], spec: MeshSpec = MeshSpec(),
-              geometry: str = "sphere") -> np.ndarray:
+              geometry: Geometry = SPHERE) -> np.ndarray:
     """Nodes 0 = r_0 < ... < r_N = trunc * a for one lambda or a band (lo, hi) of lambda.
 
     A band mesh resolves the neck of its smallest lambda, holds the neck zone of its
@@ -106,8 +97,8 @@ def band(lam: float, decades: float) -> tuple[float, float]:
 
 
 @lru_cache(maxsize=64)
-def _make_mesh(lam_lo: float, lam_hi: float, spec: MeshSpec, geometry: str = "sphere") -> np.ndarray:
-    r_max = spec.trunc * lateral_scale(lam_hi, geometry)
+def _make_mesh(lam_lo: float, lam_hi: float, spec: MeshSpec, geometry: Geometry = SPHERE) -> np.ndarray:
+    r_max = spec.trunc * geometry.lateral_scale(lam_hi)
     nodes = [0.0]
     r = 0.0
     # March with a midpoint estimate of the spacing; the spacing varies slowly

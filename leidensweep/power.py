@@ -94,10 +94,10 @@ def power_grid(R_truth, h_truth, ns, sigmas, n_sims=20000, seed=0) -> PowerResul
 
 def figure(res: PowerResult, R_truth, h_truth, outdir, seed=1):
     """The three panels of Fig S2."""
-    from .figures import plt, save
+    from .figures import save, subplots
 
     rng = np.random.default_rng(seed)
-    fig, axs = plt.subplots(1, 3, figsize=(14, 4))
+    fig, axs = subplots(1, 3, figsize=(14, 4))
     n_ex, s_ex = 20, 1e-6
     R = np.geomspace(2e-3, 20e-3, n_ex)
     h = np.exp(np.interp(np.log(R), np.log(R_truth), np.log(h_truth)))

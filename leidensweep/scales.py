@@ -146,11 +146,6 @@ def cylinder_scales(material: Material) -> Scales:
     return Scales(lam=lam, l_H=b, delta_H=delta, P_H=p0, Pi0=Pi0, F=W)
 
 
-def scales_for(material: Material, geometry: str = "sphere") -> Scales:
-    """The scales of a geometry: :func:`scales` (sphere) or :func:`cylinder_scales`."""
-    return cylinder_scales(material) if geometry == "cylinder" else scales(material)
-
-
 #: The accepted range of lambda, for every model and geometry.  The halfspace solver is
 #: measured to converge over all of it (tests/test_extremes.py); below ~1e-22 its neck
 #: becomes narrower than the mesh family can resolve in double precision, and above 1e20
@@ -171,15 +166,3 @@ def check_lambda(lam, source: str = "") -> float:
         hint = f"lambda of {source}" if source else ""
         raise ParameterError("lambda", float(lam), allowed, hint=hint)
     return float(lam)
-
-
-def checked_scales(material: Material, geometry: str = "sphere") -> Scales:
-    """The scales of a dimensional scene, refusing a lambda outside the accepted range."""
-    try:
-        sc = scales_for(material, geometry)
-    except (OverflowError, ZeroDivisionError):
-        sc = None
-    changed = ", ".join(f"{k} = {v:g}" for k, v in material.asdict().items()
-                        if v != getattr(Material(), k))
-    check_lambda(sc.lam if sc is not None else math.inf, changed or "the Table S2 scene")
-    return sc

@@ -1,7 +1,10 @@
 """Storage: results as xarray Datasets written with netCDF4.
 
-Owns the variable names, units and long names of docs/datasets.md, and the provenance
-attributes (package version, model, solver settings, creation time, git commit).
+Owns the variable names, units and long names of docs/datasets.md, the one encoder from
+solve records to a Dataset (:func:`encode`, used by `solve --save`, sweeps and checkpoints'
+records), the provenance attributes (package version, model, solver settings, creation
+time, git commit), the atomic write (:func:`write_atomic`) and the reader that refuses
+foreign files (:func:`open_result`).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ VARIABLES = {
     "h_center": ("1", "gap at the centre h~(0) in units of delta_H"),
     "h_neck": ("1", "minimum gap (neck) in units of delta_H"),
     "r_neck": ("1", "radius of the minimum gap in units of l_H (0: no neck)"),
+    "p_neck": ("1", "film pressure at the neck in units of P_H"),
     "h0": ("1", "rigid-body offset h0 of Eq. S12 in units of delta_H"),
     "p_max": ("1", "maximum film pressure in units of P_H"),
     "converged": ("1", "solver converged (1) or not (0)"),
@@ -42,6 +46,7 @@ VARIABLES = {
     "P_H": ("Pa", "Hertz pressure scale P_H = 3F / (2 pi l_H^2)"),
     "h_center_m": ("m", "gap at the centre"),
     "h_neck_m": ("m", "minimum gap (neck)"),
+    "lH_over_R": ("1", "finite-size parameter l_H / R"),
 }
 for _k, _u in MATERIAL_UNITS.items():
     VARIABLES[_k] = (_u, MATERIAL_LONG_NAMES[_k])
@@ -80,29 +85,76 @@ def annotate(ds):
     return ds
 
 
-def solution_to_dataset(sol):
-    """One solution as a Dataset: profiles over `node`, scalars and diagnostics."""
+#: Scalars of one solve, in every dataset and checkpoint.
+SCALARS = ("lam", "h_center", "h_neck", "r_neck", "p_neck", "h0", "p_max", "iterations", "wall_time_s",
+           "residual", "force_error", "mass_error")
+#: Profiles of one solve, over `node`.
+PROFILES = ("r", "h", "p")
+#: Evidence kept even for a failed solve (its values are NaN).
+_KEPT_IF_FAILED = ("iterations", "wall_time_s", "residual")
+
+
+def record(sol) -> dict:
+    """The plain-data record of one solve (what checkpoints hold and :func:`encode` reads)."""
+    rec = {k: float(getattr(sol, k)) for k in SCALARS}
+    rec.update(converged=bool(sol.converged), message=sol.message,
+               model_used=sol.settings.get("rung", sol.model), r=sol.r, h=sol.h, p=sol.p)
+    return rec
+
+
+def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: dict | None = None,
+           scales: list | None = None, material: dict | None = None, attrs: dict | None = None):
+    """The one encoder: records of solves (C order over `dims`) to an xarray Dataset.
+
+    Scalars over `dims`, profiles over `dims + ("node",)` NaN-padded to the longest mesh
+    (with a NaN fill value in `.encoding`), `converged`, `message`, `model_used`; with
+    `scales` (one Scales per record) the Hertzian scales, l_H/R and the heights in metres;
+    `material` adds the fixed material parameters as scalars.  A record that did not
+    converge has NaN values (and keeps its iteration count, time and residual): a failed
+    solve is never written as a number.  Units and long names come from VARIABLES.
+    """
     import xarray as xr
 
-    data = {
-        "r": ("node", sol.r),
-        "h": ("node", sol.h),
-        "p": ("node", sol.p),
-    }
-    for k in ("lam", "h_center", "h_neck", "r_neck", "h0", "p_max", "iterations",
-              "wall_time_s", "residual", "force_error", "mass_error"):
-        data[k] = ((), float(getattr(sol, k)))
-    data["converged"] = ((), np.int8(bool(sol.converged)))
-    if sol.scales is not None:
-        for k in ("l_H", "delta_H", "P_H", "h_center_m", "h_neck_m"):
-            data[k] = ((), float(getattr(sol, k)))
-        for k, v in sol.material.asdict().items():
-            data[k] = ((), float(v))
-    ds = xr.Dataset(data)
-    ds.attrs.update(provenance(sol.model, sol.settings))
-    ds.attrs["message"] = sol.message
-    ds.attrs["geometry"] = sol.geometry
+    n = len(records)
+    nodes = max((len(r["r"]) for r in records if "r" in r), default=1)
+    data = {k: np.full(n, np.nan) for k in SCALARS}
+    conv = np.zeros(n, dtype=np.int8)
+    prof = {k: np.full((n, nodes), np.nan) for k in PROFILES}
+    for i, rec in enumerate(records):
+        conv[i] = rec["converged"]
+        for k in SCALARS if rec["converged"] else _KEPT_IF_FAILED:
+            data[k][i] = rec.get(k, np.nan)
+        data["lam"][i] = rec["lam"]
+        if rec["converged"]:
+            for k in PROFILES:
+                prof[k][i, : len(rec[k])] = rec[k]
+    coords = dict(coords or {})
+    var = {k: (dims, data[k].reshape(shape)) for k in SCALARS if k not in coords}
+    var["converged"] = (dims, conv.reshape(shape))
+    var["message"] = (dims, np.array([str(r.get("message", "")) for r in records], dtype=str).reshape(shape))
+    var["model_used"] = (dims, np.array([str(r.get("model_used", "")) for r in records], dtype=str).reshape(shape))
+    for k in PROFILES:
+        var[k] = (dims + ("node",), prof[k].reshape(shape + (nodes,)))
+    if scales is not None:
+        for k in ("l_H", "delta_H", "P_H", "lH_over_R"):
+            var[k] = (dims, np.array([getattr(sc, k) for sc in scales], dtype=float).reshape(shape))
+        var["h_center_m"] = (dims, data["h_center"].reshape(shape) * var["delta_H"][1])
+        var["h_neck_m"] = (dims, data["h_neck"].reshape(shape) * var["delta_H"][1])
+    for k, v in (material or {}).items():
+        if k not in coords:
+            var[k] = ((), float(v))
+    ds = xr.Dataset(var, coords=coords)
+    for k in PROFILES:
+        ds[k].encoding["_FillValue"] = np.nan
+    ds.attrs.update(attrs or {})
     return annotate(ds)
+
+
+def solution_to_dataset(sol):
+    """One solution as a Dataset (`solve --save`): profiles over `node`, scalars, evidence."""
+    attrs = {**provenance(sol.model, sol.settings), "message": sol.message, "geometry": sol.geometry}
+    return encode([record(sol)], scales=None if sol.scales is None else [sol.scales],
+                  material=None if sol.material is None else sol.material.asdict(), attrs=attrs)
 
 
 def fsync_replace(tmp: Path, final: Path) -> None:

@@ -45,15 +45,12 @@ import numpy as np
 
 from . import __version__
 from . import api as _api  # noqa: F401  (imported here so forked workers start warm)
-from .config import Config, solver_settings
+from .config import Config
 from .errors import ParameterError
 from .executors import default_workers, executor
-from .scales import Material, checked_scales, scales_for
-from .store import fsync_replace, write_atomic
+from .scales import Material
+from .store import PROFILES, SCALARS, encode, fsync_replace, provenance, record, write_atomic
 
-SCALARS = ("lam", "h_center", "h_neck", "r_neck", "h0", "p_max", "iterations", "wall_time_s",
-           "residual", "force_error", "mass_error")
-PROFILES = ("r", "h", "p")
 
 
 class OutputConflict(Exception):
@@ -81,26 +78,33 @@ def lam_key(lam: float) -> float:
     return float(f"{lam:.12e}")
 
 
-def point_lambdas(cfg: Config) -> tuple[list[dict], np.ndarray]:
-    """Grid points and their lambda."""
+@dataclass
+class Plan:
+    """A config's grid points with what each solve depends on (computed once per point)."""
+
+    points: list[dict]
+    lams: np.ndarray
+    scales: list | None       # Scales per point (dimensional sweeps), else None
+    keys: list[tuple]         # solve keys; equal keys share one solve
+
+
+def plan(cfg: Config) -> Plan:
+    """Grid points, their lambda (refused outside the accepted range before any work), their
+    scales, and their solve keys: (lambda, l_H/R, nu) for the finite sphere (model fem),
+    lambda alone (and zeros) for every half-space model."""
     pts = cfg.points()
     if not cfg.dimensional:
-        return pts, np.array([p["lam"] for p in pts])
-    geo = cfg.scene.get("geometry", "sphere")
-    # checked: a point whose lambda is outside the accepted range is refused before any work
-    return pts, np.array([checked_scales(Material(**{**cfg.material, **p}), geo).lam for p in pts])
-
-
-def point_keys(cfg: Config, pts, lams) -> list[tuple]:
-    """What a solve depends on: (lambda, l_H/R, nu) for the finite sphere (model fem), lambda
-    alone (and zeros) for every half-space model.  Equal keys share one solve."""
-    if cfg.scene.get("model") != "fem" or not cfg.dimensional:
-        return [(lam_key(v), 0.0, 0.0) for v in lams]
-    out = []
-    for p, v in zip(pts, lams):
-        m = Material(**{**cfg.material, **p})
-        out.append((lam_key(v), float(f"{scales_for(m).lH_over_R:.12e}"), float(m.nu)))
-    return out
+        lams = np.array([p["lam"] for p in pts])
+        return Plan(pts, lams, None, [(lam_key(v), 0.0, 0.0) for v in lams])
+    g = cfg.scene.geo
+    mats = [Material(**{**cfg.material, **p}) for p in pts]
+    sc = [g.checked_scales(m) for m in mats]
+    lams = np.array([s.lam for s in sc])
+    if cfg.scene.model == "fem":
+        keys = [(lam_key(s.lam), float(f"{s.lH_over_R:.12e}"), float(m.nu)) for s, m in zip(sc, mats)]
+    else:
+        keys = [(lam_key(v), 0.0, 0.0) for v in lams]
+    return Plan(pts, lams, sc, keys)
 
 
 def plan_chunks(unique_keys) -> list[list[tuple]]:
@@ -112,8 +116,7 @@ def plan_chunks(unique_keys) -> list[list[tuple]]:
     return [lams[i : i + size] for i in range(0, n, size)]
 
 
-def solve_chunk(tasks: list[tuple], model: str, geometry: str, settings, reuse: bool = True,
-                accuracy: float = 1e-3) -> list[dict]:
+def solve_chunk(tasks: list[tuple], scene, settings, reuse: bool = True) -> list[dict]:
     """Solve a contiguous run of lambdas with continuation (runs in a worker).
 
     reuse=False solves every point cold (no guess, empty mesh and operator caches): the
@@ -124,24 +127,21 @@ def solve_chunk(tasks: list[tuple], model: str, geometry: str, settings, reuse: 
 
     out = []
     prev = None
+    fem = scene.model == "fem"
     for key in tasks:
         lam = key[0]
-        extra = {"lH_over_R": key[1], "nu": key[2]} if model == "fem" else {}
+        extra = {"lH_over_R": key[1], "nu": key[2]} if fem else {}
         if not reuse:
             kernels.clear_cache()
             mesh._make_mesh.cache_clear()
         try:
-            sol = solve(lam, model=model, geometry=geometry, settings=settings,
-                        guess=prev if model != "fem" else None, accuracy=accuracy, **extra)
+            sol = solve(lam, scene=scene, settings=settings, guess=None if fem else prev, **extra)
         except Exception as e:  # a solver crash is a failed point, not a dead sweep
             out.append({"lam": lam, "key": list(key), "converged": False,
                         "message": f"{type(e).__name__}: {e}"})
             continue
-        rec = {k: float(getattr(sol, k)) for k in SCALARS}
-        rec.update(converged=bool(sol.converged), message=sol.message,
-                   r=sol.r, h=sol.h, p=sol.p, model_used=sol.settings.get("rung", sol.model))
-        rec["lam"] = lam
-        rec["key"] = list(key)
+        rec = record(sol)
+        rec.update(lam=lam, key=list(key))
         if sol.converged and sol.model == "halfspace" and reuse:
             prev = sol
         out.append(rec)
@@ -366,14 +366,14 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     if workers < 1:
         raise ParameterError("workers", workers, ">= 1")
     check_writable(path)
-    settings = solver_settings(cfg.scene)
+    settings = cfg.scene.settings()
     digest = cfg.digest()
     rdigest = run_digest(cfg, settings)
-    pts, lams = point_lambdas(cfg)
-    keys = point_keys(cfg, pts, lams)
+    pl = plan(cfg)
+    keys = pl.keys
     unique = sorted(set(keys))
     chunks = plan_chunks(unique)
-    report = RunReport(path=path, n_points=len(pts), n_unique=len(unique), n_chunks=len(chunks))
+    report = RunReport(path=path, n_points=len(pl.points), n_unique=len(unique), n_chunks=len(chunks))
     with _locked(path):
         _clean_stale_temps(path)
         pdir = part_dir(path)
@@ -423,7 +423,6 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
             for rec in recs:
                 results[tuple(rec["key"])] = rec
             report.n_from_checkpoint += len(recs)
-        model, geometry = cfg.scene["model"], cfg.scene["geometry"]
         n_todo = sum(len(c) for _, c in todo)
         if todo and not quiet:
             print(f"[{cfg.name}] {n_todo} solves in {len(todo)} chunks on {workers} {executor_kind}"
@@ -434,8 +433,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
             with _drop_if_empty(pdir, fresh), executor(executor_kind, workers, scheduler) as ex:
                 # Smallest lambdas first: they cost the most, and starting the longest jobs
                 # first keeps workers from idling at the end (longest-processing-time order).
-                acc = cfg.scene.get("accuracy", 1e-3)
-                futs = {ex.submit(solve_chunk, ch, model, geometry, settings, reuse, acc): i
+                futs = {ex.submit(solve_chunk, ch, cfg.scene, settings, reuse): i
                         for i, ch in reversed(todo)}
                 try:
                     for fut in as_completed(futs):
@@ -449,7 +447,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
                     for f in futs:
                         f.cancel()
                     prog.close()
-        ds = assemble(cfg, pts, keys, results, settings, digest, rdigest)
+        ds = assemble(cfg, pl, results, settings, digest, rdigest)
         try:
             write_atomic(ds, path)
         except OSError as e:
@@ -472,70 +470,18 @@ def _failures_from(path: Path, report: RunReport) -> None:
             report.failures = sorted({(float(a), str(b)) for a, b in zip(lam, msg)})
 
 
-def assemble(cfg: Config, pts, keys, results, settings, digest, rdigest=""):
-    """The sweep dataset (docs/datasets.md)."""
-    import xarray as xr
-
-    from .store import annotate, provenance
-
-    shape = cfg.shape
-    dims = cfg.dims
-    n = len(pts)
-    nodes = max((results[k]["r"].size for k in set(keys) if "r" in results[k]), default=1)
-    data = {k: np.full(n, np.nan) for k in SCALARS}
-    conv = np.zeros(n, dtype=np.int8)
-    msg = np.empty(n, dtype=object)
-    used = np.empty(n, dtype=object)
-    prof = {k: np.full((n, nodes), np.nan) for k in PROFILES}
-    for i, key in enumerate(keys):
-        rec = results[key]
-        conv[i] = rec["converged"]
-        msg[i] = rec.get("message", "")
-        used[i] = rec.get("model_used", "")
-        if rec["converged"]:
-            for k in SCALARS:
-                data[k][i] = rec[k]
-            for k in PROFILES:
-                prof[k][i, : rec[k].size] = rec[k]
-        else:
-            data["iterations"][i] = rec.get("iterations", np.nan)
-            data["wall_time_s"][i] = rec.get("wall_time_s", np.nan)
-            data["residual"][i] = rec.get("residual", np.nan)
-        data["lam"][i] = float(key[0])
-    coords = {}
+def assemble(cfg: Config, pl: Plan, results: dict, settings, digest: str, rdigest: str = ""):
+    """The sweep dataset (docs/datasets.md), through the one encoder :func:`store.encode`."""
     if cfg.mode == "product":
-        for a in cfg.axes:
-            coords[a.name] = (a.name, a.values)
+        coords = {a.name: (a.name, a.values) for a in cfg.axes}
     else:
-        for a in cfg.axes:
-            coords[a.name] = ("point", a.values)
-    var = {}
-    for k in SCALARS:
-        if k == "lam" and not cfg.dimensional:
-            continue  # lam is the coordinate itself
-        var[k] = (dims, data[k].reshape(shape))
-    var["converged"] = (dims, conv.reshape(shape))
-    var["message"] = (dims, msg.reshape(shape).astype(str))
-    var["model_used"] = (dims, used.reshape(shape).astype(str))
-    for k in PROFILES:
-        var[k] = (dims + ("node",), prof[k].reshape(shape + (nodes,)))
+        coords = {a.name: ("point", a.values) for a in cfg.axes}
+    records = [{**results[k], "lam": float(k[0])} for k in pl.keys]
+    attrs = {**provenance(cfg.scene.model, settings.asdict()), "config_text": cfg.text,
+             "config_digest": digest, "run_digest": rdigest, "config_name": cfg.name,
+             "grid_mode": cfg.mode, "geometry": cfg.scene.geometry, "preset": cfg.scene.preset}
+    material = None
     if cfg.dimensional:
-        sc = [scales_for(Material(**{**cfg.material, **p}), cfg.scene.get("geometry", "sphere")) for p in pts]
-        for k in ("l_H", "delta_H", "P_H"):
-            var[k] = (dims, np.array([getattr(s, k) for s in sc]).reshape(shape))
-        var["h_center_m"] = (dims, data["h_center"].reshape(shape) * var["delta_H"][1])
-        var["h_neck_m"] = (dims, data["h_neck"].reshape(shape) * var["delta_H"][1])
-        var["lH_over_R"] = (dims, np.array([s.lH_over_R for s in sc]).reshape(shape))
-        swept = {a.name for a in cfg.axes}
-        for k, v in Material(**cfg.material).asdict().items():
-            if k not in swept:
-                var[k] = ((), float(v))
-    ds = xr.Dataset(var, coords=coords)
-    ds.attrs.update(provenance(cfg.scene["model"], settings.asdict()))
-    ds.attrs.update(config_text=cfg.text, config_digest=digest, run_digest=rdigest, config_name=cfg.name,
-                    grid_mode=cfg.mode, geometry=cfg.scene["geometry"],
-                    preset=str(cfg.scene["preset"]))
-    ds = annotate(ds)
-    if "lH_over_R" in ds:
-        ds["lH_over_R"].attrs.update(units="1", long_name="finite-size parameter l_H / R")
-    return ds
+        material = Material(**cfg.material).asdict()
+    return encode(records, dims=cfg.dims, shape=cfg.shape, coords=coords, scales=pl.scales,
+                  material=material, attrs=attrs)

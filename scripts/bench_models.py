@@ -29,7 +29,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from leidensweep import kernels, mesh  # noqa: E402
-from leidensweep.mesh import MeshSpec, lateral_scale  # noqa: E402
+from leidensweep.geometry import SPHERE  # noqa: E402
+from leidensweep.mesh import MeshSpec  # noqa: E402
 from leidensweep.models import hertz, rigid  # noqa: E402
 from leidensweep.models.halfspace import PRESETS, SolverSettings, solve_halfspace  # noqa: E402
 from leidensweep.models.picard import solve_picard  # noqa: E402
@@ -56,7 +57,7 @@ def solve_ref(lam, refine):
 def profile_err(s, ref, lam):
     """Max pointwise relative gap error at the solution's own nodes with r < 2a (the fine
     reference interpolated there, so interpolation error stays out of the measure)."""
-    a = lateral_scale(lam)
+    a = SPHERE.lateral_scale(lam)
     m = s.r < 2 * a
     href = np.interp(s.r[m], ref.r, ref.h)
     return float(np.max(np.abs(s.h[m] - href) / href))

@@ -139,7 +139,7 @@ def test_grid_limit_can_be_raised():
 
 @pytest.mark.parametrize("model", ["auto", "fem"])
 def test_cylinder_needs_a_sphere_free_model(model):
-    with pytest.raises(ConfigError, match="geometry = \"cylinder\""):
+    with pytest.raises(ConfigError, match="for geometry cylinder"):
         loads(f"[scene]\nmodel = \"{model}\"\ngeometry = \"cylinder\"\n[grid]\nR = [0.01, 0.02]\n")
 
 

@@ -8,6 +8,7 @@ from scipy.integrate import quad
 from scipy.special import ellipe, ellipk
 
 from leidensweep import kernels
+from leidensweep.geometry import CYLINDER, SPHERE
 from leidensweep.mesh import make_mesh
 from leidensweep.models import hertz
 
@@ -124,6 +125,9 @@ def test_reynolds_conservation_and_jacobian():
 def test_cache_reuses_operator():
     kernels.clear_cache()
     r = make_mesh(1e-5)
-    a = kernels.deflection_matrix(r)
-    b = kernels.deflection_matrix(np.array(r))
+    a = SPHERE.deflection_matrix(r)
+    b = SPHERE.deflection_matrix(np.array(r))
     assert a is b and kernels.cache_stats == {"hits": 1, "misses": 1}
+    c = CYLINDER.deflection_matrix(r)  # the same mesh, another geometry: another operator
+    assert c is not a and kernels.cache_stats["misses"] == 2
+    assert not a.flags.writeable

@@ -177,7 +177,7 @@ def test_interrupt_and_resume(tmp_path, sig):
 
 def test_auto_model_records_choice(tmp_path):
     cfg = loads("[scene]\nmodel = \"auto\"\naccuracy = 1e-3\n[grid]\nlam = [1e-8, 1e4]\n", name="a")
-    assert cfg.scene["model"] == "auto"
+    assert cfg.scene.model == "auto"
     run(cfg, tmp_path / "a.nc", workers=1, quiet=True)
     ds = xr.open_dataset(tmp_path / "a.nc")
     used = {float(l): str(m) for l, m in zip(ds.lam.values, ds.model_used.values)}
@@ -269,8 +269,10 @@ def test_checkpoint_of_other_settings_or_version_is_not_merged(tmp_path, capsys,
     monkeypatch.undo()
     # same config and version, other solver settings (a preset redefined): not merged either
     out, files = _prepare_checkpoints(tmp_path)
-    real = sweep.solver_settings
-    monkeypatch.setattr(sweep, "solver_settings", lambda scene: replace(real(scene), tol=1e-10))
+    from leidensweep.scene import Scene
+
+    real = Scene.settings
+    monkeypatch.setattr(Scene, "settings", lambda self: replace(real(self), tol=1e-10))
     rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
     assert rep.n_solved == 9 and rep.n_from_checkpoint == 0
     assert capsys.readouterr().err.count("other solver settings") == len(files)

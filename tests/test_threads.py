@@ -37,12 +37,12 @@ def test_solve_runs_pinned(monkeypatch):
 
     import leidensweep.api as api
 
-    real = api.solve_rigid
+    real = api.RUNGS["rigid"]
 
-    def spy(lam):
+    def spy(*a):
         seen.append(threads.current())
-        return real(lam)
+        return real(*a)
 
-    monkeypatch.setattr(api, "solve_rigid", spy)
+    monkeypatch.setitem(api.RUNGS, "rigid", spy)
     solve(lam=1.0, model="rigid")
     assert seen and set(seen[0]) == {1}

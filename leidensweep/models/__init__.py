@@ -1,8 +1,7 @@
-"""The model ladder (docs/physics.md): rigid and hertz closed forms, the halfspace solver."""
+"""The model ladder (docs/physics.md): the closed-form rungs (rigid, hertz, the cylinder's),
+the halfspace solver, the finite sphere (fem) and the Picard baseline.
 
-from .result import Solution
-from .rigid import solve_rigid
-from .hertz import solve_hertz
-from .halfspace import SolverSettings, solve_halfspace
-
-__all__ = ["Solution", "SolverSettings", "solve_rigid", "solve_hertz", "solve_halfspace"]
+Submodules are imported where they are used (``from leidensweep.models import rigid``);
+this package imports none of them itself, so a low layer (the geometries) can use the
+closed forms without loading the solvers.
+"""

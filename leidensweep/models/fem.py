@@ -30,11 +30,16 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from ..film import FilmProblem, newton
+from ..geometry import SPHERE
 from ..mesh import neck_width
+from ..settings import SolverSettings
+from .halfspace import solve_halfspace
 from .result import Solution
 
 
@@ -211,15 +216,11 @@ def hertzian_factors(rho_c: float, nu: float) -> dict:
 
 
 class FemProblem:
-    """The steady film problem on the finite sphere, in Hertzian units (see module docstring).
-
-    Built from a HalfspaceProblem-compatible set of arrays so the same Newton iteration runs.
-    """
+    """The steady film problem on the finite sphere, in Hertzian units (see module docstring):
+    a :class:`leidensweep.film.FilmProblem` whose compliance is the sphere's surface
+    compliance and whose undeformed gap is the exact sphere plus its gravity sag."""
 
     def __init__(self, lam: float, rho_c: float, nu: float, spec: FemSpec = FemSpec()):
-        from . import halfspace
-        from .. import kernels
-
         t0 = time.perf_counter()
         self.mesh = sphere_mesh(rho_c, lam, spec)
         self.el = SphereElasticity(self.mesh, nu, spec.mixed)
@@ -232,17 +233,8 @@ class FemProblem:
         Xg = self.el.solve(self.el.gravity_load(f["grav"]))[:, 0]
         ug = self.el.uz_film(Xg[:, None])[keep, 0]
         self.build_time_s = time.perf_counter() - t0
-        prob = halfspace.HalfspaceProblem.__new__(halfspace.HalfspaceProblem)
-        prob.r = r_nodes / rho_c
-        prob.geometry = "sphere"
-        prob.n = prob.r.size
-        prob.m = prob.n - 1
-        prob.G = C * (f["PH"] / f["deltaH"])
-        prob.w = kernels.force_weights(prob.r)
-        prob.target = 1.0 / 3.0
-        prob.rey = kernels.Reynolds(prob.r)
-        prob.base = (1.0 - np.sqrt(1.0 - r_nodes**2)) / f["deltaH"] + ug / f["deltaH"]
-        self.prob = prob
+        base = (1.0 - np.sqrt(1.0 - r_nodes**2)) / f["deltaH"] + ug / f["deltaH"]
+        self.prob = FilmProblem(r_nodes / rho_c, C * (f["PH"] / f["deltaH"]), base, SPHERE)
         self.rho_c, self.nu, self.lam = rho_c, nu, lam
         self.X_unit, self.Xg, self.keep = X, Xg, keep
 
@@ -251,30 +243,48 @@ class FemProblem:
         f = hertzian_factors(self.rho_c, self.nu)
         return self.X_unit @ (P * f["PH"]) + self.Xg
 
+    def field(self, P: np.ndarray) -> "FemField":
+        """The displacement field of the unit sphere under film pressure P~ (plain arrays)."""
+        X = self.displacement(P)
+        ub = self.el.ub
+        return FemField(r=self.mesh.p[0].copy(), z=self.mesh.p[1].copy(), u_r=X[ub.nodal_dofs[0]].copy(),
+                        u_z=X[ub.nodal_dofs[1]].copy(), triangles=self.mesh.t.T.astype(np.int32),
+                        lH_over_R=self.rho_c, nu=self.nu)
+
+
+@dataclass(frozen=True)
+class FemField:
+    """Vertices, connectivity and displacement of the FE mesh, in units of R (unit sphere)."""
+
+    r: np.ndarray
+    z: np.ndarray
+    u_r: np.ndarray
+    u_z: np.ndarray
+    triangles: np.ndarray
+    lH_over_R: float
+    nu: float
+
+
+@dataclass
+class FemSolution(Solution):
+    """A fem result: a :class:`Solution` plus the displacement field of the whole sphere."""
+
+    field: Optional[FemField] = None
+
 
 def solve_fem(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemSpec = FemSpec(),
-              settings=None, start=None) -> Solution:
+              settings: SolverSettings | None = None, start: Solution | None = None) -> FemSolution:
     """Steady floating state of the finite sphere at (lambda, l_H/R, nu)."""
-    from .halfspace import SolverSettings, solve_halfspace
-
     t0 = time.perf_counter()
     st = settings or SolverSettings()
     fp = FemProblem(lam, lH_over_R, nu, spec)
     prob = fp.prob
     hs = start if start is not None else solve_halfspace(lam, st)
-    s0 = prob.from_solution(hs)
-    s, it, rn, ok, msg = prob.newton(s0, lam, st, time.perf_counter() + st.max_time_s)
-    d = prob.diagnostics(s, lam)
-    sol = Solution(lam=lam, r=prob.r.copy(), h=s.h.copy(), p=s.P.copy(), h0=float(s.h0), model="fem",
-                   converged=bool(ok and np.all(s.h > 0)), iterations=it, residual=float(rn),
-                   force_error=float(d["force_error"]), mass_error=float(d["mass_error"]),
-                   wall_time_s=time.perf_counter() - t0,
-                   message=f"{msg} (FE mesh {fp.mesh.p.shape[1]} vertices, {fp.el.K.shape[0]} dofs;"
-                           f" elasticity build {fp.build_time_s:.1f} s)",
-                   settings={"fem": spec.__dict__, **st.asdict()})
-    sol.fem = fp
-    sol.fem_state = s
-    return sol
+    res = newton(prob, prob.from_solution(hs), lam, st, time.perf_counter() + st.max_time_s)
+    msg = (f"{res.message} (FE mesh {fp.mesh.p.shape[1]} vertices, {fp.el.K.shape[0]} dofs;"
+           f" elasticity build {fp.build_time_s:.1f} s)")
+    return prob.solution(res, lam, t0, {"fem": spec.__dict__, **st.asdict()}, "fem", message=msg,
+                         cls=FemSolution, field=fp.field(res.state.P))
 
 
 def displacement_dataset(sol):
@@ -282,20 +292,16 @@ def displacement_dataset(sol):
     the solve was dimensional, else in units of R; written by `solve --model fem --save`."""
     import xarray as xr
 
-    fp = sol.fem
-    X = fp.displacement(sol.fem_state.P)
-    ub = fp.el.ub
-    ur = X[ub.nodal_dofs[0]]
-    uz = X[ub.nodal_dofs[1]]
+    f = sol.field
     R = sol.material.R if sol.material is not None else 1.0
     E = sol.material.E if sol.material is not None else 1.0
     unit = "m" if sol.material is not None else "R"
     ds = xr.Dataset(
-        {"r": ("vertex", fp.mesh.p[0] * R, {"units": unit, "long_name": "radius of the mesh vertex"}),
-         "z": ("vertex", fp.mesh.p[1] * R, {"units": unit, "long_name": "height above the sphere centre"}),
-         "u_r": ("vertex", ur * R, {"units": unit, "long_name": "radial displacement"}),
-         "u_z": ("vertex", uz * R, {"units": unit, "long_name": "vertical displacement (top pole fixed)"}),
-         "triangles": (("triangle", "corner"), fp.mesh.t.T.astype(np.int32), {"units": "1", "long_name": "mesh connectivity"})},
-        attrs={"lam": sol.lam, "lH_over_R": fp.rho_c, "nu": fp.nu, "E_scale_Pa": E},
+        {"r": ("vertex", f.r * R, {"units": unit, "long_name": "radius of the mesh vertex"}),
+         "z": ("vertex", f.z * R, {"units": unit, "long_name": "height above the sphere centre"}),
+         "u_r": ("vertex", f.u_r * R, {"units": unit, "long_name": "radial displacement"}),
+         "u_z": ("vertex", f.u_z * R, {"units": unit, "long_name": "vertical displacement (top pole fixed)"}),
+         "triangles": (("triangle", "corner"), f.triangles, {"units": "1", "long_name": "mesh connectivity"})},
+        attrs={"lam": sol.lam, "lH_over_R": f.lH_over_R, "nu": f.nu, "E_scale_Pa": E},
     )
     return ds

@@ -1,7 +1,7 @@
 """The paper authors' fixed-point scheme, kept as the benchmark baseline (`method = "picard"`).
 
 As described in SM section VI (after Hamrock & Dowson 1976), on the same mesh and the same
-operators as the Newton solver (:class:`leidensweep.models.halfspace.HalfspaceProblem`):
+operators as the Newton solver (:class:`leidensweep.film.FilmProblem`):
 
 * inner loop: for the current gap h, a fresh pressure solve of the (linear in P)
   Reynolds equation; a new gap h* = h0 + r^2/2 + G P; under-relaxation h <- h + 0.5 (h* - h),
@@ -10,7 +10,8 @@ operators as the Newton solver (:class:`leidensweep.models.halfspace.HalfspacePr
   h(0) <- h(0) (3 w.P)^(1/4) (a film pressure P ~ h^-4 carries a load ~ h^-4),
   implemented as a shift of h0.
 
-First guess: the rigid closed form, or for lam < 1e-2 the hertz rung (its best start).
+First guess: the rigid closed form, or for lam < 1e-2 the geometry's hertz rung where it
+has one (the sphere's: its best start).
 It stops when the relative change of h in a sweep and the force error are both below tol,
 and reports failure (non-positive gap, NaN, iteration or time cap) like every solver here.
 
@@ -27,8 +28,9 @@ import time
 import numpy as np
 from scipy.linalg import solve_banded
 
+from .. import geometry as geo
+from ..film import FilmProblem, SolveResult, State
 from ..mesh import make_mesh
-from .result import Solution
 
 
 def pressure_for_gap(prob, h: np.ndarray, lam: float) -> np.ndarray:
@@ -51,7 +53,7 @@ def pressure_for_gap(prob, h: np.ndarray, lam: float) -> np.ndarray:
 
 
 def solve_picard(lam, settings, r=None, callback=None, relax=None, max_inner=200,
-                 geometry: str = "sphere") -> Solution:
+                 geometry="sphere"):
     """Fixed-point solve; `callback(state_h, P, h0, iteration)` is called every sweep.
 
     relax: under-relaxation (default settings.relax).  A diverging iteration overflows on
@@ -62,24 +64,20 @@ def solve_picard(lam, settings, r=None, callback=None, relax=None, max_inner=200
                              max_inner, geometry)
 
 
-def _solve_picard(lam, settings, r, callback, relax, max_inner, geometry) -> Solution:
-    from .halfspace import HalfspaceProblem
-
+def _solve_picard(lam, settings, r, callback, relax, max_inner, geometry):
     t0 = time.perf_counter()
     st = settings
+    g = geo.get(geometry)
     if r is None:
-        r = make_mesh(lam, st.mesh, geometry)
-    prob = HalfspaceProblem(r, geometry)
+        r = make_mesh(lam, st.mesh, g)
+    prob = FilmProblem.halfspace(r, g)
     s = prob.guess(lam)
     h, h0 = s.h.copy(), s.h0
-    if lam < 1e-2 and geometry == "sphere":
+    start = g.hertz_guess(prob.r, lam) if lam < 1e-2 else None
+    if start is not None:
         # Give the baseline its best start: the hertz rung's composite gap and pressure.
-        from . import hertz
-
-        P0 = hertz.pressure(prob.r)
-        P0[-1] = 0.0
-        P0 /= 3.0 * (prob.w @ P0)
-        h = hertz.profile(prob.r, lam)
+        P0 = prob.balanced(start[0])
+        h = start[1]
         h0 = float(h[0] - prob.G[0] @ P0)
     tol = max(st.tol, 1e-12)
     it = 0
@@ -120,16 +118,10 @@ def _solve_picard(lam, settings, r, callback, relax, max_inner, geometry) -> Sol
     else:
         msg = f"iteration cap of {max_total} reached"
     P = pressure_for_gap(prob, h, lam) if np.all(h > 0) else P
-    state = type(s)(P=P, h=h, h0=h0)
+    state = State(P=P, h=h, h0=h0)
     R = prob.residual(state, lam)
     ok = bool(ok and np.all(h > 0) and np.all(np.isfinite(R)))
-    d = prob.diagnostics(state, lam) if ok else {"force_error": float("nan"), "mass_error": float("nan")}
     if not ok:
         msg += f" (relax = {relax:g}; smaller relaxations reach smaller lambda: see --relax)"
-    return Solution(
-        lam=lam, r=prob.r.copy(), h=h, p=P, h0=float(h0), model="halfspace",
-        converged=ok, iterations=it, residual=float(np.max(np.abs(R))),
-        force_error=float(d["force_error"]), mass_error=float(d["mass_error"]), geometry=geometry,
-        wall_time_s=time.perf_counter() - t0,
-        message=f"picard: {msg}", settings={**st.asdict(), "method": "picard", "relax": relax},
-    )
+    res = SolveResult(state, it, float(np.max(np.abs(R))), ok, f"picard: {msg}")
+    return prob.solution(res, lam, t0, {**st.asdict(), "method": "picard", "relax": relax}, "halfspace")

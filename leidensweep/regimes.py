@@ -1,0 +1,30 @@
+"""Named boundaries of the lambda regimes and the validity limits of the models (one place).
+
+Regimes of the elastic Leidenfrost number (docs/physics.md, crossover figure):
+
+* Hertzian, lambda < HERTZIAN (the deformed contact carries the load; neck laws apply),
+* transition, HERTZIAN <= lambda <= RIGID,
+* rigid, lambda > RIGID (the film is too weak to deform the solid).
+
+Scaling-law fits (:mod:`leidensweep.fit`) cut one decade deeper on each side
+(FIT_HERTZIAN_MAX, FIT_RIGID_MIN), so no fitted window reaches into the transition.
+A neck (an interior minimum of the gap) exists only below LAMBDA_NECK (measured: the
+minimum leaves the centre at lambda ~ 0.0102 on the default mesh).
+
+Validity of the half-space model for a dimensional scene (docs/physics.md): the contact
+must be small against the sphere, l_H/R <= MAX_LH_OVER_R, and the film thin against its
+lateral scale, gap / (a l_H) <= MAX_SLENDERNESS.  The finite sphere (fem) is built for
+l_H/R < FEM_MAX_LH_OVER_R.
+
+Numerical thresholds that are not regimes (the continuation start, the mesh's core blend)
+live with the code that uses them and say so.
+"""
+
+HERTZIAN = 1e-3
+RIGID = 10.0
+FIT_HERTZIAN_MAX = 1e-4
+FIT_RIGID_MIN = 1e2
+LAMBDA_NECK = 0.0102
+MAX_LH_OVER_R = 0.3
+MAX_SLENDERNESS = 0.1
+FEM_MAX_LH_OVER_R = 0.6

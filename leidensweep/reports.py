@@ -1,0 +1,129 @@
+"""Reports: what `leidensweep fit`, `figures` and `power` write (tables, the figure
+catalogue, the experiment-design grid), as functions over datasets that the CLI calls.
+
+Computation lives in :mod:`leidensweep.fit` and :mod:`leidensweep.power`, drawing in
+:mod:`leidensweep.figures`; this module decides which tables and figures a run produces,
+under which names.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import figures, power
+from .errors import ParameterError
+from .fit import fit_dataset, table_markdown
+from .store import open_result
+
+#: The experiment-design grid of Fig S2: dataset sizes and height noise [m].
+POWER_NS = np.arange(4, 61, 2)
+POWER_SIGMAS = np.round(np.geomspace(0.1e-6, 5e-6, 25), 12)
+
+
+def open_dataset(path):
+    """A leidensweep dataset, or ParameterError (one line) for anything else."""
+    try:
+        return open_result(path)
+    except ValueError as e:
+        raise ParameterError("DATA", str(path), "a leidensweep netCDF dataset", hint=str(e)) from None
+
+
+def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float = 0.02) -> str:
+    """Exponent table of a 1-D sweep as CSV, JSON and Markdown, and its overview figure.
+    Returns the Markdown table."""
+    rows = fit_dataset(ds, window=window, settle=settle)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    df = pd.DataFrame([r.asdict() for r in rows])
+    df.to_csv(out / f"{stem}_fit.csv", index=False)
+    (out / f"{stem}_fit.json").write_text(df.to_json(orient="records", indent=2))
+    md = table_markdown(rows)
+    (out / f"{stem}_fit.md").write_text(f"# Exponents of {stem}\n\n{md}\n")
+    figures.fit_overview(ds, rows, out, f"{stem}_fit")
+    return md
+
+
+def _fig2a_fig3(d, out):
+    ds = d("fig3")
+    return figures.fig2a(ds, out) + figures.fig3(ds, out)
+
+
+def _figS3(d, out):
+    ds = d("figS3")
+    rows = [r for r in fit_dataset(ds) if r.quantity == "h_neck_m" and r.fit == "line" and r.regime == "hertz"]
+    return figures.figS3(ds, out, rows[0] if rows else None)
+
+
+def _figS4(d, out):
+    return figures.figS4(d("figS4"), d("fig3", required=False), out)
+
+
+def _cylinder(d, out):
+    ds = d("cylinder")
+    return figures.cylinder(ds, out, fit_dataset(ds))
+
+
+#: The figure catalogue: (dataset it needs, drawing function) in drawing order.
+CATALOGUE = [
+    ("fig3", _fig2a_fig3),
+    ("fig2b", lambda d, out: figures.height_vs_axis(d("fig2b"), out, "fig2b", "E", "E [Pa]", title="R = 40 mm")),
+    ("fig2c", lambda d, out: figures.height_vs_axis(d("fig2c"), out, "fig2c", "R", "R [mm]", xscale=1e3,
+                                                    title="E = 50 kPa")),
+    ("figS3", _figS3),
+    ("crossover", lambda d, out: figures.crossover(d("crossover"), out)),
+    ("figS4", _figS4),
+    ("cylinder", _cylinder),
+]
+
+
+def draw_figures(datadir, outdir) -> list[Path]:
+    """Every figure of the catalogue whose dataset is in datadir."""
+    d = Path(datadir)
+
+    def dataset(name, required=True):
+        p = d / f"{name}.nc"
+        if not p.exists() and not required:
+            return None
+        return open_dataset(p)
+
+    made = []
+    for name, draw in CATALOGUE:
+        if (d / f"{name}.nc").exists():
+            made += draw(dataset, outdir)
+    if not made:
+        raise ParameterError("data", str(datadir), "a folder holding sweep datasets (run `make figures`)")
+    return made
+
+
+def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0) -> list[str]:
+    """Fig S2 and results/power.{csv,md} from a dimensional R sweep; returns the summary lines."""
+    if not (100 <= n_sims <= 1_000_000):
+        raise ParameterError("n-sims", n_sims, "100 <= n-sims <= 1000000")
+    if seed < 0:
+        raise ParameterError("seed", seed, ">= 0")
+    if "R" not in ds.dims or "h_neck_m" not in ds:
+        raise ParameterError("DATA", "a dataset without an R axis", "a dimensional R sweep (configs/figS2.toml)")
+    R, h = power.truth_from_dataset(ds)
+    power.check_coverage(R)
+    ns, sigmas = POWER_NS, POWER_SIGMAS
+    res = power.power_grid(R, h, ns, sigmas, n_sims=n_sims, seed=seed)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [{"n": int(n), "sigma_m": float(s), "Sigma": float(res.Sigma[i, j]), "mean_slope": float(res.mean[i, j]),
+             "std_slope": float(res.std[i, j]), "dropped_fraction": float(res.dropped[i, j])}
+            for i, n in enumerate(ns) for j, s in enumerate(sigmas)]
+    pd.DataFrame(rows).to_csv(out / "power.csv", index=False)
+    power.figure(res, R, h, figdir)
+    lines = [f"ground-truth neck slope over R = 2-20 mm: {res.truth_slope:.4f} (43/96 = {43 / 96:.4f};"
+             " the range is pre-asymptotic)",
+             f"{n_sims} synthetic datasets per (n, sigma); Sigma = |mean slope - 7/12| / std"]
+    for s in (0.5e-6, 1e-6, 2e-6):
+        j = int(np.argmin(np.abs(sigmas - s)))
+        need = res.n_needed(s)
+        lines.append(f"sigma = {sigmas[j] * 1e6:.2f} um: " + (f"n >= {need} for 3 Sigma" if need else
+                     f"3 Sigma not reached for n <= {ns[-1]}"))
+    (out / "power.md").write_text("# Experiment design (Fig S2)\n\n" + "\n".join(f"- {ln}" for ln in lines) + "\n")
+    return lines

@@ -1,0 +1,103 @@
+"""The scene schema: which model, geometry, preset and solver settings a solve uses.
+
+One :class:`Scene` is validated once (every field against its allowed range, then the
+combinations) and then used by the API (:func:`leidensweep.solve`), the config files'
+`[scene]` table (:mod:`leidensweep.config`) and the CLI.  The names of models, geometries,
+presets and methods are defined here (geometries by their registry) and nowhere else.
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import asdict, dataclass, fields, replace
+
+from . import geometry as geo
+from .errors import ParameterError
+from .settings import METHODS, PRESETS, SolverSettings, settings_for
+
+#: The model ladder, cheapest first (docs/physics.md).
+MODELS = ("rigid", "hertz", "halfspace", "auto", "fem")
+GEOMETRIES = geo.NAMES
+PRESET_NAMES = tuple(PRESETS)
+
+
+def _real(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+#: field -> (check, allowed range as the error message gives it)
+CHECKS = {
+    "model": (lambda v: v in MODELS, " | ".join(MODELS)),
+    "geometry": (lambda v: v in GEOMETRIES, " | ".join(GEOMETRIES)),
+    "preset": (lambda v: v in PRESET_NAMES, " | ".join(PRESET_NAMES)),
+    "method": (lambda v: v in METHODS, " | ".join(METHODS)),
+    "accuracy": (lambda v: _real(v) and 0 < v < 1, "relative accuracy target of model = auto, 0 < accuracy < 1"),
+    "tol": (lambda v: v is None or (_real(v) and 0 < v < 1), "scaled residual tolerance, 0 < tol < 1"),
+    "max_iter": (lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool) and v >= 1),
+                 "Newton iteration cap per solve, integer >= 1"),
+    "max_time_s": (lambda v: v is None or (_real(v) and v > 0), "wall-time cap per solve [s], > 0"),
+    "refine": (lambda v: v is None or (_real(v) and 0.25 <= v <= 16),
+               "uniform mesh refinement factor, 0.25 <= refine <= 16"),
+    "relax": (lambda v: v is None or (_real(v) and 0 < v <= 1), "Picard under-relaxation, 0 < relax <= 1"),
+}
+
+
+def check_field(name: str, value) -> None:
+    """Refuse one scene value outside its allowed range (ParameterError naming the field)."""
+    ok, allowed = CHECKS[name]
+    try:
+        good = ok(value)
+    except TypeError:
+        good = False
+    if not good:
+        raise ParameterError(name, value, allowed)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What to solve with.  Optional numerical fields (None) take the preset's values."""
+
+    model: str = "halfspace"
+    geometry: str = "sphere"
+    preset: str = "default"
+    method: str = "newton"
+    accuracy: float = 1e-3
+    tol: float | None = None
+    max_iter: int | None = None
+    max_time_s: float | None = None
+    refine: float | None = None
+    relax: float | None = None
+
+    def __post_init__(self):
+        for f in fields(self):
+            check_field(f.name, getattr(self, f.name))
+        problem = self.combination_problem()
+        if problem:
+            raise ParameterError(*problem)
+
+    def combination_problem(self) -> tuple[str, object, str] | None:
+        """(field, value, allowed) of an invalid combination of valid fields, else None."""
+        if self.model not in geo.get(self.geometry).models:
+            return ("model", self.model, f"one of {', '.join(geo.get(self.geometry).models)} for geometry"
+                    f" {self.geometry} (the measured ladder and the finite sphere are the sphere's)")
+        if self.relax is not None and self.method != "picard":
+            return ("relax", self.relax, "only with method = picard")
+        return None
+
+    @property
+    def geo(self) -> geo.Geometry:
+        return geo.get(self.geometry)
+
+    def settings(self) -> SolverSettings:
+        """The SolverSettings of this scene: the preset plus explicit overrides."""
+        over = {k: getattr(self, k) for k in ("tol", "max_iter", "max_time_s", "relax") if getattr(self, k) is not None}
+        st = settings_for(self.preset, method=self.method, **over)
+        if self.refine is not None:
+            st = replace(st, mesh=replace(st.mesh, refine=st.mesh.refine * self.refine))
+        return st
+
+    def asdict(self) -> dict:
+        return asdict(self)
+
+
+__all__ = ["Scene", "MODELS", "GEOMETRIES", "PRESET_NAMES", "METHODS", "check_field"]

@@ -1,0 +1,73 @@
+"""Numerical settings of the film solvers and the named accuracy presets.
+
+One place for the solver knobs (tolerances, caps, the mesh family, the method) so that
+configs, the CLI, the API, checkpoints and the model ladder all read the same definitions.
+The presets' measured accuracy and cost: docs/benchmarks.md.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+
+from .errors import ParameterError
+from .mesh import MeshSpec
+
+METHODS = ("newton", "picard")
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Numerical settings of a film solve.
+
+    tol, step_tol: Newton stops when max |R_i| < tol, or when the relative change of h in
+    a step is below step_tol and max |R_i| < sqrt(tol) (round-off floor, see film.newton);
+    max_iter / max_time_s: hard caps (a capped solve is returned with converged=False;
+    max_time_s bounds the whole solve: operator builds, pre-solves and iterations);
+    mesh: the mesh family (:class:`leidensweep.mesh.MeshSpec`); method: "newton" (the
+    solver) or "picard" (the paper's fixed-point scheme, kept as a benchmark baseline);
+    h_floor: a Newton step may shrink the gap to at most this fraction; relax: Picard's
+    under-relaxation of the gap update.
+    """
+
+    tol: float = 1e-9
+    step_tol: float = 1e-11
+    max_iter: int = 80
+    max_time_s: float = 60.0
+    mesh: MeshSpec = field(default_factory=MeshSpec)
+    method: str = "newton"
+    h_floor: float = 0.2
+    relax: float = 0.5
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ParameterError("method", self.method, "one of " + ", ".join(METHODS))
+        if not (0 < self.relax <= 1):
+            raise ParameterError("relax", self.relax, "0 < relax <= 1")
+
+    def asdict(self) -> dict:
+        return asdict(self)
+
+
+#: Named accuracy presets (mesh families).
+PRESETS = {
+    "fast": MeshSpec(n_core=40.0, n_neck=12.0, grading=0.12, far_growth=0.12, trunc=200.0),
+    "default": MeshSpec(),
+    "fine": MeshSpec(refine=2.0),
+}
+
+
+def settings_for(preset: str = "default", **overrides) -> SolverSettings:
+    """SolverSettings for a named preset; keyword overrides go to SolverSettings."""
+    if preset not in PRESETS:
+        raise ParameterError("preset", preset, "one of " + ", ".join(PRESETS))
+    return SolverSettings(mesh=PRESETS[preset], **overrides)
+
+
+def presets_digest() -> str:
+    """Digest of the preset definitions and solver defaults (tables measured with them,
+    like the model ladder, are stale when it changes)."""
+    blob = json.dumps({k: asdict(v) for k, v in PRESETS.items()} | {"defaults": SolverSettings().asdict()},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
