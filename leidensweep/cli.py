@@ -14,7 +14,8 @@ from pathlib import Path
 
 import click
 
-from . import __version__, threads
+from . import __version__, sweep, threads
+from . import config as cfgmod
 from .api import solve
 from .config import ConfigError
 from .errors import ParameterError
@@ -134,9 +135,6 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     kept); 2 bad input; 3 some points failed (stored with converged = 0 and their message);
     130 interrupted by SIGINT, 143 by SIGTERM (finished chunks are kept: re-run to continue).
     """
-    from . import config as cfgmod
-    from . import sweep
-
     if workers is not None and workers < 1:
         raise ParameterError("workers", workers, ">= 1")
     if max_points is not None and max_points < 1:
@@ -186,7 +184,7 @@ def _terminated(signum, frame):
               help="local-slope tolerance of the automatic window rule")
 def fit_cmd(data, outdir, window, settle):
     """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
-    from . import reports
+    from . import reports  # pandas and matplotlib (~1 s) only for the commands that need them
 
     stem = Path(data).stem
     md = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle)
@@ -199,7 +197,7 @@ def fit_cmd(data, outdir, window, settle):
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default="figures", show_default=True)
 def figures_cmd(datadir, outdir):
     """Draw every paper figure whose dataset exists in DATA (run the configs first)."""
-    from . import reports
+    from . import reports  # see fit_cmd
 
     for p in reports.draw_figures(datadir, outdir):
         click.echo(f"wrote {p}")
@@ -213,7 +211,7 @@ def figures_cmd(datadir, outdir):
 @click.option("--seed", type=int, default=0, show_default=True)
 def power_cmd(data, outdir, figdir, n_sims, seed):
     """Fig S2: Monte-Carlo power to tell the neck law R^(43/96) from the contact law R^(7/12)."""
-    from . import reports
+    from . import reports  # see fit_cmd
 
     lines = reports.power_report(reports.open_dataset(data), outdir, figdir, n_sims=n_sims, seed=seed)
     click.echo("\n".join(lines))

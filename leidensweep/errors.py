@@ -12,7 +12,7 @@ class ParameterError(ValueError):
     Attributes
     ----------
     field : str
-        The parameter name as the user wrote it (e.g. ``"E"``, ``"nu"``, ``"lam"``).
+        The parameter name as the user wrote it (e.g. ``"E"``, ``"nu"``, ``"lambda"``).
     allowed : str
         Human-readable allowed range (e.g. ``"> 0"``, ``"-1 < nu <= 0.5"``).
     value : object

@@ -21,12 +21,14 @@ Process hygiene (pool workers):
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
 import threading
 from concurrent.futures import ProcessPoolExecutor
 
 from .errors import ParameterError
+from .threads import pin_process
 
 KINDS = ("process", "dask")
 #: Seconds to wait for a dask scheduler before giving up with one line
@@ -43,8 +45,6 @@ def default_workers() -> int:
 
 def _die_with_parent(parent: int) -> None:
     try:
-        import ctypes
-
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):  # pragma: no cover - not Linux
@@ -62,8 +62,6 @@ def _die_with_parent(parent: int) -> None:
 
 
 def _worker_init(parent: int) -> None:
-    from .threads import pin_process
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)

@@ -18,6 +18,8 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from . import regimes
+from .fit import quantities
+from .geometry import get as get_geometry
 from .models import hertz, rigid
 
 C_CONTACT, C_NECK, C_RIGID = "#6a3d9a", "#ff7f00", "black"
@@ -62,22 +64,12 @@ def shade_regimes(ax, x, lam, label=True):
 
 
 def _laws(ds):
-    lam, dH = ds.lam.values, ds.delta_H.values
-    if ds.attrs.get("geometry") == "cylinder":
-        from .models import cylinder
-
-        return {"rigid": cylinder.h0_rigid(lam) * dH, "contact": (12.0 * lam) ** 0.25 * dH,
-                "neck": cylinder.NECK_H * lam ** (9 / 32) * dH,
-                "labels": (r"rigid: $(9\sqrt{2}\Lambda/2)^{2/5}\,\delta_c$",
-                           r"Hertz contact: $(12\Lambda)^{1/4}\delta_c$",
-                           rf"Hertz neck: ${cylinder.NECK_H:.3g}\,\Lambda^{{9/32}}\delta_c$")}
-    return {
-        "rigid": rigid.h0_rigid_array(lam) * dH,
-        "contact": (6.0 * lam) ** 0.25 * dH,
-        "neck": hertz.NECK_H * lam ** (9 / 32) * dH,
-        "labels": (r"rigid: $3\sqrt{\lambda/2}\,\delta_H$", r"Hertz contact: $(6\lambda)^{1/4}\delta_H$",
-                   rf"Hertz neck: ${hertz.NECK_H:.3g}\,\lambda^{{9/32}}\delta_H$"),
-    }
+    """The geometry's rigid, contact and neck asymptotes in metres, with their labels."""
+    g = get_geometry(ds.attrs.get("geometry", "sphere"))
+    lam, dH = np.asarray(ds.lam.values, float), ds.delta_H.values
+    laws = {k: v * dH for k, v in g.asymptotes(lam).items()}
+    laws["labels"] = g.law_labels
+    return laws
 
 
 def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None):
@@ -239,7 +231,6 @@ def crossover(ds, outdir):
 
 def fit_overview(ds, rows, outdir, name):
     """Diagnostic for `leidensweep fit`: each quantity vs the axis, fitted windows marked."""
-    from .fit import quantities
 
     axis = ds.h_center.dims[0]
     x = ds[axis].values

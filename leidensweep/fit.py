@@ -31,6 +31,10 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import curve_fit
 
+from . import regimes
+from .errors import ParameterError
+from .geometry import get as get_geometry
+
 #: Exponents of the non-dimensional laws (docs/physics.md), per quantity and regime.
 THEORY_LAM = {
     ("h_center", "hertz"): 1 / 4,
@@ -45,10 +49,7 @@ THEORY_LAM = {
 #: corrected fit is worse than the line over every window we tried, so the line is compared.)
 COMPARE = {"h_center": "line", "h_neck": "corrected", "neck_offset": "line", "p_neck": "corrected"}
 CORRECTED = ("h_neck", "neck_offset", "p_neck")
-REGIMES = {"hertz": (0.0, 1e-4), "rigid": (1e2, math.inf)}
-#: The cylinder's rigid law is h ~ Lam^(2/5) (models.cylinder); its Hertzian laws share the
-#: sphere's powers of lambda (the neck matching carries over, docs/cylinder.md).
-RIGID_CYLINDER = 2 / 5
+REGIMES = {"hertz": (0.0, regimes.FIT_HERTZIAN_MAX), "rigid": (regimes.FIT_RIGID_MIN, math.inf)}
 HEIGHTS_M = {"h_center": "h_center_m", "h_neck": "h_neck_m"}
 
 
@@ -137,8 +138,6 @@ class Window:
 
 def parse_window(expr: str) -> Window:
     """Parse "lam<1e-6", "1e-10<lam<=1e-6", "R>=5e-3" into a :class:`Window`."""
-    from .errors import ParameterError
-
     m = _CMP.match(expr or "")
     if not m or (m.group(1) is None and m.group(4) is None):
         raise ParameterError("window", expr, 'an expression like "lam<1e-6", "1e-10<lam<1e-6" or "R>=5e-3"')
@@ -203,9 +202,7 @@ def quantities(ds, dimensional: bool) -> dict:
         "h_neck": ds.h_neck.values,
         "neck_offset": np.abs(ds.r_neck.values - 1.0),
     }
-    r, p = ds.r.values, ds.p.values
-    q["p_neck"] = np.array([np.interp(rn, rr[np.isfinite(rr)], pp[np.isfinite(rr)]) if np.isfinite(rn) else np.nan
-                            for rn, rr, pp in zip(ds.r_neck.values, r, p)])
+    q["p_neck"] = ds.p_neck.values
     if dimensional:
         q["h_center_m"] = ds.h_center_m.values
         q["h_neck_m"] = ds.h_neck_m.values
@@ -214,9 +211,8 @@ def quantities(ds, dimensional: bool) -> dict:
 
 def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[FitRow]:
     """Every (quantity, regime) fit of a 1-D sweep dataset."""
-    from .errors import ParameterError
 
-    geometry = ds.attrs.get("geometry", "sphere")
+    geometry = get_geometry(ds.attrs.get("geometry", "sphere"))
     dims = [d for d in ds.h_center.dims]
     if len(dims) != 1:
         raise ParameterError("dataset", f"dims {dims}", "a 1-D sweep (one grid axis) for fitting")
@@ -238,8 +234,10 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[Fit
             if (base, regime) not in THEORY_LAM:
                 continue
             a_lam = THEORY_LAM[(base, regime)]
-            if regime == "rigid" and geometry == "cylinder":
-                a_lam = RIGID_CYLINDER
+            if regime == "rigid":
+                # the geometry's rigid law (the cylinder's is Lam^(2/5)); its Hertzian laws
+                # share the sphere's powers of lambda (docs/cylinder.md)
+                a_lam = geometry.rigid_exponent
             names = [base]
             if dimensional and base in HEIGHTS_M:
                 names.append(HEIGHTS_M[base])

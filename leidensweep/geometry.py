@@ -84,6 +84,13 @@ class Geometry:
     def solve_hertz(self, lam: float):
         raise NotImplementedError
 
+    #: mathtext labels of the rigid, contact and neck asymptotes (figures)
+    law_labels: tuple[str, str, str]
+
+    def asymptotes(self, lam) -> dict:
+        """Rigid, Hertz-contact and neck laws of h~ (Hertzian units), vectorised over lam."""
+        raise NotImplementedError
+
     def __repr__(self) -> str:
         return f"<geometry {self.name}>"
 
@@ -122,6 +129,14 @@ class Sphere(Geometry):
     def solve_hertz(self, lam):
         return hertz.solve_hertz(lam)
 
+    law_labels = (r"rigid: $3\sqrt{\lambda/2}\,\delta_H$", r"Hertz contact: $(6\lambda)^{1/4}\delta_H$",
+                  rf"Hertz neck: ${hertz.NECK_H:.3g}\,\lambda^{{9/32}}\delta_H$")
+
+    def asymptotes(self, lam):
+        lam = np.asarray(lam, dtype=float)
+        return {"rigid": rigid.h0_rigid_array(lam), "contact": (6.0 * lam) ** 0.25,
+                "neck": hertz.NECK_H * lam ** (9 / 32)}
+
 
 class Cylinder(Geometry):
     """A cylinder on its side: line contact, per unit length (docs/cylinder.md)."""
@@ -155,6 +170,14 @@ class Cylinder(Geometry):
 
     def solve_hertz(self, lam):
         return cylinder.solve_hertz(lam)
+
+    law_labels = (r"rigid: $(9\sqrt{2}\Lambda/2)^{2/5}\,\delta_c$", r"Hertz contact: $(12\Lambda)^{1/4}\delta_c$",
+                  rf"Hertz neck: ${cylinder.NECK_H:.3g}\,\Lambda^{{9/32}}\delta_c$")
+
+    def asymptotes(self, lam):
+        lam = np.asarray(lam, dtype=float)
+        return {"rigid": cylinder.h0_rigid(lam), "contact": (12.0 * lam) ** 0.25,
+                "neck": cylinder.NECK_H * lam ** (9 / 32)}
 
 
 SPHERE = Sphere()

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import ParameterError
+
 CONTACT = 7 / 12
 NECK = 43 / 96
 
@@ -54,8 +56,6 @@ DESIGN_RANGE = (2e-3, 20e-3)
 
 def check_coverage(R_truth, R_range=DESIGN_RANGE) -> None:
     """Refuse ground truth that does not span the design range (no extrapolation)."""
-    from .errors import ParameterError
-
     R = np.asarray(R_truth, float)
     lo, hi = R_range
     if R.size < 4 or R.min() > lo * 1.001 or R.max() < hi * 0.999:
@@ -94,7 +94,7 @@ def power_grid(R_truth, h_truth, ns, sigmas, n_sims=20000, seed=0) -> PowerResul
 
 def figure(res: PowerResult, R_truth, h_truth, outdir, seed=1):
     """The three panels of Fig S2."""
-    from .figures import save, subplots
+    from .figures import save, subplots  # matplotlib only when a figure is drawn
 
     rng = np.random.default_rng(seed)
     fig, axs = subplots(1, 3, figsize=(14, 4))

@@ -68,6 +68,7 @@ def settings_for(preset: str = "default", **overrides) -> SolverSettings:
 def presets_digest() -> str:
     """Digest of the preset definitions and solver defaults (tables measured with them,
     like the model ladder, are stale when it changes)."""
-    blob = json.dumps({k: asdict(v) for k, v in PRESETS.items()} | {"defaults": SolverSettings().asdict()},
-                      sort_keys=True, default=str)
+    d = SolverSettings()
+    newton = {k: getattr(d, k) for k in ("tol", "step_tol", "max_iter", "h_floor")}
+    blob = json.dumps({k: asdict(v) for k, v in PRESETS.items()} | {"newton": newton}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]

@@ -43,8 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from . import api as _api  # noqa: F401  (imported here so forked workers start warm)
+from . import __version__, kernels, mesh
+from .api import solve  # imported here, so forked workers start warm
 from .config import Config
 from .errors import ParameterError
 from .executors import default_workers, executor
@@ -122,9 +122,6 @@ def solve_chunk(tasks: list[tuple], scene, settings, reuse: bool = True) -> list
     reuse=False solves every point cold (no guess, empty mesh and operator caches): the
     baseline that the sweep benchmark compares against.
     """
-    from . import kernels, mesh
-    from .api import solve
-
     out = []
     prev = None
     fem = scene.model == "fem"
@@ -242,7 +239,7 @@ def _read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
 
 
 def _existing_attrs(path: Path) -> dict | None:
-    import xarray as xr
+    import xarray as xr  # xarray (slow to import) only where a dataset is read
 
     try:
         with xr.open_dataset(path) as ds:
@@ -303,8 +300,6 @@ def _drop_if_empty(pdir: Path, fresh: bool):
 
 def check_writable(path: Path, what: str = "output") -> None:
     """Refuse, before any work, an output whose folder cannot be created or written."""
-    from .errors import ParameterError
-
     if str(path) in ("", "."):
         raise ParameterError(what, str(path), "a file name")
     if path.is_dir():

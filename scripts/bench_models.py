@@ -29,7 +29,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from leidensweep import kernels, mesh  # noqa: E402
+from leidensweep import __version__  # noqa: E402
 from leidensweep.geometry import SPHERE  # noqa: E402
+from leidensweep.settings import presets_digest  # noqa: E402
 from leidensweep.mesh import MeshSpec  # noqa: E402
 from leidensweep.models import hertz, rigid  # noqa: E402
 from leidensweep.models.halfspace import PRESETS, SolverSettings, solve_halfspace  # noqa: E402
@@ -129,7 +131,8 @@ def ladder(lams, out):
         print(f"ladder lam={lam:.1e} " + " ".join(f"{k}={err[k][-1]:.1e}" for k in rungs), flush=True)
     data = {"lam": [float(v) for v in lams], "error": err, "cost_s": cost,
             "reference": "halfspace refine 4 (default mesh family)",
-            "error_definition": "max(|h_center/ref - 1|, |h_neck/ref - 1|)"}
+            "error_definition": "max(|h_center/ref - 1|, |h_neck/ref - 1|)",
+            "presets_digest": presets_digest(), "leidensweep_version": __version__}
     (ROOT / "leidensweep" / "data" / "ladder.json").write_text(json.dumps(data, indent=1))
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for k in rungs:

@@ -6,7 +6,8 @@ from leidensweep import solve
 from leidensweep.models import auto
 
 
-@pytest.mark.parametrize("lam", [1e-11, 1e-6, 1e-2, 1.0, 1e3, 1e5])
+# 3.3e-5 and 4.4e2 lie between the table's grid points: the conservative rule must hold there too
+@pytest.mark.parametrize("lam", [1e-11, 1e-6, 3.3e-5, 1e-2, 1.0, 4.4e2, 1e3, 1e5])
 @pytest.mark.parametrize("acc", [1e-2, 1e-3, 2e-4])
 def test_auto_meets_requested_accuracy(lam, acc):
     s = solve(lam=lam, model="auto", accuracy=acc)
@@ -26,8 +27,7 @@ def test_auto_prefers_cheap_rungs():
     assert s.settings["rung"] == "halfspace:fine" and "no rung reaches" in s.message
 
 
-def test_table_is_conservative_between_grid_points():
-    t = auto.table()
-    lam = (t["lam"][3] * t["lam"][4]) ** 0.5
-    e = auto.measured_error("hertz", lam)
-    assert e == max(t["error"]["hertz"][3], t["error"]["hertz"][4])
+def test_shipped_table_matches_the_presets():
+    """The ladder was measured with the preset definitions in use (else: re-run
+    scripts/bench_models.py, which stamps the digest)."""
+    assert not auto.stale(), "ladder.json is stale: re-run scripts/bench_models.py"

@@ -30,7 +30,14 @@ def test_json_dimensional(model):
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     assert (KEYS | DIM_KEYS) <= set(d)
-    assert d["h_center_m"] == pytest.approx(d["h_center"] * d["delta_H"])
+    # Table S1 computed here, independently of the package: F, l_H, delta_H, P_H
+    import math
+
+    F = 4 * math.pi / 3 * 1000 * 9.81 * 7e-3**3
+    l_H = (3 * (1 - 0.25) * F * 7e-3 / (4 * 50e3)) ** (1 / 3)
+    assert d["l_H"] == pytest.approx(l_H, rel=1e-12)
+    assert d["delta_H"] == pytest.approx(l_H**2 / 7e-3, rel=1e-12)
+    assert d["P_H"] == pytest.approx(3 * F / (2 * math.pi * l_H**2), rel=1e-12)
 
 
 def test_text_summary_in_micrometres():
@@ -67,7 +74,14 @@ def test_save_profile(tmp_path):
         assert "units" in ds[v].attrs and "long_name" in ds[v].attrs
     assert ds.h.dims == ("node",)
     assert ds.attrs["model"] == "halfspace" and "leidensweep_version" in ds.attrs
-    assert float(ds.h_center) == pytest.approx(float(ds.h[0]))
+    # the profile read back from disk carries the weight: 3 int r P dr = 1 (trapezoid)
+    import numpy as np
+
+    r, p = ds.r.values, ds.p.values
+    from scipy.integrate import trapezoid
+
+    assert 3 * trapezoid(r * p, r) == pytest.approx(1.0, rel=2e-3)
+    assert float(ds.p_neck) == pytest.approx(float(np.interp(float(ds.r_neck), r, p)), rel=1e-12)
     ds.close()
 
 

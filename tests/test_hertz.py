@@ -37,5 +37,13 @@ def test_hertz_solution_contract():
     s = hertz.solve_hertz(1e-8)
     assert s.h_center == pytest.approx((6e-8) ** 0.25)
     assert s.p_max == pytest.approx(1.0)
-    assert s.h_neck == pytest.approx(hertz.NECK_H * 1e-8 ** (9 / 32))
     assert np.all(s.h > 0)
+
+
+def test_neck_rung_approaches_the_halfspace_solution():
+    """The rung's measured neck law against independent halfspace solves: within 1 % at
+    lam = 1e-12 and closer there than at 1e-8 (the law is the lam -> 0 asymptote)."""
+    from leidensweep import solve
+
+    err = {lam: abs(hertz.solve_hertz(lam).h_neck / solve(lam=lam).h_neck - 1) for lam in (1e-12, 1e-8)}
+    assert err[1e-12] < 0.01 and err[1e-12] < err[1e-8]

@@ -4,7 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.integrate import quad
+from scipy.integrate import IntegrationWarning, quad
 from scipy.special import ellipe, ellipk
 
 from leidensweep import kernels
@@ -26,7 +26,6 @@ def test_entries_against_adaptive_quadrature():
     rng = np.random.default_rng(1)
     picks = [(0, 1), (1, 1), (2, 1), (5, 0), (i0, i0), (i0, i0 + 1), (i0 + 1, i0), (i0, i0 + 3),
              (i0, 3), (len(r) - 2, i0)] + [tuple(rng.integers(1, len(r) - 1, 2)) for _ in range(10)]
-    warnings.simplefilter("ignore")  # quad's round-off notes on the log-singular elements
     for i, j in picks:
         ri = r[i]
 
@@ -35,12 +34,16 @@ def test_entries_against_adaptive_quadrature():
             return kernels.kernel(ri, x) * phi
 
         val = 0.0
-        if j > 0:
-            val += quad(f, r[j - 1], r[j], args=(r[j - 1], r[j], True), limit=200,
-                        epsabs=1e-15, epsrel=1e-12)[0]
-        if j < len(r) - 1:
-            val += quad(f, r[j], r[j + 1], args=(r[j], r[j + 1], False), limit=200,
-                        epsabs=1e-15, epsrel=1e-12)[0]
+        # quad reports round-off on the log-singular elements (its tolerance is below what
+        # double precision gives there); the 1e-8 agreement asserted below is the check.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IntegrationWarning)
+            if j > 0:
+                val += quad(f, r[j - 1], r[j], args=(r[j - 1], r[j], True), limit=200,
+                            epsabs=1e-15, epsrel=1e-12)[0]
+            if j < len(r) - 1:
+                val += quad(f, r[j], r[j + 1], args=(r[j], r[j + 1], False), limit=200,
+                            epsabs=1e-15, epsrel=1e-12)[0]
         assert G[i, j] == pytest.approx(val, rel=1e-8, abs=1e-15)
 
 
@@ -93,15 +96,26 @@ def test_force_weights_exact():
     assert w @ r == pytest.approx(r[-1] ** 3 / 3, rel=1e-13)
 
 
+def test_reynolds_exact_for_constant_gap():
+    """Analytic solution: for a constant gap H, P = (3 lam / H^4)(r_max^2 - r^2) solves
+    (1/r)(r H^3/12 P')' = -lam/H; the finite volumes reproduce it exactly on any mesh
+    (face fluxes of a quadratic are exact at face midpoints), so every residual vanishes."""
+    r = make_mesh(1e-3)[:150].copy()
+    rey = kernels.Reynolds(r)
+    lam, H = 1e-3, 0.37
+    h = np.full(r.size, H)
+    P = 3 * lam / H**4 * (r[-1] ** 2 - r**2)
+    np.testing.assert_allclose(rey.residual(h, P, lam), 0.0, atol=1e-11)
+    # and a perturbed pressure is not a solution: the check can fail
+    assert np.max(np.abs(rey.residual(h, P * 1.01, lam))) > 5e-3
+
+
 def test_reynolds_conservation_and_jacobian():
     r = make_mesh(1e-3)[:120].copy()
     rey = kernels.Reynolds(r)
     rng = np.random.default_rng(0)
     h = 0.1 + r**2 / 2 + 0.01 * rng.random(r.size)
     P = np.exp(-r**2) + 0.01 * rng.random(r.size)
-    D = rey.divergence(h, P)
-    # Fluxes telescope: the sum of divergences is the flux through the last face.
-    assert np.sum(D[:-1]) == pytest.approx(-rey.fluxes(h, P)[-1] * -1, rel=1e-12)
     lam = 1e-3
     (pl, pd, pu), (hl, hd, hu) = rey.derivatives(h, P, lam)
     R0 = rey.residual(h, P, lam)

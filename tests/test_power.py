@@ -30,7 +30,11 @@ def test_power_grid_monotone():
     res = power.power_grid(R_t, h_t, ns=[5, 10, 20, 40], sigmas=[0.3e-6, 1e-6, 3e-6], n_sims=4000)
     assert np.all(np.diff(res.Sigma, axis=0) > 0)   # more points, more power
     assert np.all(np.diff(res.Sigma, axis=1) < 0)   # more noise, less power
-    assert res.truth_slope == pytest.approx(43 / 96, abs=1e-9)
+    # the Monte-Carlo slopes are unbiased where the noise is small (log nearly linear):
+    # the mean sits within 4 standard errors of the true exponent
+    j = 0
+    for i in range(len(res.ns)):
+        assert abs(res.mean[i, j] - 43 / 96) < 4 * res.std[i, j] / np.sqrt(4000)
     assert res.n_needed(0.3e-6) is not None
 
 

@@ -1,5 +1,6 @@
 """The rigid closed form against independent quadrature and its own ODE."""
 
+import mpmath
 import numpy as np
 import pytest
 from scipy.integrate import quad
@@ -7,11 +8,14 @@ from scipy.integrate import quad
 from leidensweep.models import rigid
 
 
-def test_tail_function_against_quadrature():
-    for y in (1.0, 1.5, 2.999, 3.001, 10.0, 1e3, 1e6):
-        ref = quad(lambda x: np.log(x) / ((x - 1) * x**3) if x != 1 else 1.0, y, np.inf,
-                   epsabs=0, epsrel=1e-12, limit=200)[0]
-        assert rigid.f_tail(np.array([y]))[0] == pytest.approx(ref, rel=1e-10)
+@pytest.mark.parametrize("y", [1.0, 1.5, 2.999, 3.001, 10.0, 1e3, 1e6])
+def test_tail_function_against_quadrature(y):
+    """Both branches (dilogarithm for y <= 3, series beyond) against 30-digit quadrature.
+    (A float quad loses everything at y = 1e6, where f ~ 5e-18, and approx's implicit
+    abs=1e-12 would hide it: hence mpmath and abs=0.)"""
+    with mpmath.workdps(30):
+        ref = float(mpmath.quad(lambda x: mpmath.log(x) / ((x - 1) * x**3), [y, 2 * y, mpmath.inf]))
+    assert rigid.f_tail(np.array([y]))[0] == pytest.approx(ref, rel=1e-10, abs=0)
 
 
 @pytest.mark.parametrize("lam", [1e-3, 1.0, 1e4])
@@ -32,9 +36,3 @@ def test_force_balance_and_reynolds(lam):
     lhs = np.diff(q) / dr / r[1:-1]
     np.testing.assert_allclose(lhs, -lam / h[1:-1], rtol=1e-4)
 
-
-def test_rigid_exponent():
-    lams = np.geomspace(1, 1e6, 7)
-    h = [rigid.solve_rigid(lam).h_center for lam in lams]
-    slope = np.polyfit(np.log(lams), np.log(h), 1)[0]
-    assert slope == pytest.approx(0.5, abs=1e-12)

@@ -71,7 +71,10 @@ def test_shared_lambda_is_solved_once(tmp_path):
     assert rep.n_points == 2 and rep.n_unique == 1 and rep.n_solved == 1
     ds = xr.open_dataset(tmp_path / "z.nc")
     assert ds.h_center.dims == ("point",)
-    assert float(ds.h_center[0]) == float(ds.h_center[1])
+    # each point against its own direct solve (its own lambda): the shared solve is right for both
+    for i, (E, nu) in enumerate([(3e4, 0.5), (4e4, 0.0)]):
+        direct = solve(R=7e-3, E=E, nu=nu, preset="fast")
+        assert float(ds.h_neck_m[i]) == pytest.approx(direct.h_neck_m, rel=1e-9)
     ds.close()
 
 

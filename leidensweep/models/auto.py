@@ -17,11 +17,19 @@ from importlib import resources
 
 import numpy as np
 
+from ..settings import presets_digest
+
 
 @lru_cache(maxsize=1)
 def table() -> dict:
     with resources.files("leidensweep").joinpath("data/ladder.json").open() as fh:
         return json.load(fh)
+
+
+def stale() -> bool:
+    """True when the shipped table was measured with other preset definitions than these
+    (its errors then say nothing about the presets in use: re-run scripts/bench_models.py)."""
+    return table().get("presets_digest") != presets_digest()
 
 
 def measured_error(rung: str, lam: float) -> float:
@@ -39,11 +47,13 @@ def measured_error(rung: str, lam: float) -> float:
 def choose(lam: float, accuracy: float) -> tuple[str, float, str]:
     """(rung, its measured error at lam, a note) for the requested relative accuracy."""
     t = table()
+    warn = "; measured with other presets (stale ladder table)" if stale() else ""
     rungs = sorted(t["error"], key=lambda k: float(np.median(t["cost_s"][k])))
     for k in rungs:
         e = measured_error(k, lam)
         if e <= accuracy:
-            return k, e, f"auto: {k} (measured error {e:.1e} <= {accuracy:g})"
+            return k, e, f"auto: {k} (measured error {e:.1e} <= {accuracy:g}{warn})"
     best = min(rungs, key=lambda k: measured_error(k, lam))
     e = measured_error(best, lam)
-    return best, e, f"auto: no rung reaches {accuracy:g} here; using the most accurate, {best} (measured error {e:.1e})"
+    return best, e, (f"auto: no rung reaches {accuracy:g} here; using the most accurate, {best}"
+                     f" (measured error {e:.1e}{warn})")

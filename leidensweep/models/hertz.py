@@ -7,7 +7,7 @@
   + r sqrt(1 - 1/r^2)]/pi  (Eq. S23), P~ = O(lam).
 * Neck (Eq. S30): width lam^(3/16), height h_neck = C_h lam^(9/32), position
   r_neck = 1 + C_r lam^(3/16), pressure C_p lam^(3/32).  The prefactors are measured
-  from halfspace solves (``scripts/neck_prefactors.py``, fit over lam in [1e-12, 1e-8]
+  from halfspace solves (``scripts/neck_prefactors.py``, fit over lam in [1e-12, 1e-7]
   with the leading correction term), not derived: the asymptotics only give the powers.
 
 The profile returned is the composite max(contact/outer piece, C_h lam^(9/32)); it is

@@ -21,8 +21,9 @@ class Solution:
 
     Evidence of the solve: ``converged``, ``iterations``, ``residual`` (max scaled Reynolds
     residual), ``force_error`` (|3 int r P dr - 1|, the relative force-balance error),
-    ``mass_error`` (relative mismatch between the vapour outflow at the truncation radius
-    and the integrated evaporation source), ``wall_time_s`` and ``message``.
+    ``mass_error`` (relative mismatch between the vapour outflow through the face nearest
+    r = 2a, a the lateral scale, and the evaporation source integrated independently up to
+    it; :meth:`leidensweep.film.FilmProblem.diagnostics`), ``wall_time_s`` and ``message``.
     """
 
     lam: float

@@ -1,0 +1,50 @@
+"""Storage: the one encoder, round trips through netCDF, failed points, foreign files."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from leidensweep import solve
+from leidensweep.store import VARIABLES, encode, open_result, record, solution_to_dataset, write_atomic
+
+
+def test_solution_round_trip(tmp_path):
+    sol = solve(R=7e-3, E=50e3)
+    path = write_atomic(solution_to_dataset(sol), tmp_path / "s.nc")
+    assert not list(tmp_path.glob(".*tmp*"))  # the temporary name is gone
+    with open_result(path) as ds:
+        np.testing.assert_array_equal(ds.h.values, sol.h)
+        for k in ("h_center", "h_neck", "r_neck", "p_neck", "h_center_m"):
+            assert float(ds[k]) == getattr(sol, k), k
+        assert float(ds.lH_over_R) == sol.scales.lH_over_R
+        for v in ds.variables:
+            assert ds[v].attrs.get("units") is not None and ds[v].attrs.get("long_name"), v
+
+
+def test_grid_encoding_pads_profiles_and_blanks_failures(tmp_path):
+    a, b = solve(lam=1e-2, preset="fast"), solve(lam=1e2, preset="fast")
+    failed = {"lam": 1e-8, "converged": False, "message": "iteration cap", "iterations": 5.0,
+              "h_center": 0.123}  # a failed record's number must not be written
+    recs = [{**record(a), "lam": a.lam}, {**record(b), "lam": b.lam}, failed]
+    ds = encode(recs, dims=("lam",), shape=(3,), coords={"lam": ("lam", np.array([1e-2, 1e2, 1e-8]))})
+    assert ds.h.shape == (3, max(a.r.size, b.r.size))
+    assert np.isnan(ds.h.values[1, b.r.size:]).all() and not np.isnan(ds.h.values[1, : b.r.size]).any()
+    assert np.isnan(float(ds.h_center[2])) and float(ds.iterations[2]) == 5.0
+    assert int(ds.converged[2]) == 0 and str(ds.message.values[2]) == "iteration cap"
+    write_atomic(ds, tmp_path / "g.nc")
+    back = xr.open_dataset(tmp_path / "g.nc")
+    xr.testing.assert_identical(ds.load(), back.load())
+    back.close()
+
+
+def test_every_variable_has_units():
+    for name, (units, long_name) in VARIABLES.items():
+        assert isinstance(units, str) and long_name, name
+
+
+def test_open_result_refuses_foreign_files(tmp_path):
+    xr.Dataset({"a": ("x", np.arange(3.0))}).to_netcdf(tmp_path / "f.nc")
+    (tmp_path / "g.nc").write_bytes(b"\x89HDF garbage")
+    for p in ("f.nc", "g.nc", "missing.nc"):
+        with pytest.raises(ValueError, match="not a"):
+            open_result(tmp_path / p)
