@@ -1,0 +1,76 @@
+"""The package's layering: no import cycle (function-local imports included), no geometry
+string compared outside the registry, and `import leidensweep` loads no solver."""
+
+import ast
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parent.parent / "leidensweep"
+
+
+def _module(path: Path) -> str:
+    rel = path.relative_to(PKG.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _graph() -> dict[str, set[str]]:
+    mods = {_module(p): p for p in PKG.rglob("*.py")}
+    g = {m: set() for m in mods}
+    for m, p in mods.items():
+        pkg = m if p.name == "__init__.py" else m.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = pkg.split(".")
+                base = base[: len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+                names = [f"{target}.{a.name}" for a in node.names]
+                for t in [target] + names:
+                    if t in mods and t != m:
+                        g[m].add(t)
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name in mods and a.name != m:
+                        g[m].add(a.name)
+    return g
+
+
+def test_no_import_cycle():
+    g = _graph()
+    # a package's __init__ importing its own submodules is not a dependency of those
+    for m in g:
+        g[m] = {t for t in g[m] if not (m.startswith(t + ".") and t in g)}
+    state, stack = {}, []
+
+    def visit(m):
+        state[m] = 1
+        stack.append(m)
+        for t in sorted(g[m]):
+            if state.get(t) == 1:
+                raise AssertionError("import cycle: " + " -> ".join(stack[stack.index(t):] + [t]))
+            if t not in state:
+                visit(t)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(g):
+        if m not in state:
+            visit(m)
+
+
+def test_geometry_names_are_compared_only_in_the_registry():
+    pat = re.compile(r"""[=!]=\s*["'](sphere|cylinder)["']|["'](sphere|cylinder)["']\s*[=!]=""")
+    hits = [f"{p.name}:{i}" for p in PKG.rglob("*.py") if p.name != "geometry.py"
+            for i, line in enumerate(p.read_text().splitlines(), 1) if pat.search(line)]
+    assert not hits, hits
+
+
+def test_importing_the_package_loads_no_solver():
+    code = ("import sys, leidensweep.scales; "
+            "print(sorted(m for m in sys.modules if m.startswith('leidensweep')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "halfspace" not in out and "fem" not in out and "matplotlib" not in out, out
