@@ -18,7 +18,7 @@ from . import regimes
 from .errors import ParameterError
 from .geometry import get as get_geometry
 from .models import auto
-from .models.fem import solve_fem
+from .models import fem
 from .models.halfspace import solve_halfspace
 from .models.result import Solution
 from .scales import Material, Scales, check_lambda, scales
@@ -74,7 +74,9 @@ def _fem(pt, scene, st, guess):
     if pt.lH_over_R is None or not (0 < pt.lH_over_R < regimes.FEM_MAX_LH_OVER_R):
         raise ParameterError("lH_over_R", pt.lH_over_R, f"0 < l_H/R < {regimes.FEM_MAX_LH_OVER_R} for model"
                              " fem (or a dimensional call)")
-    return solve_fem(pt.lam, pt.lH_over_R, pt.nu, settings=replace(st, method="newton"), start=guess)
+    spec = fem.REFERENCE if scene.preset == "reference" else fem.FAST
+    return fem.solve_fem(pt.lam, pt.lH_over_R, pt.nu, spec=spec, settings=replace(st, method="newton"),
+                         start=guess)
 
 
 #: The rungs of the ladder by model name (auto resolves to one of the first three).
@@ -108,7 +110,9 @@ def solve(
         picks the cheapest rung whose measured error at this lambda meets `accuracy`
         (:mod:`leidensweep.models.auto`); the choice is in `sol.settings["rung"]`.
     geometry : "sphere" | "cylinder" (:mod:`leidensweep.geometry`).
-    preset : accuracy preset of the halfspace solver ("fast", "default", "fine").
+    preset : accuracy preset of the film mesh ("fast", "default", "fine"); with model "fem",
+        "reference" takes the direct finite-element path (every FE film node a load; slow,
+        the accuracy reference of the default corrected path, docs/fem.md).
     method : "newton" (default) or "picard" (the paper's fixed-point scheme, a baseline).
     settings : explicit :class:`SolverSettings` (overrides preset and method).
     guess : an earlier solution to continue from (sweeps).
@@ -132,7 +136,7 @@ def solve(
     label = rung
     if rung == "halfspace":
         name = preset_name if note else scene.preset
-        label = f"halfspace:{name if st.mesh == PRESETS[name] else 'custom'}"
+        label = f"halfspace:{name if st.mesh == PRESETS.get(name) else 'custom'}"
     sol.settings = {**sol.settings, "rung": label}
     if pt.scales is not None:
         sol.warnings = validity_warnings(sol)

@@ -96,12 +96,11 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
     sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)
     if save:
+        from .models.fem import displacement_dataset
         from .store import solution_to_dataset, write_atomic
 
         write_atomic(solution_to_dataset(sol), save)
-        if sol.model == "fem":
-            from .models.fem import displacement_dataset
-
+        if getattr(sol, "field", None) is not None:  # the reference fem path keeps the FE field
             disp = Path(save).with_suffix(".displacement.nc")
             write_atomic(displacement_dataset(sol), disp)
             click.echo(f"wrote {save} and {disp}")

@@ -18,7 +18,8 @@ from .settings import METHODS, PRESETS, SolverSettings, settings_for
 #: The model ladder, cheapest first (docs/physics.md).
 MODELS = ("rigid", "hertz", "halfspace", "auto", "fem")
 GEOMETRIES = geo.NAMES
-PRESET_NAMES = tuple(PRESETS)
+#: "reference" is the finite sphere's direct FE path (model fem only; the film mesh of "default").
+PRESET_NAMES = tuple(PRESETS) + ("reference",)
 
 
 def _real(v) -> bool:
@@ -80,6 +81,8 @@ class Scene:
         if self.model not in geo.get(self.geometry).models:
             return ("model", self.model, f"one of {', '.join(geo.get(self.geometry).models)} for geometry"
                     f" {self.geometry} (the measured ladder and the finite sphere are the sphere's)")
+        if self.preset == "reference" and self.model != "fem":
+            return ("preset", self.preset, "fast | default | fine (reference is model fem's direct path)")
         if self.relax is not None and self.method != "picard":
             return ("relax", self.relax, "only with method = picard")
         return None
@@ -91,7 +94,7 @@ class Scene:
     def settings(self) -> SolverSettings:
         """The SolverSettings of this scene: the preset plus explicit overrides."""
         over = {k: getattr(self, k) for k in ("tol", "max_iter", "max_time_s", "relax") if getattr(self, k) is not None}
-        st = settings_for(self.preset, method=self.method, **over)
+        st = settings_for("default" if self.preset == "reference" else self.preset, method=self.method, **over)
         if self.refine is not None:
             st = replace(st, mesh=replace(st.mesh, refine=st.mesh.refine * self.refine))
         return st

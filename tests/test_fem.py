@@ -133,3 +133,49 @@ def test_fem_mesh_convergence(lam):
         d2 = abs(out[1.5][i] / out[2.0][i] - 1)
         print(f"lam={lam:g} {q}: default vs 2x {d1:.2e}, 1.5x vs 2x {d2:.2e}")
         assert d1 < 2e-3 and d2 < d1
+
+
+# -- the corrected (fast) path against the reference path ---------------------------------
+def _profile_error(fast, ref):
+    m = ref.r < 2.0
+    return float(np.max(np.abs(np.interp(ref.r[m], fast.r, fast.h) / ref.h[m] - 1)))
+
+
+def _fast_vs_reference(lam, rc):
+    hs = solve_halfspace(lam)
+    ref = fem.solve_fem(lam, rc, 0.5, spec=fem.REFERENCE, start=hs)
+    fast = fem.solve_fem(lam, rc, 0.5, start=hs)
+    assert ref.converged and fast.converged
+    errs = {"h_center": abs(fast.h_center / ref.h_center - 1), "h_neck": abs(fast.h_neck / ref.h_neck - 1),
+            "r_neck": abs(fast.r_neck / ref.r_neck - 1), "profile": _profile_error(fast, ref)}
+    print(f"fast vs reference fem at lam={lam:g}, l_H/R={rc}:", errs)
+    # and the finite-size effect itself is resolved: halfspace is further off than 1e-3
+    return errs, abs(hs.h_neck / ref.h_neck - 1)
+
+
+def test_fast_matches_reference_worked_sphere():
+    errs, hs_dev = _fast_vs_reference(1.648e-5, 0.148)
+    assert max(errs.values()) < 1e-3 and hs_dev > 3e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lam,rc", [(1e-4, 0.38), (1e-8, 0.26)])
+def test_fast_matches_reference(lam, rc):
+    errs, hs_dev = _fast_vs_reference(lam, rc)
+    assert max(errs.values()) < 1e-3 and hs_dev > 1e-2
+
+
+def test_fast_converges_to_halfspace_at_second_order():
+    lam = 1e-4
+    hs = solve_halfspace(lam)
+    dev = {rc: abs(fem.solve_fem(lam, rc, 0.5, start=hs).h_neck / hs.h_neck - 1) for rc in (0.1, 0.2, 0.4)}
+    orders = [np.log(dev[0.2] / dev[0.1]) / np.log(2), np.log(dev[0.4] / dev[0.2]) / np.log(2)]
+    print("fast fem vs halfspace, h_neck deviation:", dev, "orders", orders)
+    assert all(1.5 < p < 2.6 for p in orders)
+
+
+def test_correction_is_shared_within_a_band():
+    a = fem.correction_for(1.1e-6, 0.2, 0.5)
+    b = fem.correction_for(2.9e-6, 0.2, 0.5)   # the same half-decade band
+    c = fem.correction_for(2.9e-6, 0.21, 0.5)  # another l_H/R
+    assert a is b and c is not a

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Optional
 
 import numpy as np
@@ -37,7 +38,7 @@ import scipy.sparse.linalg as spla
 
 from ..film import FilmProblem, newton
 from ..geometry import SPHERE
-from ..mesh import neck_width
+from ..mesh import band, make_mesh, neck_width
 from ..settings import SolverSettings
 from .halfspace import solve_halfspace
 from .result import Solution
@@ -52,6 +53,31 @@ class FemSpec:
     grading: float = 0.25     # growth of the element size with distance
     film_max: float = 0.9     # the film is truncated at r = film_max R (P = 0 there)
     mixed: bool = True        # Taylor-Hood u-p (required at nu = 0.5)
+    neck: bool = True         # refine the FE mesh at the neck (the direct path needs it)
+
+
+#: The reference path (`preset = "fine"`): the film problem on the FE mesh's own film nodes.
+REFERENCE = FemSpec()
+
+
+@dataclass(frozen=True)
+class CorrectionSpec:
+    """The corrected path (the default): half-space kernel on the halfspace mesh plus the
+    smooth finite-size correction from a coarse FE mesh (see :func:`finite_size_correction`)."""
+
+    n_contact: float = 16.0   # FE elements per contact radius
+    n_neck: float = 2.0       # FE elements per neck width at the rim (0: no neck refinement)
+    grading: float = 0.25
+    stride: int = 4           # a load mode on every stride-th FE film vertex
+    film_max: float = 0.9
+    mixed: bool = True
+
+    def fem_spec(self) -> FemSpec:
+        return FemSpec(n_contact=self.n_contact, n_neck=max(self.n_neck, 1e-9), grading=self.grading,
+                       film_max=self.film_max, mixed=self.mixed, neck=self.n_neck > 0)
+
+
+FAST = CorrectionSpec()
 
 
 def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec()):
@@ -75,7 +101,7 @@ def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec()):
         size = np.max([np.linalg.norm(m.p[:, m.t[i]] - m.p[:, m.t[(i + 1) % 3]], axis=0) for i in range(3)], axis=0)
         d = np.hypot(c[0], c[1] + 1.0)
         target = rho_c / spec.n_contact + spec.grading * np.maximum(d - 1.5 * rho_c, 0.0)
-        if d_neck < 0.5 * rho_c:
+        if spec.neck and d_neck < 0.5 * rho_c:
             dr = np.hypot(c[0] - rim[0], c[1] - rim[1])
             target = np.minimum(target, d_neck / spec.n_neck + spec.grading * np.maximum(dr - 2 * d_neck, 0.0))
         target = np.minimum(target, 0.2)
@@ -272,19 +298,123 @@ class FemSolution(Solution):
     field: Optional[FemField] = None
 
 
-def solve_fem(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemSpec = FemSpec(),
-              settings: SolverSettings | None = None, start: Solution | None = None) -> FemSolution:
-    """Steady floating state of the finite sphere at (lambda, l_H/R, nu)."""
+@dataclass(frozen=True)
+class Correction:
+    """The finite-size correction dK(r, r') = (sphere - half-space compliance kernel) on a
+    coarse grid, in Hertzian units, and the gravity sag u_g(r); see finite_size_correction."""
+
+    r_target: np.ndarray      # FE film vertices (targets), Hertzian units
+    r_mode: np.ndarray        # load-mode nodes (a subset of the targets)
+    dK: np.ndarray            # (targets, modes): correction per unit load int phi r' dr'
+    ug: np.ndarray            # gravity sag at the targets [delta_H]
+    r_max: float              # end of the film (P = 0 beyond), Hertzian units
+    build_time_s: float
+    n_dofs: int
+
+    def matrix(self, r: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The correction to the compliance of hats on nodes r (force weights w)."""
+        from scipy.interpolate import RegularGridInterpolator
+
+        f = RegularGridInterpolator((self.r_target, self.r_mode), self.dK, bounds_error=False, fill_value=None)
+        R, Rp = np.meshgrid(np.minimum(r, self.r_target[-1]), np.minimum(r, self.r_mode[-1]), indexing="ij")
+        return f((R, Rp)) * w[None, :]
+
+
+def finite_size_correction(lam: float, rho_c: float, nu: float, spec: CorrectionSpec = FAST) -> Correction:
+    """The smooth part of the finite sphere's surface compliance, from a coarse FE mesh.
+
+    The half-space kernel already carries the singular (logarithmic) part of the sphere's
+    surface compliance exactly, so the difference sphere - half-space is smooth at the scale
+    of the contact and can come from an FE mesh that does not resolve the neck and from a
+    handful of load modes: hats on every `stride`-th film vertex of that mesh.  For each
+    mode k the FE response u_k at the film vertices minus the exact half-space response of
+    the same hat (G_hs of the vertex hats times the mode's vertex values) gives
+    dK(r_v, r_k) = (u_k - u_hs,k)(r_v) / int phi_k r' dr'; on any fine mesh the correction
+    to the compliance of hat j is dK(r_i, r_j) w_j (bilinear interpolation).  One LU of the
+    stiffness matrix, one solve with all modes (and gravity) as right-hand sides.
+    """
+    from .. import kernels
+
+    t0 = time.perf_counter()
+    fs = spec.fem_spec()
+    mesh = sphere_mesh(rho_c, lam, fs)
+    el = SphereElasticity(mesh, nu, fs.mixed)
+    keep = el.film_r <= fs.film_max
+    rv = el.film_r[keep]
+    modes = np.unique(np.r_[np.arange(0, rv.size, spec.stride), rv.size - 1])
+    f = hertzian_factors(rho_c, nu)
+    F = np.column_stack([el.traction_loads(rv[modes]), el.gravity_load(f["grav"])])
+    X = el.solve(F)
+    U = el.uz_film(X)[keep]
+    ug = U[:, -1] / f["deltaH"]
+    r_t = rv / rho_c
+    G_fem = U[:, :-1] * (f["PH"] / f["deltaH"])        # Hertzian units, modes as columns
+    Phi = np.zeros((rv.size, modes.size))               # mode hats sampled at the vertices
+    for k in range(modes.size):
+        e = np.zeros(modes.size)
+        e[k] = 1.0
+        Phi[:, k] = np.interp(rv, rv[modes], e)
+    G_hs = kernels.deflection_matrix_uncached(r_t) @ Phi
+    w = kernels.force_weights(r_t[modes])
+    dK = (G_fem - G_hs) / w[None, :]
+    return Correction(r_target=r_t, r_mode=r_t[modes], dK=dK, ug=ug, r_max=float(r_t[-1]),
+                      build_time_s=time.perf_counter() - t0, n_dofs=el.K.shape[0])
+
+
+@lru_cache(maxsize=8)
+def _cached_correction(lam_band: tuple, rho_c: float, nu: float, spec: CorrectionSpec) -> Correction:
+    # the FE mesh depends on lambda only through the neck width at the rim: one correction
+    # serves a half-decade band of lambda (the band of the halfspace meshes), so a sweep at
+    # fixed (l_H/R, nu) builds it once
+    return finite_size_correction(lam_band[0], rho_c, nu, spec)
+
+
+def correction_for(lam: float, rho_c: float, nu: float, spec: CorrectionSpec = FAST,
+                   band_decades: float = 0.5) -> Correction:
+    """The (cached) finite-size correction for a lambda band, l_H/R and nu."""
+    return _cached_correction(band(lam, band_decades), float(rho_c), float(nu), spec)
+
+
+def corrected_problem(lam: float, rho_c: float, nu: float, settings: SolverSettings,
+                      corr: Correction | None = None, spec: CorrectionSpec = FAST):
+    """The finite sphere's film problem on the halfspace mesh: G = G_hs + dG, base = the
+    exact sphere plus the gravity sag (delta_H units).  Returns (problem, correction)."""
+    corr = corr or correction_for(lam, rho_c, nu, spec, settings.mesh.band_decades)
+    r_hs = make_mesh(lam, settings.mesh, SPHERE)
+    r = np.r_[r_hs[r_hs < corr.r_max], corr.r_max]
+    G = SPHERE.deflection_matrix(r) + corr.matrix(r, SPHERE.force_weights(r))
+    rho = r * rho_c
+    base = (1.0 - np.sqrt(1.0 - rho**2)) / rho_c**2 + np.interp(r, corr.r_target, corr.ug)
+    return FilmProblem(r, G, base, SPHERE), corr
+
+
+def solve_fem(lam: float, lH_over_R: float, nu: float = 0.5, spec: "FemSpec | CorrectionSpec" = FAST,
+              settings: SolverSettings | None = None, start: Solution | None = None,
+              correction: Correction | None = None) -> FemSolution:
+    """Steady floating state of the finite sphere at (lambda, l_H/R, nu).
+
+    spec: a :class:`CorrectionSpec` (default, the corrected path: halfspace mesh and kernel
+    plus the finite-size correction; `correction` may pass one already built for the same
+    (lambda band, l_H/R, nu)) or a :class:`FemSpec` (the reference path: the film on the FE
+    mesh's own nodes, every film node a load; 100-1000x the cost).
+    """
     t0 = time.perf_counter()
     st = settings or SolverSettings()
+    hs = start if start is not None else solve_halfspace(lam, st)
+    if isinstance(spec, CorrectionSpec):
+        prob, corr = corrected_problem(lam, lH_over_R, nu, st, correction, spec)
+        res = newton(prob, prob.from_solution(hs), lam, st, time.perf_counter() + st.max_time_s)
+        msg = (f"{res.message} (corrected finite sphere: {prob.n} film nodes, {corr.r_mode.size} FE load"
+               f" modes, {corr.n_dofs} FE dofs; correction build {corr.build_time_s:.2f} s)")
+        return prob.solution(res, lam, t0, {"fem": {"path": "corrected", **spec.__dict__}, **st.asdict()},
+                             "fem", message=msg, cls=FemSolution)
     fp = FemProblem(lam, lH_over_R, nu, spec)
     prob = fp.prob
-    hs = start if start is not None else solve_halfspace(lam, st)
     res = newton(prob, prob.from_solution(hs), lam, st, time.perf_counter() + st.max_time_s)
     msg = (f"{res.message} (FE mesh {fp.mesh.p.shape[1]} vertices, {fp.el.K.shape[0]} dofs;"
            f" elasticity build {fp.build_time_s:.1f} s)")
-    return prob.solution(res, lam, t0, {"fem": spec.__dict__, **st.asdict()}, "fem", message=msg,
-                         cls=FemSolution, field=fp.field(res.state.P))
+    return prob.solution(res, lam, t0, {"fem": {"path": "reference", **spec.__dict__}, **st.asdict()}, "fem",
+                         message=msg, cls=FemSolution, field=fp.field(res.state.P))
 
 
 def displacement_dataset(sol):
