@@ -8,6 +8,7 @@ LS := $(BIN)/leidensweep
 # A dataset is recomputed when its config or the package changed.
 PKG := $(wildcard leidensweep/*.py leidensweep/models/*.py)
 FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder figS4
+FEM_DATA := data/fig2b_fem.nc data/fig2c_fem.nc data/fig3_fem.nc
 DATA := $(FIGS:%=data/%.nc)
 
 .PHONY: install example test test-all bench figures clean
@@ -41,7 +42,7 @@ results/%_fit.md: data/%.nc
 	$(LS) fit $< -o results > /dev/null
 
 ## Every figure of the paper into figures/, exponent tables and experiment design into results/.
-figures: $(STAMP) $(DATA) $(FIGS:%=results/%_fit.md) results/power.md
+figures: $(STAMP) $(DATA) $(FEM_DATA) $(FIGS:%=results/%_fit.md) results/power.md
 	$(LS) figures --data data -o figures
 	@echo "figures/ and results/ are up to date"
 
@@ -55,6 +56,8 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_models.py
 	$(BIN)/python scripts/bench_sweep.py
 	$(BIN)/python scripts/bench_threads.py
+	$(BIN)/python scripts/bench_fem.py
+	$(BIN)/python scripts/finite_size_map.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

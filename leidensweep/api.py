@@ -14,9 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from . import regimes
+from . import regimes, validity
 from .errors import ParameterError
-from .geometry import get as get_geometry
 from .models import auto
 from .models import fem
 from .models.halfspace import solve_halfspace
@@ -48,7 +47,7 @@ def scene_point(lam, scene: Scene, lH_over_R=None, material: dict | None = None)
         raise ParameterError(name, material[name], "a parameter among " + ", ".join(Material.names()))
     if lam is not None:
         nu = 0.5
-        if scene.model == "fem" and set(material) <= {"nu"}:
+        if scene.model in ("fem", "auto") and set(material) <= {"nu"}:
             nu = Material(nu=material.pop("nu", 0.5)).nu  # validates nu
         if material:
             raise ParameterError("lambda", lam, "either lambda or dimensional parameters, not both")
@@ -127,7 +126,9 @@ def solve(
     st = settings if settings is not None else scene.settings()
     rung, note = scene.model, ""
     if rung == "auto":
-        choice, _, note = auto.choose(pt.lam, scene.accuracy)
+        # the finite-size map is the sphere's (no fem for other geometries)
+        lr = pt.lH_over_R if "fem" in scene.geo.models else None
+        choice, _, note = auto.choose(pt.lam, scene.accuracy, lr, pt.nu, regimes.FEM_MAX_LH_OVER_R)
         rung, _, preset_name = choice.partition(":")
         if rung == "halfspace":  # keep caps and tolerances, take the measured preset's mesh
             st = replace(st, mesh=PRESETS[preset_name])
@@ -140,31 +141,17 @@ def solve(
     sol.settings = {**sol.settings, "rung": label}
     if pt.scales is not None:
         sol.warnings = validity_warnings(sol)
+        sol.valid = not sol.warnings
     if note:
         sol.message = f"{note}; {sol.message}"
     return sol
 
 
-#: Where the half-space model stops being physical (docs/physics.md).
-MAX_LH_OVER_R = regimes.MAX_LH_OVER_R
-MAX_SLENDERNESS = regimes.MAX_SLENDERNESS
-
-
 def validity_warnings(sol: Solution) -> list[str]:
-    """Physical-validity checks of a dimensional result (the model's own assumptions)."""
-    out = []
+    """Physical-validity warnings of a dimensional result (:mod:`leidensweep.validity`)."""
     lr = sol.scales.lH_over_R
-    if lr > MAX_LH_OVER_R and sol.model != "fem":
-        out.append(f"l_H/R = {lr:.3g} > {MAX_LH_OVER_R}: the contact is not small against the sphere,"
-                   " so the half-space elasticity of this model is not physical here"
-                   + (" (use model = fem)" if lr < regimes.FEM_MAX_LH_OVER_R else
-                      f" (nor is any model here: fem is built for l_H/R < {regimes.FEM_MAX_LH_OVER_R})"))
-    if sol.converged:
-        slender = sol.h_center_m / (get_geometry(sol.geometry).lateral_scale(sol.lam) * sol.l_H)
-        if slender > MAX_SLENDERNESS:
-            out.append(f"gap / lateral scale = {slender:.3g} > {MAX_SLENDERNESS}: the film is not thin,"
-                       " so lubrication theory does not apply")
-    return out
+    slender = validity.slenderness(sol.h_center, sol.lam, lr, sol.geometry) if sol.converged else float("nan")
+    return validity.assess(sol.settings.get("rung", sol.model), lr, slender)[1]
 
 
 __all__ = ["solve", "scene_point", "validity_warnings", "MODELS", "GEOMETRIES", "PRESET_NAMES",

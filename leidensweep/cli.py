@@ -181,12 +181,17 @@ def _terminated(signum, frame):
 @click.option("--window", default=None, help='override the automatic window, e.g. "lam<1e-6"')
 @click.option("--settle", type=float, default=0.02, show_default=True,
               help="local-slope tolerance of the automatic window rule")
-def fit_cmd(data, outdir, window, settle):
+@click.option("--include-invalid", is_flag=True,
+              help="keep points outside the validity of their model (left out by default)")
+def fit_cmd(data, outdir, window, settle, include_invalid):
     """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
     from . import reports  # pandas and matplotlib (~1 s) only for the commands that need them
 
     stem = Path(data).stem
-    md = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle)
+    md, note = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle,
+                                  include_invalid=include_invalid)
+    if note:
+        click.echo(f"leidensweep: notice: {note}", err=True)
     click.echo(md)
     click.echo(f"wrote {outdir}/{stem}_fit.{{csv,md,json,png,pdf}}")
 

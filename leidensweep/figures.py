@@ -63,6 +63,12 @@ def shade_regimes(ax, x, lam, label=True):
     ax.axvspan(*rg_side, color="#fde9d9", alpha=0.6, lw=0, label="rigid" if label else None)
 
 
+def valid_masks(ds, ok):
+    """(converged and valid, converged but outside the model's validity) point masks."""
+    valid = ds.valid.values.astype(bool) if "valid" in ds else np.ones_like(ok)
+    return ok & valid, ok & ~valid
+
+
 def _laws(ds):
     """The geometry's rigid, contact and neck asymptotes in metres, with their labels."""
     g = get_geometry(ds.attrs.get("geometry", "sphere"))
@@ -72,9 +78,14 @@ def _laws(ds):
     return laws
 
 
-def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None):
+def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None, fem=None):
     """Fig 2b / 2c (and the cylinder figure): contact and neck heights vs a dimensional axis
-    with the rigid and Hertz laws; `extra(ax, x)` may draw more (slopes, fits)."""
+    with the rigid and Hertz laws; `extra(ax, x)` may draw more (slopes, fits).
+
+    With `fem` (a finite-sphere sweep over the valid part of the axis), the paper's layout:
+    finite-sphere markers, the halfspace solution as thin lines, halfspace markers only
+    where the fem sweep does not reach (the rigid regime); points outside their model's
+    validity are hollow and grey."""
     x = ds[axis].values * xscale
     ok = ds.converged.values.astype(bool)
     laws = _laws(ds)
@@ -84,8 +95,38 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
     ax.plot(x, laws["rigid"] * 1e6, "-", color=C_RIGID, lw=1.2, label=lab[0])
     ax.plot(x, laws["contact"] * 1e6, "--", color=C_CONTACT, lw=1.2, label=lab[1])
     ax.plot(x, laws["neck"] * 1e6, ":", color=C_NECK, lw=1.5, label=lab[2])
-    ax.plot(x[ok], ds.h_center_m.values[ok] * 1e6, "o", color=C_CONTACT, ms=4, label="contact $h(0)$ (halfspace)")
-    ax.plot(x[ok], ds.h_neck_m.values[ok] * 1e6, "^", color=C_NECK, ms=4, label="neck $h_{min}$ (halfspace)")
+    good, bad = valid_masks(ds, ok)
+    marked = good.copy()
+    bad_sets = [(x, ds, bad)]
+    if fem is not None:
+        xf = fem[axis].values * xscale
+        okf = fem.converged.values.astype(bool)
+        fgood, fbad = valid_masks(fem, okf)
+        ax.plot(x[ok], ds.h_center_m.values[ok] * 1e6, "-", color=C_CONTACT, lw=0.7, alpha=0.8,
+                label="halfspace solution")
+        ax.plot(x[ok], ds.h_neck_m.values[ok] * 1e6, "-", color=C_NECK, lw=0.7, alpha=0.8)
+        ax.plot(xf[fgood], fem.h_center_m.values[fgood] * 1e6, "o", color=C_CONTACT, ms=4,
+                label="contact $h(0)$, finite sphere (fem)")
+        ax.plot(xf[fgood], fem.h_neck_m.values[fgood] * 1e6, "^", color=C_NECK, ms=4,
+                label="neck $h_{min}$, finite sphere (fem)")
+        # halfspace markers only beyond the fem sweep, in the rigid regime
+        marked = good & ((x > xf.max() * (1 + 1e-9)) | (x < xf.min() * (1 - 1e-9))) & (ds.lam.values > regimes.RIGID)
+        bad_sets = [(xf, fem, fbad), (x, ds, bad & marked)]
+        suffix = " (halfspace, rigid regime)"
+    else:
+        suffix = " (halfspace)"
+    if marked.any():
+        ax.plot(x[marked], ds.h_center_m.values[marked] * 1e6, "s" if fem is not None else "o", color=C_CONTACT,
+                ms=3.5 if fem is not None else 4, label="contact $h(0)$" + suffix)
+        ax.plot(x[marked], ds.h_neck_m.values[marked] * 1e6, "v" if fem is not None else "^", color=C_NECK,
+                ms=3.5 if fem is not None else 4, label="neck $h_{min}$" + suffix)
+    first = True
+    for xs, d, m in bad_sets:
+        if m.any():
+            for q, mk in (("h_center_m", "o"), ("h_neck_m", "^")):
+                ax.plot(xs[m], d[q].values[m] * 1e6, mk, mfc="none", mec="0.55", ms=4,
+                        label="outside the model's validity" if first else None)
+                first = False
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)

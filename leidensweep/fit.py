@@ -209,8 +209,17 @@ def quantities(ds, dimensional: bool) -> dict:
     return q
 
 
-def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[FitRow]:
-    """Every (quantity, regime) fit of a 1-D sweep dataset."""
+def invalid_points(ds) -> int:
+    """Converged points outside the validity of their model (`valid = 0`)."""
+    if "valid" not in ds:
+        return 0
+    return int(np.sum(ds.converged.values.astype(bool) & ~ds.valid.values.astype(bool)))
+
+
+def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
+                include_invalid: bool = False) -> list[FitRow]:
+    """Every (quantity, regime) fit of a 1-D sweep dataset.  Points outside the validity of
+    their model (`valid = 0`, :mod:`leidensweep.validity`) are left out unless include_invalid."""
 
     geometry = get_geometry(ds.attrs.get("geometry", "sphere"))
     dims = [d for d in ds.h_center.dims]
@@ -223,6 +232,8 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02) -> list[Fit
     x = np.asarray(ds[axis].values, float)
     lam = np.asarray(ds.lam.values if "lam" in ds.variables else x, float)
     ok = ds.converged.values.astype(bool)
+    if "valid" in ds and not include_invalid:
+        ok &= ds.valid.values.astype(bool)
     qs = quantities(ds, dimensional)
     dlam = _chain(ds, axis, "lam") if axis != "lam" else 1.0
     ddel = _chain(ds, axis, "delta_H") if dimensional else 0.0

@@ -15,7 +15,7 @@ import pandas as pd
 
 from . import figures, power
 from .errors import ParameterError
-from .fit import fit_dataset, table_markdown
+from .fit import fit_dataset, invalid_points, table_markdown
 from .store import open_result
 
 #: The experiment-design grid of Fig S2: dataset sizes and height noise [m].
@@ -31,19 +31,25 @@ def open_dataset(path):
         raise ParameterError("DATA", str(path), "a leidensweep netCDF dataset", hint=str(e)) from None
 
 
-def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float = 0.02) -> str:
+def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float = 0.02,
+               include_invalid: bool = False) -> tuple[str, str]:
     """Exponent table of a 1-D sweep as CSV, JSON and Markdown, and its overview figure.
-    Returns the Markdown table."""
-    rows = fit_dataset(ds, window=window, settle=settle)
+    Returns (the Markdown table, a note on the points left out as invalid)."""
+    rows = fit_dataset(ds, window=window, settle=settle, include_invalid=include_invalid)
+    n_bad = invalid_points(ds)
+    note = ""
+    if n_bad:
+        note = (f"{n_bad} converged point(s) outside the validity of their model "
+                + ("kept (--include-invalid)" if include_invalid else "left out (--include-invalid keeps them)"))
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     df = pd.DataFrame([r.asdict() for r in rows])
     df.to_csv(out / f"{stem}_fit.csv", index=False)
     (out / f"{stem}_fit.json").write_text(df.to_json(orient="records", indent=2))
     md = table_markdown(rows)
-    (out / f"{stem}_fit.md").write_text(f"# Exponents of {stem}\n\n{md}\n")
+    (out / f"{stem}_fit.md").write_text(f"# Exponents of {stem}\n\n" + (f"{note}.\n\n" if note else "") + f"{md}\n")
     figures.fit_overview(ds, rows, out, f"{stem}_fit")
-    return md
+    return md, note
 
 
 def _fig2a_fig3(d, out):
@@ -69,9 +75,10 @@ def _cylinder(d, out):
 #: The figure catalogue: (dataset it needs, drawing function) in drawing order.
 CATALOGUE = [
     ("fig3", _fig2a_fig3),
-    ("fig2b", lambda d, out: figures.height_vs_axis(d("fig2b"), out, "fig2b", "E", "E [Pa]", title="R = 40 mm")),
+    ("fig2b", lambda d, out: figures.height_vs_axis(d("fig2b"), out, "fig2b", "E", "E [Pa]", title="R = 40 mm",
+                                                    fem=d("fig2b_fem", required=False))),
     ("fig2c", lambda d, out: figures.height_vs_axis(d("fig2c"), out, "fig2c", "R", "R [mm]", xscale=1e3,
-                                                    title="E = 50 kPa")),
+                                                    title="E = 50 kPa", fem=d("fig2c_fem", required=False))),
     ("figS3", _figS3),
     ("crossover", lambda d, out: figures.crossover(d("crossover"), out)),
     ("figS4", _figS4),

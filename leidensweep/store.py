@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, validity
 from .scales import LONG_NAMES as MATERIAL_LONG_NAMES
 from .scales import UNITS as MATERIAL_UNITS
 
@@ -47,6 +47,9 @@ VARIABLES = {
     "h_center_m": ("m", "gap at the centre"),
     "h_neck_m": ("m", "minimum gap (neck)"),
     "lH_over_R": ("1", "finite-size parameter l_H / R"),
+    "slenderness": ("1", "film slenderness: gap / lateral film scale, h(0) / (a l_H)"),
+    "valid": ("1", "1: the scene is inside the assumptions of the model used; 0: not (see warning)"),
+    "warning": ("1", "why the point is not valid for its model (empty when valid)"),
 }
 for _k, _u in MATERIAL_UNITS.items():
     VARIABLES[_k] = (_u, MATERIAL_LONG_NAMES[_k])
@@ -103,13 +106,16 @@ def record(sol) -> dict:
 
 
 def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: dict | None = None,
-           scales: list | None = None, material: dict | None = None, attrs: dict | None = None):
+           scales: list | None = None, material: dict | None = None, attrs: dict | None = None,
+           geometry: str = "sphere", model: str = "halfspace"):
     """The one encoder: records of solves (C order over `dims`) to an xarray Dataset.
 
     Scalars over `dims`, profiles over `dims + ("node",)` NaN-padded to the longest mesh
     (with a NaN fill value in `.encoding`), `converged`, `message`, `model_used`; with
     `scales` (one Scales per record) the Hertzian scales, l_H/R and the heights in metres;
-    `material` adds the fixed material parameters as scalars.  A record that did not
+    `material` adds the fixed material parameters as scalars.  Every point gets `valid`
+    and `warning` (:mod:`leidensweep.validity`, for the model that solved it; `model` for a
+    point whose record names none), dimensional ones also `slenderness`.  A record that did not
     converge has NaN values (and keeps its iteration count, time and residual): a failed
     solve is never written as a number.  Units and long names come from VARIABLES.
     """
@@ -135,11 +141,21 @@ def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: 
     var["model_used"] = (dims, np.array([str(r.get("model_used", "")) for r in records], dtype=str).reshape(shape))
     for k in PROFILES:
         var[k] = (dims + ("node",), prof[k].reshape(shape + (nodes,)))
+    valid = np.ones(n, dtype=np.int8)
+    warning = [""] * n
     if scales is not None:
         for k in ("l_H", "delta_H", "P_H", "lH_over_R"):
             var[k] = (dims, np.array([getattr(sc, k) for sc in scales], dtype=float).reshape(shape))
         var["h_center_m"] = (dims, data["h_center"].reshape(shape) * var["delta_H"][1])
         var["h_neck_m"] = (dims, data["h_neck"].reshape(shape) * var["delta_H"][1])
+        slender = np.array([validity.slenderness(h, lam, sc.lH_over_R, geometry) if np.isfinite(h) else np.nan
+                            for h, lam, sc in zip(data["h_center"], data["lam"], scales)])
+        var["slenderness"] = (dims, slender.reshape(shape))
+        for i, (rec, sc) in enumerate(zip(records, scales)):
+            ok, w = validity.assess(str(rec.get("model_used") or model), sc.lH_over_R, slender[i])
+            valid[i], warning[i] = ok, "; ".join(w)
+    var["valid"] = (dims, valid.reshape(shape))
+    var["warning"] = (dims, np.array(warning, dtype=str).reshape(shape))
     for k, v in (material or {}).items():
         if k not in coords:
             var[k] = ((), float(v))
@@ -154,7 +170,8 @@ def solution_to_dataset(sol):
     """One solution as a Dataset (`solve --save`): profiles over `node`, scalars, evidence."""
     attrs = {**provenance(sol.model, sol.settings), "message": sol.message, "geometry": sol.geometry}
     return encode([record(sol)], scales=None if sol.scales is None else [sol.scales],
-                  material=None if sol.material is None else sol.material.asdict(), attrs=attrs)
+                  material=None if sol.material is None else sol.material.asdict(), attrs=attrs,
+                  geometry=sol.geometry, model=sol.model)
 
 
 def fsync_replace(tmp: Path, final: Path) -> None:

@@ -88,6 +88,12 @@ class Plan:
     keys: list[tuple]         # solve keys; equal keys share one solve
 
 
+def finite_size_matters(scene) -> bool:
+    """Whether a solve depends on l_H/R and nu beyond lambda: the finite sphere, and `auto`
+    on the sphere (it picks fem where the half-space models' finite-size error is too large)."""
+    return scene.model == "fem" or (scene.model == "auto" and "fem" in scene.geo.models)
+
+
 def plan(cfg: Config) -> Plan:
     """Grid points, their lambda (refused outside the accepted range before any work), their
     scales, and their solve keys: (lambda, l_H/R, nu) for the finite sphere (model fem),
@@ -100,7 +106,7 @@ def plan(cfg: Config) -> Plan:
     mats = [Material(**{**cfg.material, **p}) for p in pts]
     sc = [g.checked_scales(m) for m in mats]
     lams = np.array([s.lam for s in sc])
-    if cfg.scene.model == "fem":
+    if finite_size_matters(cfg.scene):
         keys = [(lam_key(s.lam), float(f"{s.lH_over_R:.12e}"), float(m.nu)) for s, m in zip(sc, mats)]
     else:
         keys = [(lam_key(v), 0.0, 0.0) for v in lams]
@@ -116,6 +122,11 @@ def plan_chunks(unique_keys) -> list[list[tuple]]:
     return [lams[i : i + size] for i in range(0, n, size)]
 
 
+def key_has_size(tasks) -> bool:
+    """A dimensional plan's keys carry l_H/R (> 0); a lam sweep's are (lam, 0, 0)."""
+    return bool(tasks) and tasks[0][1] > 0
+
+
 def solve_chunk(tasks: list[tuple], scene, settings, reuse: bool = True) -> list[dict]:
     """Solve a contiguous run of lambdas with continuation (runs in a worker).
 
@@ -124,15 +135,15 @@ def solve_chunk(tasks: list[tuple], scene, settings, reuse: bool = True) -> list
     """
     out = []
     prev = None
-    fem = scene.model == "fem"
+    finite = finite_size_matters(scene) and key_has_size(tasks)
     for key in tasks:
         lam = key[0]
-        extra = {"lH_over_R": key[1], "nu": key[2]} if fem else {}
+        extra = {"lH_over_R": key[1], "nu": key[2]} if finite else {}
         if not reuse:
             kernels.clear_cache()
             mesh._make_mesh.cache_clear()
         try:
-            sol = solve(lam, scene=scene, settings=settings, guess=None if fem else prev, **extra)
+            sol = solve(lam, scene=scene, settings=settings, guess=prev, **extra)
         except Exception as e:  # a solver crash is a failed point, not a dead sweep
             out.append({"lam": lam, "key": list(key), "converged": False,
                         "message": f"{type(e).__name__}: {e}"})
@@ -479,4 +490,4 @@ def assemble(cfg: Config, pl: Plan, results: dict, settings, digest: str, rdiges
     if cfg.dimensional:
         material = Material(**cfg.material).asdict()
     return encode(records, dims=cfg.dims, shape=cfg.shape, coords=coords, scales=pl.scales,
-                  material=material, attrs=attrs)
+                  material=material, attrs=attrs, geometry=cfg.scene.geometry, model=cfg.scene.model)

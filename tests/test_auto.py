@@ -31,3 +31,29 @@ def test_shipped_table_matches_the_presets():
     """The ladder was measured with the preset definitions in use (else: re-run
     scripts/bench_models.py, which stamps the digest)."""
     assert not auto.stale(), "ladder.json is stale: re-run scripts/bench_models.py"
+
+
+# -- auto over (lambda, l_H/R, nu): the finite sphere exactly where the scene needs it ------
+def test_auto_picks_fem_where_the_finite_size_error_is_too_large():
+    soft = dict(R=23.6e-3, E=10e3)  # l_H/R = 0.38, Fig S4's softest sphere
+    s = solve(model="auto", accuracy=1e-2, **soft)
+    assert s.settings["rung"] == "fem" and s.model == "fem" and s.valid and not s.warnings
+    s = solve(model="auto", accuracy=0.2, **soft)
+    assert s.settings["rung"] != "fem" and s.model != "fem"
+    # the worked sphere at a loose target stays on the cheap half-space ladder
+    assert solve(R=7e-3, E=50e3, model="auto", accuracy=2e-2).settings["rung"].startswith(("halfspace", "hertz"))
+
+
+def test_finite_size_map_matches_the_reference_fem():
+    """The map (measured with the corrected fem path, carried below l_H/R = 0.2 by its power
+    law) against the half-space error measured with the reference path: the issue's
+    0.06 % at (1e-4, 0.05) and 4.0-4.2 % at (1e-4, 0.38)."""
+    assert auto.finite_size_error(1e-4, 0.05, 0.5) == pytest.approx(6e-4, rel=0.3)
+    assert 0.040 <= auto.finite_size_error(1e-4, 0.38, 0.5) <= 0.055
+    assert auto.finite_size_error(1e-4, 0.38, 0.3) > auto.finite_size_error(1e-4, 0.38, 0.5)
+
+
+def test_no_valid_model_is_said_not_recommended():
+    s = solve(R=40e-3, E=1e3, model="auto", preset="fast")  # l_H/R = 0.97
+    assert not s.valid and "no model is valid here" in s.message
+    assert not any("use model = fem" in w for w in s.warnings)

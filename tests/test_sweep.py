@@ -346,3 +346,32 @@ def test_disk_full_keeps_finished_work(tmp_path, monkeypatch, where):
     kept = sum(np.load(f)["keys"].shape[0] for f in chunks)
     rep = run(cfg, out, workers=1, quiet=True)  # space freed: the same command finishes
     assert rep.exit_code == 0 and rep.n_from_checkpoint == kept and rep.n_solved == 9 - kept
+
+
+def test_validity_is_stored_per_point_and_fit_drops_invalid(tmp_path, capsys):
+    from leidensweep.cli import main
+
+    cfg = loads("[scene]\nmodel = \"halfspace\"\npreset = \"fast\"\n[material]\nR = \"40 mm\"\n"
+                "[grid]\nE = { log = [\"1 kPa\", \"100 MPa\"], num = 11 }\n", name="e")
+    run(cfg, tmp_path / "e.nc", workers=1, quiet=True)
+    ds = xr.open_dataset(tmp_path / "e.nc")
+    for v in ("lH_over_R", "slenderness", "valid", "warning"):
+        assert v in ds and "long_name" in ds[v].attrs
+    e1 = ds.sel(E=1e3)
+    assert float(e1.lH_over_R) == pytest.approx(0.974, abs=0.01) and int(e1.valid) == 0
+    assert "l_H/R" in str(e1.warning.values)
+    assert int(ds.sel(E=1e8).valid) == 1 and str(ds.sel(E=1e8).warning.values) == ""
+    n_bad = int((ds.valid == 0).sum())
+    ds.close()
+    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err
+    assert f"{n_bad} converged point(s) outside the validity of their model left out" in err
+    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--include-invalid"]) == 0
+    assert "kept (--include-invalid)" in capsys.readouterr().err
+
+
+def test_lam_sweeps_stay_valid(tmp_path):
+    run(loads("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 10.0]\n"), tmp_path / "l.nc", workers=1, quiet=True)
+    ds = xr.open_dataset(tmp_path / "l.nc")
+    assert (ds.valid == 1).all() and "lH_over_R" not in ds
+    ds.close()

@@ -44,6 +44,7 @@ class Solution:
     scales: Optional[Scales] = None
     settings: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    valid: bool = True  # inside the assumptions of its model (leidensweep.validity)
 
     # -- derived quantities ---------------------------------------------------------
     @property
@@ -122,6 +123,7 @@ class Solution:
             "n_nodes": self.n_nodes,
             "message": self.message,
             "warnings": list(self.warnings),
+            "valid": bool(self.valid),
         }
         if self.scales is not None:
             out.update(
