@@ -78,7 +78,8 @@ def _laws(ds):
     return laws
 
 
-def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None, fem=None):
+def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None, fem=None,
+                   legend_loc="best"):
     """Fig 2b / 2c (and the cylinder figure): contact and neck heights vs a dimensional axis
     with the rigid and Hertz laws; `extra(ax, x)` may draw more (slopes, fits).
 
@@ -110,8 +111,9 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
         ax.plot(xf[fgood], fem.h_neck_m.values[fgood] * 1e6, "^", color=C_NECK, ms=4,
                 label="neck $h_{min}$, finite sphere (fem)")
         # halfspace markers only beyond the fem sweep, in the rigid regime
-        marked = good & ((x > xf.max() * (1 + 1e-9)) | (x < xf.min() * (1 - 1e-9))) & (ds.lam.values > regimes.RIGID)
-        bad_sets = [(xf, fem, fbad), (x, ds, bad & marked)]
+        beyond = ((x > xf.max() * (1 + 1e-9)) | (x < xf.min() * (1 - 1e-9))) & (ds.lam.values > regimes.RIGID)
+        marked = good & beyond
+        bad_sets = [(xf, fem, fbad), (x, ds, bad & beyond)]
         suffix = " (halfspace, rigid regime)"
     else:
         suffix = " (halfspace)"
@@ -136,7 +138,10 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
     ax.set_title(title, fontsize=10)
     if extra is not None:
         extra(ax, x)
-    ax.legend(fontsize=7, loc="best")
+    if legend_loc == "outside":  # beside the axes: no marker or line hidden under it
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    else:
+        ax.legend(fontsize=7, loc=legend_loc)
     return save(fig, outdir, name)
 
 
@@ -167,8 +172,12 @@ def fig2a(ds3, outdir):
     return save(fig, outdir, "fig2a")
 
 
-def fig3(ds3, outdir):
-    """h~, P~ profiles approaching Hertz, and the contact and neck collapses."""
+def fig3(ds3, outdir, fem=None):
+    """h~, P~ profiles approaching Hertz, and the contact and neck collapses.
+
+    With `fem` (finite-sphere profiles at fixed l_H/R over the same lambdas, as the paper's
+    are finite-element ones), panels (a) and (b) draw the finite sphere solid and the
+    halfspace solution dashed; the collapses use the halfspace solution."""
     fig, axs = subplots(2, 3, figsize=(13, 7.5))
     lams = ds3.lam.values
     cmap = colormaps["viridis"]
@@ -183,8 +192,19 @@ def fig3(ds3, outdir):
         r, h, p = r[m], h[m], p[m]
         lab = rf"$10^{{{np.log10(lam):.0f}}}$"
         g = (r - 1) / lam ** (3 / 16)
-        axs[0, 0].plot(r, h, color=c, lw=1, label=lab)
-        axs[1, 0].plot(r, p, color=c, lw=1, label=lab)
+        if fem is None:
+            axs[0, 0].plot(r, h, color=c, lw=1, label=lab)
+            axs[1, 0].plot(r, p, color=c, lw=1, label=lab)
+        else:
+            axs[0, 0].plot(r, h, color=c, lw=0.9, ls="--")
+            axs[1, 0].plot(r, p, color=c, lw=0.9, ls="--")
+            j = int(np.argmin(np.abs(np.log(fem.lam.values / lam))))
+            f = fem.isel({fem.lam.dims[0]: j})
+            if int(f.converged) and abs(np.log(float(f.lam) / lam)) < 1e-3:
+                fr, fh, fp = f.r.values, f.h.values, f.p.values
+                fm = np.isfinite(fr) & (fr <= 1.5)
+                axs[0, 0].plot(fr[fm], fh[fm], color=c, lw=1.1, label=lab)
+                axs[1, 0].plot(fr[fm], fp[fm], color=c, lw=1.1, label=lab)
         axs[0, 1].plot(r, h / lam**0.25, color=c, lw=1)
         axs[1, 1].plot(r, p - hertz.pressure(r), color=c, lw=1)
         gm = (g > -8) & (g < 6)
@@ -198,6 +218,10 @@ def fig3(ds3, outdir):
     axs[1, 2].plot(gg, np.sqrt(-2 * gg), "k--", lw=1, label=r"contact edge $\sqrt{-2\gamma}$")
     go = np.linspace(0, 6, 100)
     axs[0, 2].plot(go, 8 * np.sqrt(2) / (3 * np.pi) * go**1.5, "k--", lw=1, label=r"outer $\frac{8\sqrt{2}}{3\pi}\gamma^{3/2}$")
+    if fem is not None:
+        lr = float(np.nanmedian(fem.lH_over_R.values))
+        axs[0, 0].plot([], [], "k-", lw=1.1, label=f"finite sphere, $l_H/R$ = {lr:.2f}")
+        axs[0, 0].plot([], [], "--", color="0.5", lw=0.9, label="halfspace (same colour)")
     axs[0, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", ylim=(0, 0.6), title="(a) gap")
     axs[1, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", title="(b) pressure")
     axs[0, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", ylim=(0, 4),

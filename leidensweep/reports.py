@@ -54,7 +54,7 @@ def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float =
 
 def _fig2a_fig3(d, out):
     ds = d("fig3")
-    return figures.fig2a(ds, out) + figures.fig3(ds, out)
+    return figures.fig2a(ds, out) + figures.fig3(ds, out, fem=d("fig3_fem", required=False))
 
 
 def _figS3(d, out):
@@ -76,9 +76,10 @@ def _cylinder(d, out):
 CATALOGUE = [
     ("fig3", _fig2a_fig3),
     ("fig2b", lambda d, out: figures.height_vs_axis(d("fig2b"), out, "fig2b", "E", "E [Pa]", title="R = 40 mm",
-                                                    fem=d("fig2b_fem", required=False))),
+                                                    fem=d("fig2b_fem", required=False), legend_loc="outside")),
     ("fig2c", lambda d, out: figures.height_vs_axis(d("fig2c"), out, "fig2c", "R", "R [mm]", xscale=1e3,
-                                                    title="E = 50 kPa", fem=d("fig2c_fem", required=False))),
+                                                    title="E = 50 kPa", fem=d("fig2c_fem", required=False),
+                                                    legend_loc="outside")),
     ("figS3", _figS3),
     ("crossover", lambda d, out: figures.crossover(d("crossover"), out)),
     ("figS4", _figS4),

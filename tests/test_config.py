@@ -52,7 +52,7 @@ def test_every_problem_at_once_with_locations():
                  '[grid]\nR = {log = [1e-3, 2e-3], num = 0}\nE2 = [1]\n[extra]\n')
     text = "\n".join(p)
     assert "c.toml: [scene] modle: unknown key (did you mean 'model'?)" in p
-    assert "c.toml: [scene] preset = 'fastest': allowed fast | default | fine" in p
+    assert "c.toml: [scene] preset = 'fastest': allowed fast | default | fine | reference" in p
     assert "[scene] max_iter = 0: allowed" in text
     assert "[material] E: unit 'kbar' not accepted for E" in text
     assert "[material] nu: nu = 0.7 is out of range: allowed -1 < nu <= 0.5" in text

@@ -94,7 +94,7 @@ def r_sweep(tmp_path_factory):
 
 
 def test_dimensional_exponents_from_r_sweep(r_sweep):
-    rows = {(r.quantity, r.regime, r.fit): r for r in fit_dataset(r_sweep)}
+    rows = {(r.quantity, r.regime, r.fit): r for r in fit_dataset(r_sweep, include_invalid=True)}  # the fit rule, not validity, is tested here
     c = rows[("h_center_m", "hertz", "line")]
     assert c.theory == pytest.approx(7 / 12)
     assert abs(c.exponent - 7 / 12) < 0.005  # finite-lambda bias documented in docs/fitting.md
@@ -108,5 +108,5 @@ def test_dimensional_exponents_from_r_sweep(r_sweep):
 
 
 def test_window_override(r_sweep):
-    rows = fit_dataset(r_sweep, window="lam<1e-7")
+    rows = fit_dataset(r_sweep, window="lam<1e-7", include_invalid=True)
     assert rows and all(r.regime == "hertz" for r in rows)  # no rigid point has lam < 1e-7
