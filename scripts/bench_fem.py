@@ -53,6 +53,34 @@ def errors(s, ref):
             abs(s.r_neck / ref.r_neck - 1), prof)
 
 
+def sweep_rows() -> list[str]:
+    """The 45-point Fig 2c grid with model = auto (accuracy 1e-3) against halfspace, 2 workers,
+    run as a user would (`leidensweep run`)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    import xarray as xr
+
+    root = Path(__file__).resolve().parent.parent
+    grid = (root / "configs" / "fig2c.toml").read_text()
+    out = ["## The Fig 2c grid (45 radii, E = 50 kPa) with `model = \"auto\"`, 2 workers", "",
+           "| model | wall time [s] | points solved by fem | invalid points |", "|---|---|---|---|"]
+    with tempfile.TemporaryDirectory() as tmp:
+        for model in ("halfspace", "auto"):
+            cfg = Path(tmp) / f"{model}.toml"
+            cfg.write_text(grid.replace('model = "halfspace"', f'model = "{model}"'))
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfg), "-o", str(Path(tmp) / f"{model}.nc"),
+                            "--workers", "2", "--quiet"], check=True)
+            dt = time.perf_counter() - t
+            with xr.open_dataset(Path(tmp) / f"{model}.nc") as ds:
+                n_fem = int(sum(str(m) == "fem" for m in ds.model_used.values))
+                n_bad = int((ds.valid == 0).sum())
+            out.append(f"| {model} | {dt:.1f} | {n_fem} | {n_bad} |")
+    return out + [""]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("-o", "--out", default="docs/benchmarks_fem.md")
@@ -100,6 +128,7 @@ def main():
                   f" cached; the previous solution as guess): fem {t_sw * 1e3:.1f} ms, halfspace"
                   f" {t_hsw * 1e3:.1f} ms ({t_sw / t_hsw:.1f}x).", ""]
         print("\n".join(lines[-12:]), flush=True)
+    lines += sweep_rows()
     Path(args.out).write_text("\n".join(lines) + "\n")
 
 
