@@ -183,13 +183,16 @@ def _terminated(signum, frame):
               help="local-slope tolerance of the automatic window rule")
 @click.option("--include-invalid", is_flag=True,
               help="keep points outside the validity of their model (left out by default)")
-def fit_cmd(data, outdir, window, settle, include_invalid):
+@click.option("--no-mesh-check", is_flag=True,
+              help="skip re-solving the regimes on another mesh preset (the mesh part of the"
+                   " asymptotic rows' systematic error)")
+def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check):
     """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
     from . import reports  # pandas and matplotlib (~1 s) only for the commands that need them
 
     stem = Path(data).stem
     md, note = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle,
-                                  include_invalid=include_invalid)
+                                  include_invalid=include_invalid, mesh_check=not no_mesh_check)
     if note:
         click.echo(f"leidensweep: notice: {note}", err=True)
     click.echo(md)

@@ -313,6 +313,7 @@ def fit_overview(ds, rows, outdir, name):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(axis)
+        ax.set_ylabel(q + (" [m]" if q.endswith("_m") else " (Hertzian units)"), fontsize=8)
         ax.set_title(q, fontsize=9)
         ax.legend(fontsize=6)
     fig.tight_layout()

@@ -25,11 +25,12 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import asdict, dataclass
+import warnings
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from scipy import stats
-from scipy.optimize import curve_fit
+from scipy.optimize import OptimizeWarning, curve_fit
 
 from . import regimes
 from .errors import ParameterError
@@ -44,10 +45,6 @@ THEORY_LAM = {
     ("h_center", "rigid"): 1 / 2,
     ("h_neck", "rigid"): 1 / 2,
 }
-#: Which fit the theory should be compared with: the neck laws converge slowly.
-#: (The neck offset's approach is not captured by a single power-law correction: its
-#: corrected fit is worse than the line over every window we tried, so the line is compared.)
-COMPARE = {"h_center": "line", "h_neck": "corrected", "neck_offset": "line", "p_neck": "corrected"}
 CORRECTED = ("h_neck", "neck_offset", "p_neck")
 REGIMES = {"hertz": (0.0, regimes.FIT_HERTZIAN_MAX), "rigid": (regimes.FIT_RIGID_MIN, math.inf)}
 HEIGHTS_M = {"h_center": "h_center_m", "h_neck": "h_neck_m"}
@@ -69,6 +66,10 @@ class FitRow:
     prefactor: float = float("nan")
     prefactor_err: float = float("nan")
     correction_w: float = float("nan")
+    stat_err: float = float("nan")   # asymptotic rows: statistical part of stderr
+    sys_err: float = float("nan")    # asymptotic rows: systematic part (window, correction form)
+    bias: float = float("nan")       # exponent - theory
+    note: str = ""
 
     def asdict(self) -> dict:
         return asdict(self)
@@ -103,8 +104,10 @@ def corrected_fit(x, y, lam, a0):
     best = None
     for w0 in (0.05, 0.1, 0.2, 0.4):
         try:
-            p, cov = curve_fit(model, np.vstack([lx, ll]), ly, p0=[lf.intercept, a0, 0.0, w0],
-                               bounds=([-np.inf, -5, -10, 0.01], [np.inf, 5, 10, 2.0]), maxfev=20000)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", OptimizeWarning)  # reported as a NaN error instead
+                p, cov = curve_fit(model, np.vstack([lx, ll]), ly, p0=[lf.intercept, a0, 0.0, w0],
+                                   bounds=([-np.inf, -5, -10, 0.01], [np.inf, 5, 10, 2.0]), maxfev=20000)
         except (RuntimeError, ValueError):
             continue
         res = float(np.sum((model(np.vstack([lx, ll]), *p) - ly) ** 2))
@@ -115,6 +118,114 @@ def corrected_fit(x, y, lam, a0):
     _, p, cov = best
     se = float(np.sqrt(cov[1, 1])) if np.all(np.isfinite(cov)) else float("nan")
     return float(p[1]), se, float(p[3])
+
+
+@dataclass
+class Asymptote:
+    """The lambda -> 0 (or infinity) limit of a local exponent, with its error budget."""
+
+    exponent: float
+    stat_err: float
+    sys_err: float
+    w: float
+    n: int
+    note: str = ""
+
+    @property
+    def stderr(self) -> float:
+        return float(math.hypot(self.stat_err, self.sys_err))
+
+
+def _fit_local(t, s, terms: int = 1, w=None, p0=None):
+    """Fit s = a + c t^w (+ d t^(2w) for terms = 2), w free or fixed.
+    Returns (params, se_a) with params = (a, c, [d,] w), or None."""
+    def model(t, a, c, *rest):
+        d, ww = (rest[0], rest[1]) if terms == 2 else (0.0, rest[0])
+        return a + c * t**ww + d * t ** (2 * ww)
+
+    starts = [p0] if p0 is not None else [[s[0], s[-1] - s[0]] + ([0.0] if terms == 2 else []) + [w0]
+                                          for w0 in (0.05, 0.15, 0.4, 1.0)]
+    best = None
+    for start in starts:
+        try:
+            # a degenerate start (e.g. d = 0 exactly) can leave the covariance undefined:
+            # that is reported as a NaN error, not as a warning
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", OptimizeWarning)
+                p, cov = _curve(model, t, s, start, w, terms)
+        except (RuntimeError, ValueError, np.linalg.LinAlgError):
+            continue
+        if w is not None:
+            p = np.r_[p, w]
+        r = float(np.sum((model(t, *p) - s) ** 2))
+        if best is None or r < best[0]:
+            best = (r, p, cov)
+    if best is None:
+        return None
+    _, p, cov = best
+    return p, float(np.sqrt(max(cov[0, 0], 0.0))) if np.all(np.isfinite(cov)) else float("nan")
+
+
+def _curve(model, t, s, start, w, terms):
+    if w is None:
+        lo = [-10, -100] + ([-100] if terms == 2 else []) + [0.02]
+        hi = [10, 100] + ([100] if terms == 2 else []) + [2.0]
+        return curve_fit(model, t, s, p0=start, bounds=(lo, hi), maxfev=20000)
+    f = (lambda t, a, c, *d: model(t, a, c, *d, w)) if terms == 2 else (lambda t, a, c: model(t, a, c, w))
+    return curve_fit(f, t, s, p0=start[: 2 + (terms == 2)], maxfev=20000)
+
+
+def asymptotic_exponent(lam, q, regime: str = "hertz", min_slopes: int = 6) -> Asymptote:
+    """Extrapolate the local exponent s = d ln q / d ln lambda to lambda -> 0 ("hertz") or
+    lambda -> infinity ("rigid") with the leading corrections to scaling,
+    s = a + c t^w + d t^(2w), t = lambda (or 1/lambda), the correction exponent w fitted.
+    (For q = C lambda^a (1 + b lambda^w) the local exponent is exactly of this form to
+    second order.)
+
+    The error budget: `stat_err` from the fit's covariance (the data are noise-free, so it is
+    small); `sys_err` combines the change of a when the correction is cut to its leading term
+    (correction form) and when the window is halved towards the asymptotic end (window
+    choice).  Too few points, a failed fit, or a correction still above 5 % of the exponent
+    at the asymptotic end of the window ("not asymptotic") give NaN and a note.
+    """
+    lam, q = np.asarray(lam, float), np.asarray(q, float)
+    o = np.argsort(lam)
+    lam, q = lam[o], q[o]
+    s = np.diff(np.log(q)) / np.diff(np.log(lam))
+    lm = np.sqrt(lam[1:] * lam[:-1])
+    t = lm if regime == "hertz" else 1.0 / lm
+    o = np.argsort(t)
+    t, s = t[o], s[o]
+    nan = float("nan")
+    if s.size < min_slopes:
+        return Asymptote(nan, nan, nan, nan, int(lam.size), f"cannot extrapolate: {lam.size} points (need {min_slopes + 1})")
+    t = t / t[-1]  # the far end of the window at t = 1 (conditioning)
+    one = _fit_local(t, s, 1)
+    if one is None:
+        return Asymptote(nan, nan, nan, nan, int(lam.size), "cannot extrapolate: the correction fit failed")
+    (a1, c1, w1), _ = one
+    if w1 <= 0.0201:
+        return Asymptote(nan, nan, nan, w1, int(lam.size), "cannot extrapolate: the correction exponent"
+                         " runs to its bound (no power-law approach in this window)")
+    if abs(c1) * t[0] ** w1 > 0.05 * max(abs(a1), 1e-3):
+        return Asymptote(nan, nan, nan, w1, int(lam.size), "cannot extrapolate: window not asymptotic"
+                         f" (correction {abs(c1) * t[0] ** w1:.2g} at its asymptotic end)")
+    two = _fit_local(t, s, 2, p0=[a1, c1, 0.0, w1]) if s.size >= min_slopes + 2 else None
+    if two is not None:
+        (a, c, d, w), se = two
+        d_form = abs(a - a1)
+    else:
+        (a, c, w), se = one
+        d = 0.0
+        d_form = nan
+    k = max(min_slopes - 1, s.size // 2)
+    half = _fit_local(t[:k], s[:k], 2 if two is not None else 1, w=w)
+    d_window = abs(half[0][0] - a) if half is not None else nan
+    sys_ = float(np.hypot(np.nan_to_num(d_window), np.nan_to_num(d_form)))
+    note = f"w = {w:.3g} fitted"
+    if not (np.isfinite(d_window) and np.isfinite(d_form)):
+        note += "; part of the systematic error could not be estimated"
+    return Asymptote(float(a), float(se), sys_, float(w), int(lam.size), note)
 
 
 _CMP = re.compile(r"^\s*(?:([0-9.eE+-]+)\s*(<=?)\s*)?([A-Za-z_]+)\s*(?:(<=?|>=?)\s*([0-9.eE+-]+))?\s*$")
@@ -216,10 +327,32 @@ def invalid_points(ds) -> int:
     return int(np.sum(ds.converged.values.astype(bool) & ~ds.valid.values.astype(bool)))
 
 
+def _other_preset(lams, geometry, preset: str) -> dict:
+    """Non-dimensional quantities of the halfspace model at lams on another mesh preset (the
+    mesh part of the asymptotic rows' systematic error), solved with continuation."""
+    from .api import solve  # the analysis layer calls the solver only for this check
+
+    out = {k: [] for k in ("h_center", "h_neck", "neck_offset", "p_neck", "lam")}
+    prev = None
+    for lam in sorted(lams, reverse=True):
+        sol = solve(float(lam), geometry=geometry.name, preset=preset, guess=prev)
+        if not sol.converged:
+            continue
+        prev = sol
+        for k, v in (("h_center", sol.h_center), ("h_neck", sol.h_neck), ("neck_offset", abs(sol.r_neck - 1.0)),
+                     ("p_neck", sol.p_neck), ("lam", float(lam))):
+            out[k].append(v)
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
 def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
-                include_invalid: bool = False) -> list[FitRow]:
+                include_invalid: bool = False, mesh_check: bool = True) -> list[FitRow]:
     """Every (quantity, regime) fit of a 1-D sweep dataset.  Points outside the validity of
-    their model (`valid = 0`, :mod:`leidensweep.validity`) are left out unless include_invalid."""
+    their model (`valid = 0`, :mod:`leidensweep.validity`) are left out unless include_invalid.
+
+    mesh_check: the asymptotic rows' systematic error includes the change of the limit when
+    the regime's lambdas are solved again on another mesh preset ("fast", or "default" for a
+    fast sweep; halfspace-model sweeps only)."""
 
     geometry = get_geometry(ds.attrs.get("geometry", "sphere"))
     dims = [d for d in ds.h_center.dims]
@@ -235,9 +368,14 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
     if "valid" in ds and not include_invalid:
         ok &= ds.valid.values.astype(bool)
     qs = quantities(ds, dimensional)
+    dh = np.asarray(ds.delta_H.values, float) if dimensional else np.ones_like(x)
     dlam = _chain(ds, axis, "lam") if axis != "lam" else 1.0
     ddel = _chain(ds, axis, "delta_H") if dimensional else 0.0
     override = parse_window(window) if window else None
+    preset = ds.attrs.get("preset", "default")
+    other_preset = "default" if preset == "fine" else "fine"
+    halfspace_data = ds.attrs.get("model") in ("halfspace", "auto") and preset in ("fast", "default", "fine")
+    other: dict = {}
     rows: list[FitRow] = []
     for regime, (lo, hi) in REGIMES.items():
         in_reg = ok & (lam >= lo) & (lam <= hi)
@@ -252,6 +390,10 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
             names = [base]
             if dimensional and base in HEIGHTS_M:
                 names.append(HEIGHTS_M[base])
+            if base != "h_center" and regime == "rigid":
+                continue  # no neck in the rigid regime (the minimum is at the centre)
+            if base != "h_center" and not np.any(in_reg & (ds.r_neck.values > 0)):
+                continue  # no neck anywhere in this regime's points
             for name in names:
                 y = qs[name]
                 sel = in_reg & np.isfinite(y) & (y > 0)
@@ -277,15 +419,42 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
                 C = math.exp(lf.intercept)
                 rows.append(FitRow(name, axis, regime, "line", win, lf.n, lf.slope, lf.stderr, theory,
                                    (lf.slope - theory) / lf.stderr if lf.stderr > 0 else float("inf"),
-                                   COMPARE[base] == "line" or regime == "rigid",
-                                   C, C * lf.intercept_stderr))
+                                   False, C, C * lf.intercept_stderr))
+                rows[-1].bias = lf.slope - theory
                 if base in CORRECTED and regime == "hertz":
                     cf = corrected_fit(x[sel], y[sel], lam[sel], lf.slope)
                     if cf is not None:
                         a, se, w = cf
                         rows.append(FitRow(name, axis, regime, "corrected", win, lf.n, a, se, theory,
                                            (a - theory) / se if se > 0 else float("inf"),
-                                           COMPARE[base] == "corrected", correction_w=w))
+                                           False, correction_w=w, bias=a - theory))
+                # the lambda -> 0 (infinity) limit over the whole regime, in lambda, carried to
+                # the axis by the chain rule (exact power laws across the dataset)
+                full = in_reg & np.isfinite(y) & (y > 0)
+                if override:
+                    full &= sel
+                yl = y[full] / (dh[full] if name.endswith("_m") else 1.0)
+                asy = asymptotic_exponent(lam[full], yl, regime)
+                if mesh_check and np.isfinite(asy.exponent) and halfspace_data:
+                    key = (regime, tuple(lam[full]))
+                    if key not in other:
+                        other[key] = _other_preset(lam[full], geometry, other_preset)
+                    o = other[key]
+                    alt = asymptotic_exponent(o["lam"], o[base], regime) if o["lam"].size else None
+                    if alt is not None and np.isfinite(alt.exponent):
+                        d_mesh = abs(alt.exponent - asy.exponent)
+                        asy = replace(asy, sys_err=float(np.hypot(asy.sys_err, d_mesh)),
+                                      note=f"{asy.note}; mesh: {d_mesh:.1e} ({preset} vs {other_preset})")
+                    else:
+                        asy = replace(asy, note=f"{asy.note}; mesh part not estimated")
+                scale = 1.0 if axis == "lam" else abs(dlam)
+                a_x = asy.exponent * (1.0 if axis == "lam" else dlam) + (ddel if name.endswith("_m") else 0.0)
+                win_a = f"{x[full].min():.3g}..{x[full].max():.3g}" if full.any() else ""
+                err = asy.stderr * scale
+                rows.append(FitRow(name, axis, regime, "asymptotic", win_a, int(full.sum()), a_x, err, theory,
+                                   (a_x - theory) / err if err > 0 else float("nan"), bool(np.isfinite(a_x)),
+                                   correction_w=asy.w, stat_err=asy.stat_err * scale,
+                                   sys_err=asy.sys_err * scale, bias=a_x - theory, note=asy.note))
     if not rows:
         n_ok = int(ok.sum())
         if window:
@@ -299,12 +468,22 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
 
 
 def table_markdown(rows: list[FitRow]) -> str:
-    head = ("| quantity | axis | regime | fit | window | n | exponent | std. err. | theory | dev. [sigma] |"
-            " prefactor C | compare |\n|---|---|---|---|---|---|---|---|---|---|---|---|")
+    """The exponent table.  `line` and `corrected` are finite-window fits (what a regression
+    of measured data does, like the paper's Fig S3), with their bias against theory;
+    `asymptotic` is the lambda -> 0 (infinity) limit with its total error (stat and sys),
+    the row to compare with theory."""
+    head = ("| quantity | axis | regime | fit | window | n | exponent | std. err. | stat. err. | sys. err. |"
+            " theory | bias | dev. [sigma] | prefactor C | compare | note |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
+
+    def f(v, fmt):
+        return format(v, fmt) if np.isfinite(v) else ""
+
     for r in rows:
         pref = f"{r.prefactor:.4g} +- {r.prefactor_err:.2g}" if np.isfinite(r.prefactor) else ""
         lines.append(f"| {r.quantity} | {r.axis} | {r.regime} | {r.fit} | {r.window} | {r.n} |"
-                     f" {r.exponent:.5f} | {r.stderr:.5f} | {r.theory:.5f} | {r.deviation_sigma:+.1f} |"
-                     f" {pref} | {'yes' if r.compare else ''} |")
+                     f" {f(r.exponent, '.5f')} | {f(r.stderr, '.5f')} | {f(r.stat_err, '.1e')} | {f(r.sys_err, '.1e')} |"
+                     f" {r.theory:.5f} | {f(r.bias, '+.5f')} | {f(r.deviation_sigma, '+.1f')} |"
+                     f" {pref} | {'yes' if r.compare else ''} | {r.note} |")
     return "\n".join(lines)

@@ -32,10 +32,10 @@ def open_dataset(path):
 
 
 def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float = 0.02,
-               include_invalid: bool = False) -> tuple[str, str]:
+               include_invalid: bool = False, mesh_check: bool = True) -> tuple[str, str]:
     """Exponent table of a 1-D sweep as CSV, JSON and Markdown, and its overview figure.
     Returns (the Markdown table, a note on the points left out as invalid)."""
-    rows = fit_dataset(ds, window=window, settle=settle, include_invalid=include_invalid)
+    rows = fit_dataset(ds, window=window, settle=settle, include_invalid=include_invalid, mesh_check=mesh_check)
     n_bad = invalid_points(ds)
     note = ""
     if n_bad:
@@ -59,7 +59,7 @@ def _fig2a_fig3(d, out):
 
 def _figS3(d, out):
     ds = d("figS3")
-    rows = [r for r in fit_dataset(ds) if r.quantity == "h_neck_m" and r.fit == "line" and r.regime == "hertz"]
+    rows = [r for r in fit_dataset(ds, mesh_check=False) if r.quantity == "h_neck_m" and r.fit == "line" and r.regime == "hertz"]
     return figures.figS3(ds, out, rows[0] if rows else None)
 
 
@@ -69,7 +69,7 @@ def _figS4(d, out):
 
 def _cylinder(d, out):
     ds = d("cylinder")
-    return figures.cylinder(ds, out, fit_dataset(ds))
+    return figures.cylinder(ds, out, fit_dataset(ds, mesh_check=False))
 
 
 #: The figure catalogue: (dataset it needs, drawing function) in drawing order.

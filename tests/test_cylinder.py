@@ -110,11 +110,11 @@ def test_dimensional_r_sweep_gives_five_eighths(tmp_path):
     import xarray as xr
 
     ds = xr.open_dataset(tmp_path / "c.nc")
-    rows = {(r.quantity, r.regime, r.fit): r for r in fit_dataset(ds, window="lam<1e-9", include_invalid=True)}
+    rows = {(r.quantity, r.regime, r.fit): r for r in fit_dataset(ds, window="lam<1e-9", include_invalid=True, mesh_check=False)}
     c = rows[("h_center_m", "hertz", "line")]
     assert c.theory == pytest.approx(5 / 8) and abs(c.exponent - 5 / 8) < 5e-4
     n = rows[("h_neck_m", "hertz", "corrected")]
     assert n.theory == pytest.approx(29 / 64) and abs(n.exponent - 29 / 64) < 3e-3
-    rg = {(r.quantity, r.regime): r for r in fit_dataset(ds, include_invalid=True)}[("h_center_m", "rigid")]
+    rg = {(r.quantity, r.regime, r.fit): r for r in fit_dataset(ds, include_invalid=True, mesh_check=False)}[("h_center_m", "rigid", "line")]
     assert rg.theory == pytest.approx(-1 / 5) and abs(rg.exponent + 0.2) < 0.015
     ds.close()

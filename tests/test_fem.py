@@ -153,6 +153,7 @@ def _fast_vs_reference(lam, rc):
     return errs, abs(hs.h_neck / ref.h_neck - 1)
 
 
+@pytest.mark.slow  # 14 s (the reference solve): make test-all / make bench
 def test_fast_matches_reference_worked_sphere():
     errs, hs_dev = _fast_vs_reference(1.648e-5, 0.148)
     assert max(errs.values()) < 1e-3 and hs_dev > 3e-3

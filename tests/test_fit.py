@@ -94,7 +94,7 @@ def r_sweep(tmp_path_factory):
 
 
 def test_dimensional_exponents_from_r_sweep(r_sweep):
-    rows = {(r.quantity, r.regime, r.fit): r for r in fit_dataset(r_sweep, include_invalid=True)}  # the fit rule, not validity, is tested here
+    rows = {(r.quantity, r.regime, r.fit): r for r in fit_dataset(r_sweep, include_invalid=True, mesh_check=False)}  # the fit rule is tested here
     c = rows[("h_center_m", "hertz", "line")]
     assert c.theory == pytest.approx(7 / 12)
     assert abs(c.exponent - 7 / 12) < 0.005  # finite-lambda bias documented in docs/fitting.md
@@ -108,5 +108,73 @@ def test_dimensional_exponents_from_r_sweep(r_sweep):
 
 
 def test_window_override(r_sweep):
-    rows = fit_dataset(r_sweep, window="lam<1e-7", include_invalid=True)
+    rows = fit_dataset(r_sweep, window="lam<1e-7", include_invalid=True, mesh_check=False)
     assert rows and all(r.regime == "hertz" for r in rows)  # no rigid point has lam < 1e-7
+
+
+# -- asymptotic exponents: lambda -> 0 with the leading correction -----------------------
+@pytest.mark.parametrize("a,b,w,lo,hi", [(9 / 32, -0.3, 0.1, 1e-14, 1e-6), (9 / 32, 0.5, 0.2, 1e-12, 1e-5),
+                                         (3 / 32, 1.0, 0.15, 1e-14, 1e-6), (0.25, -0.2, 0.3, 1e-10, 1e-4),
+                                         (0.25, 0.05, 0.5, 1e-14, 1e-8)])
+def test_asymptotic_exponent_recovers_synthetic_law(a, b, w, lo, hi):
+    """h = C lam^a (1 + b lam^w): the extrapolated limit recovers a, and its error bar
+    covers it, for several corrections and windows."""
+    from leidensweep.fit import asymptotic_exponent
+
+    lam = np.geomspace(lo, hi, 25)
+    h = 1.7 * lam**a * (1 + b * lam**w)
+    asy = asymptotic_exponent(lam, h, "hertz")
+    assert np.isfinite(asy.exponent), asy.note
+    assert abs(asy.exponent - a) < max(2 * asy.stderr, 1e-6), (asy.exponent, asy.stderr)
+    assert asy.stderr < 0.02
+
+
+def test_asymptotic_exponent_rigid_end_and_refusals():
+    from leidensweep.fit import asymptotic_exponent
+
+    lam = np.geomspace(1e2, 1e8, 20)
+    h = 2.1 * lam**0.5 * (1 + 0.7 * lam**-0.75)
+    asy = asymptotic_exponent(lam, h, "rigid")
+    assert abs(asy.exponent - 0.5) < max(2 * asy.stderr, 1e-6)
+    few = asymptotic_exponent(lam[:4], h[:4], "rigid")
+    assert np.isnan(few.exponent) and "cannot extrapolate" in few.note
+    # a window far from its asymptote: the correction dominates at its near end
+    lam2 = np.geomspace(1e-3, 1e-1, 12)
+    far = asymptotic_exponent(lam2, lam2**0.25 * (1 + 5 * lam2**0.05), "hertz")
+    assert np.isnan(far.exponent) and "cannot extrapolate" in far.note
+
+
+def test_rigid_regime_has_no_neck_rows(r_sweep):
+    rows = fit_dataset(r_sweep, include_invalid=True, mesh_check=False)
+    assert not [r for r in rows if r.regime == "rigid" and r.quantity != "h_center" and r.quantity != "h_center_m"]
+    assert any(r.regime == "rigid" and r.fit == "asymptotic" for r in rows)
+
+
+@pytest.fixture(scope="module")
+def hertz_sweeps(tmp_path_factory):
+    from leidensweep.config import loads
+    from leidensweep.sweep import run
+
+    tmp = tmp_path_factory.mktemp("asy")
+    run(loads("[scene]\nmodel = \"halfspace\"\n[grid]\nlam = { log = [1e-14, 1e-6], num = 25 }\n", name="l"),
+        tmp / "l.nc", workers=2, quiet=True)
+    # every point physically valid: E = 5 MPa, R = 0.3-3 m, l_H/R 0.11-0.24
+    run(loads("[scene]\nmodel = \"halfspace\"\n[material]\nE = \"5 MPa\"\n[grid]\nR = { log = [\"0.3 m\", \"3 m\"], num = 25 }\n",
+              name="r"), tmp / "r.nc", workers=2, quiet=True)
+    return xr.open_dataset(tmp / "l.nc"), xr.open_dataset(tmp / "r.nc")
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_asymptotic_rows_on_solver_data(hertz_sweeps, which):
+    """lambda -> 0 limits of the halfspace solution: contact within 5e-4 of its law, neck
+    within 1.5e-3, neck pressure within 4e-3, each inside 2 of its total errors."""
+    ds = hertz_sweeps[which]
+    if which == 1:
+        assert int(ds.valid.sum()) == ds.valid.size
+    rows = {r.quantity: r for r in fit_dataset(ds) if r.fit == "asymptotic" and r.regime == "hertz"}
+    for q, tol in (("h_center", 5e-4), ("h_neck", 1.5e-3), ("p_neck", 4e-3)):
+        r = rows[q]
+        assert r.compare and abs(r.bias) < tol, (q, r.bias)
+        assert abs(r.bias) <= 2 * r.stderr, (q, r.bias, r.stderr)
+        assert r.stderr == pytest.approx(np.hypot(r.stat_err, r.sys_err))
+        assert "mesh:" in r.note

@@ -139,7 +139,7 @@ def _cli(args, **kw):
                             stderr=subprocess.PIPE, text=True, **kw)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("sig", [signal.SIGINT, pytest.param(signal.SIGKILL, marks=pytest.mark.slow)])
 def test_interrupt_and_resume(tmp_path, sig):
     cfgfile = tmp_path / "slow.toml"
     cfgfile.write_text(SLOW_CFG)
