@@ -121,7 +121,7 @@ def figure(res: PowerResult, R_truth, h_truth, outdir, seed=1):
         axs[1].hist(th, bins=120, density=True, histtype="step", label=rf"n={n}, $\sigma$={s * 1e6:g} $\mu$m")
     axs[1].axvline(CONTACT, color="tab:purple", ls="--", label="contact slope 7/12")
     axs[1].axvline(NECK, color="k", ls=":", label=r"neck law 43/96 ($\lambda \to 0$)")
-    axs[1].axvline(res.truth_slope, color="tab:red", ls="-", lw=1,
+    axs[1].axvline(res.truth_slope, color="0.25", ls="-.", lw=1.2,
                    label=f"ground truth over 2-20 mm: {res.truth_slope:.4f}\n(pre-asymptotic: not yet 43/96)")
     axs[1].set(xlabel=r"fitted slope $\theta$", ylabel=r"$P(\theta\,|\,$neck data$)$", title="(b) slope distributions")
     axs[1].legend(fontsize=7)

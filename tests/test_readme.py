@@ -68,7 +68,7 @@ def test_shipped_fit_table_is_what_the_code_computes(fig2c_table):
 
 
 def test_readme_exponent_table_matches_the_fit(fig2c_table):
-    rows = re.findall(r"^\| (h_\w+) \| (Hertzian|rigid) \| (line|corrected)[^|]*\| ([\d.e+-]+\.\.[\d.e+-]+) \|"
+    rows = re.findall(r"^\| (h_\w+) \| (Hertzian|rigid) \| (line|corrected|asymptotic)[^|]*\| ([\d.e+-]+\.\.[\d.e+-]+) \|"
                       r" (\d+) \| (-?[\d.]+) \| ([\d.]+) \|", README, re.M)
     assert len(rows) >= 3
     for q, regime, fit, window, n, exponent, stderr in rows:
