@@ -377,3 +377,58 @@ def figS4(ds4, ds3, outdir):
         a.legend(fontsize=6)
     fig.tight_layout()
     return save(fig, outdir, "figS4")
+
+
+def _local(x, y):
+    """Midpoints and local exponents d ln y / d ln x of positive samples."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    m = np.isfinite(x) & np.isfinite(y) & (y > 0)
+    x, y = x[m], y[m]
+    o = np.argsort(x)
+    x, y = x[o], y[o]
+    return np.sqrt(x[1:] * x[:-1]), np.diff(np.log(y)) / np.diff(np.log(x))
+
+
+def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None):
+    """Local exponents d ln q / d ln lambda against lambda for the contact, neck, neck pressure
+    and neck offset, with the theory values and the extrapolated limits (the `asymptotic`
+    rows, with their total errors): why a finite window measures 0.455 for a 0.448 law.
+    Sphere from a lambda sweep; the cylinder (optional) from its R sweep via the chain rule."""
+    panels = [("sphere", ds_lam, rows_lam, True)] + ([("cylinder", ds_cyl, rows_cyl, False)] if ds_cyl is not None else [])
+    fig, axs = subplots(1, len(panels), figsize=(6.2 * len(panels), 4.6), squeeze=False)
+    styles = {"h_center": (C_CONTACT, "contact $h(0)$", 1 / 4), "h_neck": (C_NECK, "neck $h_{min}$", 9 / 32),
+              "p_neck": ("tab:green", "neck pressure $P(r_{neck})$", 3 / 32),
+              "neck_offset": ("tab:blue", r"neck offset $1 - r_{neck}$", 3 / 16)}
+    for k, (ax, (label, ds, rows, first)) in enumerate(zip(axs[0], panels)):
+        axis = ds.h_center.dims[0]
+        ok = ds.converged.values.astype(bool) & (ds.valid.values.astype(bool) if "valid" in ds else True)
+        lam = np.asarray(ds.lam.values if "lam" in ds.variables else ds[axis].values, float)
+        qs = quantities(ds.isel({axis: np.nonzero(ok)[0]}), False)
+        lam = lam[ok]
+        for q, (color, name, theory) in styles.items():
+            y = np.asarray(qs[q], float)
+            sel = (lam < 1e-2) if q != "h_center" else np.ones_like(lam, bool)
+            lm, s = _local(lam[sel], y[sel])
+            ax.plot(lm, s, "o-", ms=2.5, lw=0.8, color=color, label=name)
+            ax.axhline(theory, color=color, ls=":", lw=1)
+            r = next((r for r in rows or [] if r.quantity == q and r.fit == "asymptotic" and r.regime == "hertz"), None)
+            if r is not None and np.isfinite(r.exponent):
+                a = r.exponent if axis == "lam" else r.exponent / float(_dlog(ds, axis))
+                e = r.stderr if axis == "lam" else r.stderr / abs(float(_dlog(ds, axis)))
+                ax.errorbar([lm.min() / 3], [a], yerr=[e], fmt="s", ms=4, color=color, capsize=3)
+        rig = get_geometry(ds.attrs.get("geometry", "sphere")).rigid_exponent
+        ax.axhline(rig, color=C_RIGID, ls=":", lw=1)
+        ax.text(lam.max(), rig, f"rigid {rig:.3g}", fontsize=7, va="bottom", ha="right")
+        ax.set(xscale="log", xlabel=r"$\lambda$" if first else r"$\Lambda$ (cylinder)",
+               ylabel=r"local exponent $d\ln q / d\ln\lambda$", ylim=(0.0, 0.6),
+               title=f"({'ab'[k]}) {label}: dotted = theory,"
+                     " squares = extrapolated limits")
+        ax.title.set_fontsize(9)
+        ax.legend(fontsize=7, loc="center right")
+    fig.tight_layout()
+    return save(fig, outdir, "exponents")
+
+
+def _dlog(ds, axis):
+    """d ln lambda / d ln axis (an exact power law across the dataset)."""
+    return np.polyfit(np.log(ds[axis].values.astype(float)), np.log(ds.lam.values.astype(float)), 1)[0]

@@ -72,6 +72,13 @@ def _cylinder(d, out):
     return figures.cylinder(ds, out, fit_dataset(ds, mesh_check=False))
 
 
+def _exponents(d, out):
+    ds = d("crossover")
+    cyl = d("cylinder", required=False)
+    return figures.effective_exponents(ds, fit_dataset(ds, mesh_check=False), out, cyl,
+                                       fit_dataset(cyl, mesh_check=False) if cyl is not None else None)
+
+
 #: The figure catalogue: (dataset it needs, drawing function) in drawing order.
 CATALOGUE = [
     ("fig3", _fig2a_fig3),
@@ -84,6 +91,7 @@ CATALOGUE = [
     ("crossover", lambda d, out: figures.crossover(d("crossover"), out)),
     ("figS4", _figS4),
     ("cylinder", _cylinder),
+    ("crossover", _exponents),
 ]
 
 
