@@ -32,7 +32,51 @@ def subplots(nrows=1, ncols=1, *, figsize, **kw):
     return fig, fig.subplots(nrows, ncols, **kw)
 
 
+#: Layout checks of the figures drawn in this process: name -> {check: count}.
+CHECKS: dict[str, dict[str, int]] = {}
+
+
+def layout_problems(fig) -> dict[str, int]:
+    """Count what a reader cannot see: data points and curve vertices (inside the axes)
+    hidden under a legend or a text box, and pairs of overlapping text boxes and legends."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    out = {"under_legend": 0, "under_text": 0, "boxes_overlap": 0}
+    for ax in fig.axes:
+        boxes = []
+        leg = ax.get_legend()
+        if leg is not None:
+            boxes.append(("under_legend", leg.get_window_extent(r)))
+        for t in ax.texts:
+            if t.get_text().strip():
+                boxes.append(("under_text", t.get_window_extent(r)))
+        if not boxes:
+            continue
+        axbox = ax.get_window_extent(r)
+        for line in ax.lines:
+            xy = np.asarray(line.get_xydata(), float)
+            if xy.size == 0:
+                continue
+            xy = xy[np.all(np.isfinite(xy), axis=1)]
+            if xy.size == 0:
+                continue
+            d = ax.transData.transform(xy)
+            inside_ax = (d[:, 0] >= axbox.x0) & (d[:, 0] <= axbox.x1) & (d[:, 1] >= axbox.y0) & (d[:, 1] <= axbox.y1)
+            for kind, b in boxes:
+                hit = inside_ax & (d[:, 0] > b.x0) & (d[:, 0] < b.x1) & (d[:, 1] > b.y0) & (d[:, 1] < b.y1)
+                out[kind] += int(hit.sum())
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                if boxes[i][1].overlaps(boxes[j][1]):
+                    out["boxes_overlap"] += 1
+    return out
+
+
 def save(fig, outdir, name) -> list[Path]:
+    CHECKS[name] = layout_problems(fig)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     paths = [outdir / f"{name}.png", outdir / f"{name}.pdf"]
@@ -79,7 +123,7 @@ def _laws(ds):
 
 
 def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None, fem=None,
-                   legend_loc="best"):
+                   legend_loc="best", rigid_from=0.0):
     """Fig 2b / 2c (and the cylinder figure): contact and neck heights vs a dimensional axis
     with the rigid and Hertz laws; `extra(ax, x)` may draw more (slopes, fits).
 
@@ -93,7 +137,8 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
     fig, ax = subplots(figsize=(5.2, 4))
     shade_regimes(ax, x, ds.lam.values)
     lab = laws["labels"]
-    ax.plot(x, laws["rigid"] * 1e6, "-", color=C_RIGID, lw=1.2, label=lab[0])
+    rig = np.asarray(ds.lam.values) >= rigid_from  # the rigid law only where it can apply
+    ax.plot(x[rig], laws["rigid"][rig] * 1e6, "-", color=C_RIGID, lw=1.2, label=lab[0])
     ax.plot(x, laws["contact"] * 1e6, "--", color=C_CONTACT, lw=1.2, label=lab[1])
     ax.plot(x, laws["neck"] * 1e6, ":", color=C_NECK, lw=1.5, label=lab[2])
     good, bad = valid_masks(ds, ok)
@@ -156,10 +201,12 @@ def fig2a(ds3, outdir):
             continue
         r, h = d.r.values, d.h.values
         m = np.isfinite(r) & (r <= 1.6)
-        c = cmap(i / max(1, len(lams) - 1))
+        c = cmap(0.85 * i / max(1, len(lams) - 1))  # viridis without its pale yellow end
         ax.plot(r[m], h[m], color=c, lw=1.2, label=rf"$\lambda=10^{{{np.log10(lam):.0f}}}$")
         ax.plot([0], [float(d.h_center)], "o", color=c, ms=4)
-        if float(d.r_neck) > 0:
+        # a neck is an interior minimum below lambda_c; a dip of relative depth < 1e-3 is none
+        depth = 1.0 - float(d.h_neck) / float(d.h_center)
+        if float(d.r_neck) > 0 and lam < regimes.LAMBDA_NECK and depth > 1e-3:
             ax.plot([float(d.r_neck)], [float(d.h_neck)], "^", color=c, ms=5)
     rr = np.linspace(1.0, 1.6, 100)
     ax.plot(rr, hertz.h_outer(rr), "k--", lw=1, label="dry Hertz gap $h_o$")
@@ -168,7 +215,7 @@ def fig2a(ds3, outdir):
     ax.set_ylabel(r"$\tilde h = h/\delta_H$")
     ax.set_ylim(3e-4, 1.0)
     ax.set_title("underbelly profiles: contact (o) and neck (^)", fontsize=10)
-    ax.legend(fontsize=6, ncol=2)
+    ax.legend(fontsize=6, ncol=1, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     return save(fig, outdir, "fig2a")
 
 
@@ -194,7 +241,7 @@ def fig3(ds3, outdir, fem=None):
         g = (r - 1) / lam ** (3 / 16)
         if fem is None:
             axs[0, 0].plot(r, h, color=c, lw=1, label=lab)
-            axs[1, 0].plot(r, p, color=c, lw=1, label=lab)
+            axs[1, 0].plot(r, p, color=c, lw=1)
         else:
             axs[0, 0].plot(r, h, color=c, lw=0.9, ls="--")
             axs[1, 0].plot(r, p, color=c, lw=0.9, ls="--")
@@ -204,7 +251,7 @@ def fig3(ds3, outdir, fem=None):
                 fr, fh, fp = f.r.values, f.h.values, f.p.values
                 fm = np.isfinite(fr) & (fr <= 1.5)
                 axs[0, 0].plot(fr[fm], fh[fm], color=c, lw=1.1, label=lab)
-                axs[1, 0].plot(fr[fm], fp[fm], color=c, lw=1.1, label=lab)
+                axs[1, 0].plot(fr[fm], fp[fm], color=c, lw=1.1)
         axs[0, 1].plot(r, h / lam**0.25, color=c, lw=1)
         axs[1, 1].plot(r, p - hertz.pressure(r), color=c, lw=1)
         gm = (g > -8) & (g < 6)
@@ -222,18 +269,21 @@ def fig3(ds3, outdir, fem=None):
         lr = float(np.nanmedian(fem.lH_over_R.values))
         axs[0, 0].plot([], [], "k-", lw=1.1, label=f"finite sphere, $l_H/R$ = {lr:.2f}")
         axs[0, 0].plot([], [], "--", color="0.5", lw=0.9, label="halfspace (same colour)")
-    axs[0, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", ylim=(0, 0.6), title="(a) gap")
+    axs[0, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", ylim=(0, 0.8), title="(a) gap")
     axs[1, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", title="(b) pressure")
     axs[0, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", ylim=(0, 4),
-                  title="contact collapse (fails in the neck)")
-    axs[1, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P - \sqrt{1-\tilde r^2}$", title="pressure deviation from Hertz")
+                  title="(c) contact collapse (fails in the neck)")
+    axs[1, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P - \sqrt{1-\tilde r^2}$", title="(d) pressure deviation from Hertz")
     axs[0, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde h/\lambda^{9/32}$", ylim=(0, 12),
-                  title="neck height collapse")
+                  title="(e) neck height collapse (outer law: gamma -> infinity)")
     axs[1, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde P/\lambda^{3/32}$",
-                  title="neck pressure collapse")
-    axs[0, 0].legend(fontsize=6, ncol=2, title=r"$\lambda$", title_fontsize=7)
-    for a in (axs[1, 0], axs[0, 1], axs[0, 2], axs[1, 2]):
-        a.legend(fontsize=7)
+                  title="(f) neck pressure collapse")
+    # one legend for the profile panels, above the grid: nothing under it
+    handles, labels = axs[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, ncol=8, loc="lower center", bbox_to_anchor=(0.5, 1.0),
+               title=r"$\lambda$", title_fontsize=7)
+    for a, loc in ((axs[0, 1], "upper left"), (axs[0, 2], "upper left"), (axs[1, 2], "upper right")):
+        a.legend(fontsize=7, loc=loc)
     fig.tight_layout()
     return save(fig, outdir, "fig3")
 
@@ -332,16 +382,16 @@ def cylinder(ds, outdir, rows):
         h_end = ds.h_center_m.values[i] * 1e6
         ax.plot(x, h_end * 3 * (x / x[i]) ** (5 / 8), "-", color="tab:green", lw=1.5,
                 label=r"$R^{5/8}$ (SM, shifted up x3)")
-        txt = []
+        # the fitted slopes and the symbols go into the legend (beside the axes), not over the data
         if c is not None:
-            txt.append(f"contact: {c.exponent:.4f} ± {c.stderr:.4f} (5/8 = 0.625)")
+            ax.plot([], [], " ", label=f"fitted contact slope {c.exponent:.4f} ± {c.stderr:.4f} (5/8 = 0.625)")
         if n is not None:
-            txt.append(f"neck ({n.fit}): {n.exponent:.4f} ± {n.stderr:.4f} (29/64 = 0.4531)")
-        ax.text(0.02, 0.02, "fitted slopes, Hertzian regime:\n" + "\n".join(txt), transform=ax.transAxes,
-                fontsize=7, va="bottom")
+            ax.plot([], [], " ", label=f"fitted neck slope ({n.fit}) {n.exponent:.4f} ± {n.stderr:.4f} (29/64 = 0.4531)")
+        ax.plot([], [], " ", label=r"$\Lambda$: the cylinder's Leidenfrost number; $\delta_c = b^2/R$, $b$ the Hertz half-width")
 
     return height_vs_axis(ds, outdir, "cylinder", "R", "R [mm]", xscale=1e3,
-                          title="cylinder on its side, E = 50 kPa", extra=extra)
+                          title="cylinder on its side, E = 50 kPa", extra=extra, legend_loc="outside",
+                          rigid_from=regimes.HERTZIAN)
 
 
 def figS4(ds4, ds3, outdir):
@@ -417,14 +467,13 @@ def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None):
                 e = r.stderr if axis == "lam" else r.stderr / abs(float(_dlog(ds, axis)))
                 ax.errorbar([lm.min() / 3], [a], yerr=[e], fmt="s", ms=4, color=color, capsize=3)
         rig = get_geometry(ds.attrs.get("geometry", "sphere")).rigid_exponent
-        ax.axhline(rig, color=C_RIGID, ls=":", lw=1)
-        ax.text(lam.max(), rig, f"rigid {rig:.3g}", fontsize=7, va="bottom", ha="right")
+        ax.axhline(rig, color=C_RIGID, ls=":", lw=1, label=f"rigid law {rig:.3g}" if k == 0 else None)
         ax.set(xscale="log", xlabel=r"$\lambda$" if first else r"$\Lambda$ (cylinder)",
                ylabel=r"local exponent $d\ln q / d\ln\lambda$", ylim=(0.0, 0.6),
                title=f"({'ab'[k]}) {label}: dotted = theory,"
                      " squares = extrapolated limits")
         ax.title.set_fontsize(9)
-        ax.legend(fontsize=7, loc="center right")
+    axs[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     return save(fig, outdir, "exponents")
 

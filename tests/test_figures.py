@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from leidensweep.config import loads
@@ -51,3 +52,24 @@ def test_fit_bad_window_one_line(datadir):
     p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "fit", str(datadir / "fig2c.nc"),
                         "--window", "lam"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "window" in p.stderr
+
+
+def test_no_figure_hides_data_under_a_legend_or_text(datadir, tmp_path):
+    """Every figure is drawn and checked: no data point or curve vertex inside the axes lies
+    under a legend or a text box, and no two boxes overlap (figures.layout_problems)."""
+    from leidensweep import figures, reports
+
+    figures.CHECKS.clear()
+    reports.draw_figures(datadir, tmp_path)
+    assert {"fig2a", "fig3", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(figures.CHECKS)
+    bad = {k: v for k, v in figures.CHECKS.items() if any(v.values())}
+    assert not bad, bad
+
+
+def test_layout_check_can_fail():
+    from leidensweep import figures
+
+    fig, ax = figures.subplots(figsize=(3, 3))
+    ax.plot(np.linspace(0, 1, 50), np.linspace(0, 1, 50), "o", label="data under its own legend")
+    ax.legend(loc="center", fontsize=20)
+    assert figures.layout_problems(fig)["under_legend"] > 0
