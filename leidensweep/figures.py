@@ -298,18 +298,27 @@ def figS3(ds, outdir, fit_row=None):
     if fit_row is not None:
         lo, hi = (float(v) * 1e3 for v in fit_row.window.split(".."))
         inwin = ok & (R >= lo * (1 - 1e-9)) & (R <= hi * (1 + 1e-9))
-    ax.plot(R[ok & ~inwin], h[ok & ~inwin], "^", color="0.7", ms=5, label="neck (transition, not fitted)")
-    ax.plot(R[inwin], h[inwin], "^", color=C_NECK, ms=5, label="neck (halfspace)")
+    good, bad = valid_masks(ds, ok)
+    ax.plot(R[good & ~inwin], h[good & ~inwin], "^", color="0.7", ms=5, label="neck (outside the fit window)")
+    ax.plot(R[inwin], h[inwin], "^", color=C_NECK, ms=5, label="neck (halfspace, fitted)")
+    if bad.any():
+        ax.plot(R[bad], h[bad], "^", mfc="none", mec="0.55", ms=5, label="outside the model's validity")
     ref = np.argmax(R * ok)
     for expo, col, lab in ((7 / 12, C_CONTACT, r"contact law $R^{7/12}$"), (43 / 96, "k", r"neck law $R^{43/96}$")):
         ax.plot(R, h[ref] * (R / R[ref]) ** expo, "--", color=col, lw=1.2, label=lab)
     if fit_row is not None:
         Rw = R[inwin]
         C = fit_row.prefactor
-        ax.plot(Rw, C * (Rw / 1e3) ** fit_row.exponent * 1e6, "-", color=C_NECK, lw=1,
-                label=rf"fit: $R^{{{fit_row.exponent:.4f} \pm {fit_row.stderr:.4f}}}$ ({fit_row.window} m)")
+        lo_mm, hi_mm = (float(v) * 1e3 for v in fit_row.window.split(".."))
+        ax.plot(Rw, C * (Rw / 1e3) ** fit_row.exponent * 1e6, "-", color="k", lw=1.6, zorder=5,
+                label=rf"fit: $R^{{{fit_row.exponent:.4f} \pm {fit_row.stderr:.4f}}}$ (R = {lo_mm:.3g}-{hi_mm:.3g} mm)")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    ax.yaxis.set_major_formatter(ScalarFormatter())
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.set_yticks([3, 5, 10, 20, 40])
     ax.set_xlabel("R [mm]")
     ax.set_ylabel(r"neck height [$\mu$m]")
     ax.set_title("neck data vs both laws (E = 50 kPa)", fontsize=10)
@@ -336,8 +345,11 @@ def crossover(ds, outdir):
         ax.set_yscale("log")
         ax.set_xlabel(r"$\lambda$")
         ax.set_ylabel(ylab)
-    axs[1].set_ylim(1, 300)
-    axs[0].legend(fontsize=7)
+    axs[1].set_ylim(1.2, 2.2)  # the 6^(1/4) = 1.565 plateau, and where each law leaves it
+    axs[1].set_yscale("linear")
+    axs[1].axhline(6**0.25, color=C_CONTACT, lw=0.5)
+    axs[0].legend(fontsize=7, loc="upper left")
+    axs[1].legend(fontsize=7, loc="upper left")
     axs[0].set_title("centre gap across the crossover", fontsize=10)
     axs[1].set_title(r"rescaled by the Hertz law $\lambda^{1/4}$", fontsize=10)
     fig.tight_layout()
@@ -408,7 +420,7 @@ def figS4(ds4, ds3, outdir):
         r, h, p = d.r.values, d.h.values, d.p.values
         m = np.isfinite(r) & (r <= 1.5)
         lam = float(d.lam)
-        lab = f"sphere, l_H/R = {float(d.lH_over_R):.2f} (R = {float(d.R) * 1e3:.4g} mm, E = {float(d.E) / 1e3:g} kPa)"
+        lab = rf"sphere, $l_H/R$ = {float(d.lH_over_R):.2f} (R = {float(d.R) * 1e3:.4g} mm, E = {float(d.E) / 1e3:g} kPa)"
         c = cmap(0.15 + 0.7 * i / max(1, n - 1))
         axs[0].plot(r[m], p[m], color=c, lw=1.3, label=lab)
         axs[1].plot(r[m], h[m] / lam**0.25, color=c, lw=1.3, label=lab)
@@ -416,15 +428,16 @@ def figS4(ds4, ds3, outdir):
         d = ds3.sel(lam=1e-8)
         r, h, p = d.r.values, d.h.values, d.p.values
         m = np.isfinite(r) & (r <= 1.5)
-        axs[0].plot(r[m], p[m], "r--", lw=1.2, label="halfspace (Eq. S12), lambda = 1e-8")
-        axs[1].plot(r[m], h[m] / 1e-8**0.25, "r--", lw=1.2, label="halfspace (Eq. S12), lambda = 1e-8")
+        axs[0].plot(r[m], p[m], "-", color="0.35", lw=1.0, label=r"halfspace (Eq. S12), $\lambda = 10^{-8}$")
+        axs[1].plot(r[m], h[m] / 1e-8**0.25, "-", color="0.35", lw=1.0, label=r"halfspace (Eq. S12), $\lambda = 10^{-8}$")
     rr = np.linspace(0, 0.999, 300)
-    axs[0].plot(rr, hertz.pressure(rr), "k:", lw=1.2, label=r"Hertz $\sqrt{1-\tilde r^2}$")
-    axs[1].plot(rr, hertz.h_contact(rr), "k:", lw=1.2, label=r"contact solution $h_c$ (Eq. S18)")
-    axs[0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", title="(a) pressure")
-    axs[1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", ylim=(0, 4), title="(b) rescaled gap")
-    for a in axs:
-        a.legend(fontsize=6)
+    axs[0].plot(rr, hertz.pressure(rr), "k--", lw=1.2, label=r"Hertz $\sqrt{1-\tilde r^2}$")
+    axs[1].plot(rr, hertz.h_contact(rr), "k--", lw=1.2, label=r"contact solution $h_c$ (Eq. S18)")
+    axs[0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", xlim=(0, 1.12), title="(a) pressure")
+    axs[1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", xlim=(0, 1.12), ylim=(0, 4),
+               title="(b) rescaled gap")
+    axs[0].legend(fontsize=6, loc="lower left")
+    axs[1].legend(fontsize=6, loc="upper left")
     fig.tight_layout()
     return save(fig, outdir, "figS4")
 
