@@ -27,14 +27,22 @@ def datadir(tmp_path_factory):
     return d
 
 
-def test_figures_command(datadir, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "figures", "--data", str(datadir), "-o",
-                        str(tmp_path)], capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr
-    for name in ("fig2a", "fig2b", "fig2c", "fig3", "figS3", "crossover"):
+def test_figures_command(datadir, tmp_path, capsys):
+    """`leidensweep figures` (in this process) draws every figure, and each passes the layout
+    check: no data point or curve vertex inside the axes under a legend or a text box, no two
+    boxes overlapping (figures.layout_problems)."""
+    from leidensweep import figures
+    from leidensweep.cli import main
+
+    figures.CHECKS.clear()
+    assert main(["figures", "--data", str(datadir), "-o", str(tmp_path)]) == 0
+    for name in ("fig2a", "fig2b", "fig2c", "fig3", "figS3", "crossover", "exponents"):
         for ext in ("png", "pdf"):
             f = tmp_path / f"{name}.{ext}"
             assert f.exists() and f.stat().st_size > 1000, f
+    assert {"fig2a", "fig3", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(figures.CHECKS)
+    bad = {k: v for k, v in figures.CHECKS.items() if any(v.values())}
+    assert not bad, bad
 
 
 def test_fit_command_tables(datadir, tmp_path):
@@ -53,17 +61,6 @@ def test_fit_bad_window_one_line(datadir):
                         "--window", "lam"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "window" in p.stderr
 
-
-def test_no_figure_hides_data_under_a_legend_or_text(datadir, tmp_path):
-    """Every figure is drawn and checked: no data point or curve vertex inside the axes lies
-    under a legend or a text box, and no two boxes overlap (figures.layout_problems)."""
-    from leidensweep import figures, reports
-
-    figures.CHECKS.clear()
-    reports.draw_figures(datadir, tmp_path)
-    assert {"fig2a", "fig3", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(figures.CHECKS)
-    bad = {k: v for k, v in figures.CHECKS.items() if any(v.values())}
-    assert not bad, bad
 
 
 def test_layout_check_can_fail():

@@ -158,17 +158,20 @@ def hertz_sweeps(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("asy")
     run(loads("[scene]\nmodel = \"halfspace\"\n[grid]\nlam = { log = [1e-14, 1e-6], num = 25 }\n", name="l"),
         tmp / "l.nc", workers=2, quiet=True)
-    # every point physically valid: E = 5 MPa, R = 0.3-3 m, l_H/R 0.11-0.24
-    run(loads("[scene]\nmodel = \"halfspace\"\n[material]\nE = \"5 MPa\"\n[grid]\nR = { log = [\"0.3 m\", \"3 m\"], num = 25 }\n",
-              name="r"), tmp / "r.nc", workers=2, quiet=True)
-    return xr.open_dataset(tmp / "l.nc"), xr.open_dataset(tmp / "r.nc")
+
+    def r_sweep():  # every point physically valid: E = 5 MPa, R = 0.3-3 m, l_H/R 0.11-0.24
+        run(loads("[scene]\nmodel = \"halfspace\"\n[material]\nE = \"5 MPa\"\n[grid]\nR = { log = [\"0.3 m\", \"3 m\"], num = 25 }\n",
+                  name="r"), tmp / "r.nc", workers=2, quiet=True)
+        return xr.open_dataset(tmp / "r.nc")
+
+    return (lambda: xr.open_dataset(tmp / "l.nc")), r_sweep
 
 
-@pytest.mark.parametrize("which", [0, 1])
+@pytest.mark.parametrize("which", [0, pytest.param(1, marks=pytest.mark.slow)])
 def test_asymptotic_rows_on_solver_data(hertz_sweeps, which):
     """lambda -> 0 limits of the halfspace solution: contact within 5e-4 of its law, neck
     within 1.5e-3, neck pressure within 4e-3, each inside 2 of its total errors."""
-    ds = hertz_sweeps[which]
+    ds = hertz_sweeps[which]()
     if which == 1:
         assert int(ds.valid.sum()) == ds.valid.size
     rows = {r.quantity: r for r in fit_dataset(ds) if r.fit == "asymptotic" and r.regime == "hertz"}
