@@ -212,11 +212,10 @@ def asymptotic_exponent(lam, q, regime: str = "hertz", min_slopes: int = 6) -> A
                          f" (correction {abs(c1) * t[0] ** w1:.2g} at its asymptotic end)")
     two = _fit_local(t, s, 2, p0=[a1, c1, 0.0, w1]) if s.size >= min_slopes + 2 else None
     if two is not None:
-        (a, c, d, w), se = two
+        (a, _, _, w), se = two
         d_form = abs(a - a1)
     else:
-        (a, c, w), se = one
-        d = 0.0
+        (a, _, w), se = one
         d_form = nan
     k = max(min_slopes - 1, s.size // 2)
     half = _fit_local(t[:k], s[:k], 2 if two is not None else 1, w=w)
