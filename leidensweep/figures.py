@@ -255,7 +255,8 @@ def fig3(ds3, outdir, fem=None):
         axs[0, 1].plot(r, h / lam**0.25, color=c, lw=1)
         axs[1, 1].plot(r, p - hertz.pressure(r), color=c, lw=1)
         gm = (g > -8) & (g < 6)
-        axs[0, 2].plot(g[gm], h[gm] / lam ** (9 / 32), color=c, lw=1)
+        ge = (g > -8) & (g < 60)  # the outer law is approached only as gamma -> infinity
+        axs[0, 2].plot(g[ge], h[ge] / lam ** (9 / 32), color=c, lw=1)
         axs[1, 2].plot(g[gm], p[gm] / lam ** (3 / 32), color=c, lw=1)
     axs[0, 0].plot(rr, np.where(rr < 1, 0, hertz.h_outer(rr)), "k--", lw=1, label="Hertz")
     axs[1, 0].plot(rr, hertz.pressure(rr), "k--", lw=1, label="Hertz")
@@ -263,19 +264,21 @@ def fig3(ds3, outdir, fem=None):
     axs[0, 1].plot(rc, hertz.h_contact(rc), "k--", lw=1, label=r"$h_c(\tilde r)$ (Eq. S18)")
     gg = np.linspace(-8, 0, 100)
     axs[1, 2].plot(gg, np.sqrt(-2 * gg), "k--", lw=1, label=r"contact edge $\sqrt{-2\gamma}$")
-    go = np.linspace(0, 6, 100)
+    go = np.geomspace(0.3, 60, 100)
     axs[0, 2].plot(go, 8 * np.sqrt(2) / (3 * np.pi) * go**1.5, "k--", lw=1, label=r"outer $\frac{8\sqrt{2}}{3\pi}\gamma^{3/2}$")
     if fem is not None:
         lr = float(np.nanmedian(fem.lH_over_R.values))
         axs[0, 0].plot([], [], "k-", lw=1.1, label=f"finite sphere, $l_H/R$ = {lr:.2f}")
         axs[0, 0].plot([], [], "--", color="0.5", lw=0.9, label="halfspace (same colour)")
-    axs[0, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", ylim=(0, 0.8), title="(a) gap")
+    # log scale: the small-lambda profiles are orders of magnitude thinner than the first
+    axs[0, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", yscale="log", ylim=(5e-4, 1.0), title="(a) gap")
     axs[1, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", title="(b) pressure")
     axs[0, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", ylim=(0, 4),
                   title="(c) contact collapse (fails in the neck)")
     axs[1, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P - \sqrt{1-\tilde r^2}$", title="(d) pressure deviation from Hertz")
-    axs[0, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde h/\lambda^{9/32}$", ylim=(0, 12),
-                  title="(e) neck height collapse (outer law: gamma -> infinity)")
+    axs[0, 2].set(xlabel=r"$\gamma = (\tilde r - 1)/\lambda^{3/16}$ (symlog)", ylabel=r"$\tilde h/\lambda^{9/32}$",
+                  xscale="symlog", yscale="log", ylim=(0.8, 400),
+                  title="(e) neck height collapse; outer law as gamma -> infinity")
     axs[1, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde P/\lambda^{3/32}$",
                   title="(f) neck pressure collapse")
     # one legend for the profile panels, above the grid: nothing under it
