@@ -227,6 +227,14 @@ def asymptotic_exponent(lam, q, regime: str = "hertz", min_slopes: int = 6) -> A
     return Asymptote(float(a), float(se), sys_, float(w), int(lam.size), note)
 
 
+def _end_slopes(lam, q, regime: str) -> float:
+    """Mean of the last three local exponents d ln q / d ln lambda at the asymptotic end."""
+    o = np.argsort(lam)
+    lam, q = np.asarray(lam, float)[o], np.asarray(q, float)[o]
+    s = np.diff(np.log(q)) / np.diff(np.log(lam))
+    return float(np.mean(s[:3] if regime == "hertz" else s[-3:]))
+
+
 _CMP = re.compile(r"^\s*(?:([0-9.eE+-]+)\s*(<=?)\s*)?([A-Za-z_]+)\s*(?:(<=?|>=?)\s*([0-9.eE+-]+))?\s*$")
 
 
@@ -450,6 +458,12 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
                 a_x = asy.exponent * (1.0 if axis == "lam" else dlam) + (ddel if name.endswith("_m") else 0.0)
                 win_a = f"{x[full].min():.3g}..{x[full].max():.3g}" if full.any() else ""
                 err = asy.stderr * scale
+                if np.isfinite(a_x) and err > 0 and abs(a_x - theory) > 3 * err:
+                    # say what the data show rather than leave a bare "-10 sigma"
+                    ends = _end_slopes(lam[full], yl, regime)
+                    asy = replace(asy, note=f"{asy.note}; off theory by {abs(a_x - theory) / err:.0f} sigma: the local"
+                                            f" exponent has settled at {ends * (1.0 if axis == 'lam' else dlam) + (ddel if name.endswith('_m') else 0.0):.4f}"
+                                            " over its last 3 slopes, the data do not reach the law in this window")
                 rows.append(FitRow(name, axis, regime, "asymptotic", win_a, int(full.sum()), a_x, err, theory,
                                    (a_x - theory) / err if err > 0 else float("nan"), bool(np.isfinite(a_x)),
                                    correction_w=asy.w, stat_err=asy.stat_err * scale,
