@@ -219,57 +219,107 @@ def fig2a(ds3, outdir):
     return save(fig, outdir, "fig2a")
 
 
-def fig3(ds3, outdir, fem=None):
-    """h~, P~ profiles approaching Hertz, and the contact and neck collapses.
-
-    With `fem` (finite-sphere profiles at fixed l_H/R over the same lambdas, as the paper's
-    are finite-element ones), panels (a) and (b) draw the finite sphere solid and the
-    halfspace solution dashed; the collapses use the halfspace solution."""
-    fig, axs = subplots(2, 3, figsize=(13, 7.5))
+def _fig3_curves(ds3, fem, ax, gamma_max=6.0):
+    """Draw the fig3 profiles and collapses into the axes of `ax` (keys h, p: profiles;
+    hc: contact collapse; hn, pn: neck collapses; pd: pressure deviation, each optional)."""
     lams = ds3.lam.values
     cmap = colormaps["viridis"]
-    rr = np.linspace(0, 1.5, 400)
     for i, lam in enumerate(lams):
         d = ds3.sel(lam=lam)
         if not int(d.converged):
             continue
-        c = cmap(i / max(1, len(lams) - 1))
+        c = cmap(0.9 * i / max(1, len(lams) - 1))  # stop short of viridis' pale yellow
         r, h, p = d.r.values, d.h.values, d.p.values
         m = np.isfinite(r) & (r <= 1.5)
         r, h, p = r[m], h[m], p[m]
         lab = rf"$10^{{{np.log10(lam):.0f}}}$"
         g = (r - 1) / lam ** (3 / 16)
         if fem is None:
-            axs[0, 0].plot(r, h, color=c, lw=1, label=lab)
-            axs[1, 0].plot(r, p, color=c, lw=1)
+            ax["h"].plot(r, h, color=c, lw=1, label=lab)
+            ax["p"].plot(r, p, color=c, lw=1)
         else:
-            axs[0, 0].plot(r, h, color=c, lw=0.9, ls="--")
-            axs[1, 0].plot(r, p, color=c, lw=0.9, ls="--")
+            ax["h"].plot(r, h, color=c, lw=0.9, ls="--")
+            ax["p"].plot(r, p, color=c, lw=0.9, ls="--")
             j = int(np.argmin(np.abs(np.log(fem.lam.values / lam))))
             f = fem.isel({fem.lam.dims[0]: j})
             if int(f.converged) and abs(np.log(float(f.lam) / lam)) < 1e-3:
                 fr, fh, fp = f.r.values, f.h.values, f.p.values
                 fm = np.isfinite(fr) & (fr <= 1.5)
-                axs[0, 0].plot(fr[fm], fh[fm], color=c, lw=1.1, label=lab)
-                axs[1, 0].plot(fr[fm], fp[fm], color=c, lw=1.1)
-        axs[0, 1].plot(r, h / lam**0.25, color=c, lw=1)
-        axs[1, 1].plot(r, p - hertz.pressure(r), color=c, lw=1)
+                ax["h"].plot(fr[fm], fh[fm], color=c, lw=1.1, label=lab)
+                ax["p"].plot(fr[fm], fp[fm], color=c, lw=1.1)
+        if "hc" in ax:
+            ax["hc"].plot(r, h / lam**0.25, color=c, lw=1)
+        if "pd" in ax:
+            ax["pd"].plot(r, p - hertz.pressure(r), color=c, lw=1)
         gm = (g > -8) & (g < 6)
-        ge = (g > -8) & (g < 60)  # the outer law is approached only as gamma -> infinity
-        axs[0, 2].plot(g[ge], h[ge] / lam ** (9 / 32), color=c, lw=1)
-        axs[1, 2].plot(g[gm], p[gm] / lam ** (3 / 32), color=c, lw=1)
-    axs[0, 0].plot(rr, np.where(rr < 1, 0, hertz.h_outer(rr)), "k--", lw=1, label="Hertz")
-    axs[1, 0].plot(rr, hertz.pressure(rr), "k--", lw=1, label="Hertz")
-    rc = np.linspace(0, 0.999, 300)
-    axs[0, 1].plot(rc, hertz.h_contact(rc), "k--", lw=1, label=r"$h_c(\tilde r)$ (Eq. S18)")
-    gg = np.linspace(-8, 0, 100)
-    axs[1, 2].plot(gg, np.sqrt(-2 * gg), "k--", lw=1, label=r"contact edge $\sqrt{-2\gamma}$")
-    go = np.geomspace(0.3, 60, 100)
-    axs[0, 2].plot(go, 8 * np.sqrt(2) / (3 * np.pi) * go**1.5, "k--", lw=1, label=r"outer $\frac{8\sqrt{2}}{3\pi}\gamma^{3/2}$")
+        ge = (g > -8) & (g < gamma_max)  # the outer law is approached only as gamma -> infinity
+        if "hn" in ax:
+            ax["hn"].plot(g[ge], h[ge] / lam ** (9 / 32), color=c, lw=1)
+        if "pn" in ax:
+            ax["pn"].plot(g[gm], p[gm] / lam ** (3 / 32), color=c, lw=1)
+    rr = np.linspace(0, 1.5, 400)
+    ax["h"].plot(rr, np.where(rr < 1, 0, hertz.h_outer(rr)), "k--", lw=1, label="Hertz")
+    ax["p"].plot(rr, hertz.pressure(rr), "k--", lw=1, label="Hertz")
+    if "hc" in ax:
+        rc = np.linspace(0, 0.999, 300)
+        ax["hc"].plot(rc, hertz.h_contact(rc), "k--", lw=1, label=r"$h_c(\tilde r)$ (Eq. S18)")
+    if "pn" in ax:
+        gg = np.linspace(-8, 0, 100)
+        ax["pn"].plot(gg, np.sqrt(-2 * gg), "k--", lw=1, label=r"contact edge $\sqrt{-2\gamma}$")
+    if "hn" in ax and gamma_max >= 30:  # below that the outer law is still far from the data
+        go = np.geomspace(0.3, gamma_max, 100)
+        ax["hn"].plot(go, 8 * np.sqrt(2) / (3 * np.pi) * go**1.5, "k--", lw=1,
+                      label=r"outer $\frac{8\sqrt{2}}{3\pi}\gamma^{3/2}$")
     if fem is not None:
         lr = float(np.nanmedian(fem.lH_over_R.values))
-        axs[0, 0].plot([], [], "k-", lw=1.1, label=f"finite sphere, $l_H/R$ = {lr:.2f}")
-        axs[0, 0].plot([], [], "--", color="0.5", lw=0.9, label="halfspace (same colour)")
+        ax["h"].plot([], [], "k-", lw=1.1, label=f"finite sphere, $l_H/R$ = {lr:.2f}")
+        ax["h"].plot([], [], "--", color="0.5", lw=0.9, label="halfspace (same colour)")
+
+
+def _lambda_legend(fig, ax):
+    """One legend for the profile panels, above the figure: nothing under it."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, ncol=8, loc="lower center", bbox_to_anchor=(0.5, 1.0),
+               title=r"$\lambda$", title_fontsize=7)
+
+
+def fig3(ds3, outdir, fem=None):
+    """The paper's Fig 3: (a) gap and (b) pressure profiles approaching Hertz as lambda -> 0,
+    with the collapses as insets: the contact law h~/lambda^(1/4) (a, left), which fails in
+    the neck, and the neck collapses over gamma = (r~ - 1)/lambda^(3/16), height by
+    lambda^(9/32) (a, right) and pressure by lambda^(3/32) (b, right).
+
+    With `fem` (finite-sphere profiles at fixed l_H/R, as the paper's are finite-element
+    ones) the profiles are the finite sphere, solid, with the halfspace dashed; the collapses
+    use the halfspace solution.  `fig3_detail` draws the collapses full size."""
+    fig, (a, b) = subplots(1, 2, figsize=(12, 5.2))
+    # the insets sit above the profiles: the gap panel's log axis leaves the top decades free
+    ins = {"hc": a.inset_axes([0.07, 0.60, 0.36, 0.36]), "hn": a.inset_axes([0.60, 0.60, 0.36, 0.36]),
+           "pn": b.inset_axes([0.60, 0.52, 0.37, 0.44])}
+    _fig3_curves(ds3, fem, {"h": a, "p": b, **ins})
+    a.set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", yscale="log", ylim=(2e-4, 3e3), xlim=(0, 1.5),
+          yticks=[1e-3, 1e-2, 1e-1, 1.0], title="(a) gap (log scale)")
+    b.set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", xlim=(0, 1.5), ylim=(0, 2.2), title="(b) pressure")
+    ins["hc"].set(ylim=(0, 4), xlim=(0, 1.2))
+    ins["hc"].set_title(r"$\tilde h/\lambda^{1/4}$ vs $\tilde r$: fails in the neck", fontsize=7)
+    ins["hn"].set(xscale="symlog", yscale="log", ylim=(0.8, 30))
+    ins["hn"].set_title(r"$\tilde h/\lambda^{9/32}$ vs $\gamma=(\tilde r-1)/\lambda^{3/16}$", fontsize=7)
+    ins["pn"].set(xlim=(-8, 6))
+    ins["pn"].set_title(r"$\tilde P/\lambda^{3/32}$ vs $\gamma$", fontsize=7)
+    for i in ins.values():
+        i.tick_params(labelsize=6)
+    _lambda_legend(fig, a)
+    fig.tight_layout()
+    return save(fig, outdir, "fig3")
+
+
+def fig3_detail(ds3, outdir, fem=None):
+    """Fig 3's collapses full size: contact collapse, pressure deviation from Hertz, and the
+    neck height collapse out to gamma = 60 on log axes, where the outer law
+    (8 sqrt 2 / 3 pi) gamma^(3/2) is reached (it is only approached as gamma -> infinity)."""
+    fig, axs = subplots(2, 3, figsize=(13, 7.5))
+    _fig3_curves(ds3, fem, {"h": axs[0, 0], "p": axs[1, 0], "hc": axs[0, 1], "pd": axs[1, 1],
+                            "hn": axs[0, 2], "pn": axs[1, 2]}, gamma_max=60.0)
     # log scale: the small-lambda profiles are orders of magnitude thinner than the first
     axs[0, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h$", yscale="log", ylim=(5e-4, 1.0), title="(a) gap")
     axs[1, 0].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", title="(b) pressure")
@@ -281,14 +331,11 @@ def fig3(ds3, outdir, fem=None):
                   title="(e) neck height collapse; outer law as gamma -> infinity")
     axs[1, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde P/\lambda^{3/32}$",
                   title="(f) neck pressure collapse")
-    # one legend for the profile panels, above the grid: nothing under it
-    handles, labels = axs[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=7, ncol=8, loc="lower center", bbox_to_anchor=(0.5, 1.0),
-               title=r"$\lambda$", title_fontsize=7)
+    _lambda_legend(fig, axs[0, 0])
     for a, loc in ((axs[0, 1], "upper left"), (axs[0, 2], "upper left"), (axs[1, 2], "upper right")):
         a.legend(fontsize=7, loc=loc)
     fig.tight_layout()
-    return save(fig, outdir, "fig3")
+    return save(fig, outdir, "fig3_detail")
 
 
 def figS3(ds, outdir, fit_row=None):
@@ -455,13 +502,16 @@ def _local(x, y):
     return np.sqrt(x[1:] * x[:-1]), np.diff(np.log(y)) / np.diff(np.log(x))
 
 
-def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None):
+def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None, ds_R=None, rows_R=None):
     """Local exponents d ln q / d ln lambda against lambda for the contact, neck, neck pressure
     and neck offset, with the theory values and the extrapolated limits (the `asymptotic`
     rows, with their total errors): why a finite window measures 0.455 for a 0.448 law.
-    Sphere from a lambda sweep; the cylinder (optional) from its R sweep via the chain rule."""
+    Sphere from a lambda sweep; the cylinder (optional) from its R sweep via the chain rule;
+    `ds_R` (optional, an R sweep at fixed E) adds the dimensional slopes d ln h / d ln R of
+    the heights in metres, which is what a regression of measured spheres sees."""
     panels = [("sphere", ds_lam, rows_lam, True)] + ([("cylinder", ds_cyl, rows_cyl, False)] if ds_cyl is not None else [])
-    fig, axs = subplots(1, len(panels), figsize=(6.2 * len(panels), 4.6), squeeze=False)
+    n = len(panels) + (ds_R is not None)
+    fig, axs = subplots(1, n, figsize=(5.6 * n, 4.6), squeeze=False)
     styles = {"h_center": (C_CONTACT, "contact $h(0)$", 1 / 4), "h_neck": (C_NECK, "neck $h_{min}$", 9 / 32),
               "p_neck": ("tab:green", "neck pressure $P(r_{neck})$", 3 / 32),
               "neck_offset": ("tab:blue", r"neck offset $1 - r_{neck}$", 3 / 16)}
@@ -486,12 +536,45 @@ def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None):
         ax.axhline(rig, color=C_RIGID, ls=":", lw=1, label=f"rigid law {rig:.3g}" if k == 0 else None)
         ax.set(xscale="log", xlabel=r"$\lambda$" if first else r"$\Lambda$ (cylinder)",
                ylabel=r"local exponent $d\ln q / d\ln\lambda$", ylim=(0.0, 0.6),
-               title=f"({'ab'[k]}) {label}: dotted = theory,"
+               title=f"({'abc'[k]}) {label}: dotted = theory,"
                      " squares = extrapolated limits")
         ax.title.set_fontsize(9)
-    axs[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    axs[0][len(panels) - 1].legend(fontsize=7, loc="upper right")
+    if ds_R is not None:
+        _dimensional_slopes(axs[0][-1], ds_R, rows_R, "abc"[len(panels)])
     fig.tight_layout()
     return save(fig, outdir, "exponents")
+
+
+def _dimensional_slopes(ax, ds, rows, letter):
+    """d ln h / d ln R of the heights in metres along an R sweep at fixed E, with the
+    dimensional laws (7/12 contact, 43/96 neck, the rigid law) and the asymptotic rows."""
+    ok, _ = valid_masks(ds, ds.converged.values.astype(bool))
+    R = ds.R.values.astype(float)[ok]
+    lam = ds.lam.values.astype(float)[ok]
+    shade_regimes(ax, R * 1e3, lam)
+    qs = quantities(ds.isel(R=np.nonzero(ok)[0]), True)
+    E = float(np.atleast_1d(ds.E.values)[0]) if "E" in ds.variables else float("nan")
+    for q, color, name in (("h_center_m", C_CONTACT, "contact $h(0)$"), ("h_neck_m", C_NECK, "neck $h_{min}$")):
+        y = np.asarray(qs[q], float)
+        sel = np.ones_like(R, bool) if q == "h_center_m" else lam < 1e-2
+        rm, s = _local(R[sel] * 1e3, y[sel])
+        ax.plot(rm, s, "o-", ms=2.5, lw=0.8, color=color, label=name)
+        for r in rows or []:
+            if r.quantity == q and r.fit == "asymptotic":
+                ax.axhline(r.theory, color=color if r.regime == "hertz" else C_RIGID, ls=":", lw=1)
+                if np.isfinite(r.exponent):
+                    ax.errorbar([rm.max() * 1.6 if r.regime == "hertz" else rm.min() / 1.6], [r.exponent],
+                                yerr=[r.stderr], fmt="s", ms=4, color=color, capsize=3)
+    rig = get_geometry(ds.attrs.get("geometry", "sphere")).rigid_exponent
+    # the rigid law in R at fixed E: h ~ lam^(1/2) delta_H, carried by the chain rule
+    ax.axhline(rig * float(_dlog(ds, "R")) + float(np.polyfit(np.log(ds.R.values.astype(float)),
+                                                              np.log(ds.delta_H.values.astype(float)), 1)[0]),
+               color=C_RIGID, ls=":", lw=1, label="rigid law")
+    ax.set(xscale="log", xlabel="R [mm]", ylabel=r"local slope $d\ln h / d\ln R$ (metres)",
+           ylim=(-0.7, 0.8), title=f"({letter}) sphere at fixed E = {E / 1e3:.3g} kPa: dotted = 7/12, 43/96, -1/2")
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=7, loc="center right", ncol=2)
 
 
 def _dlog(ds, axis):

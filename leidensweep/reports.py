@@ -54,7 +54,8 @@ def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float =
 
 def _fig2a_fig3(d, out):
     ds = d("fig3")
-    return figures.fig2a(ds, out) + figures.fig3(ds, out, fem=d("fig3_fem", required=False))
+    fem = d("fig3_fem", required=False)
+    return figures.fig2a(ds, out) + figures.fig3(ds, out, fem=fem) + figures.fig3_detail(ds, out, fem=fem)
 
 
 def _figS3(d, out):
@@ -75,8 +76,10 @@ def _cylinder(d, out):
 def _exponents(d, out):
     ds = d("crossover")
     cyl = d("cylinder", required=False)
+    dR = d("fig2c", required=False)
     return figures.effective_exponents(ds, fit_dataset(ds, mesh_check=False), out, cyl,
-                                       fit_dataset(cyl, mesh_check=False) if cyl is not None else None)
+                                       fit_dataset(cyl, mesh_check=False) if cyl is not None else None,
+                                       dR, fit_dataset(dR, mesh_check=False) if dR is not None else None)
 
 
 #: The figure catalogue: (dataset it needs, drawing function) in drawing order.
