@@ -38,15 +38,15 @@ CHECKS: dict[str, dict[str, int]] = {}
 
 def layout_problems(fig) -> dict[str, int]:
     """Count what a reader cannot see: data points and curve vertices (inside the axes)
-    hidden under a legend or a text box, and pairs of overlapping text boxes and legends."""
+    hidden under a legend, a text box or an inset, and pairs of overlapping boxes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
     fig.canvas.draw()
     r = fig.canvas.get_renderer()
-    out = {"under_legend": 0, "under_text": 0, "boxes_overlap": 0}
+    out = {"under_legend": 0, "under_text": 0, "boxes_overlap": 0, "under_inset": 0}
     for ax in fig.axes:
-        boxes = []
+        boxes = [("under_inset", c.get_window_extent(r)) for c in getattr(ax, "child_axes", [])]
         leg = ax.get_legend()
         if leg is not None:
             boxes.append(("under_legend", leg.get_window_extent(r)))
@@ -539,7 +539,7 @@ def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None, ds
                title=f"({'abc'[k]}) {label}: dotted = theory,"
                      " squares = extrapolated limits")
         ax.title.set_fontsize(9)
-    axs[0][len(panels) - 1].legend(fontsize=7, loc="upper right")
+    axs[0][len(panels) - 1].legend(fontsize=7, loc="best")
     if ds_R is not None:
         _dimensional_slopes(axs[0][-1], ds_R, rows_R, "abc"[len(panels)])
     fig.tight_layout()
@@ -574,7 +574,7 @@ def _dimensional_slopes(ax, ds, rows, letter):
     ax.set(xscale="log", xlabel="R [mm]", ylabel=r"local slope $d\ln h / d\ln R$ (metres)",
            ylim=(-0.7, 0.8), title=f"({letter}) sphere at fixed E = {E / 1e3:.3g} kPa: dotted = 7/12, 43/96, -1/2")
     ax.title.set_fontsize(9)
-    ax.legend(fontsize=7, loc="center right", ncol=2)
+    ax.legend(fontsize=7, loc="best", ncol=2)  # the sweep decides where the curves run
 
 
 def _dlog(ds, axis):

@@ -36,11 +36,11 @@ def test_figures_command(datadir, tmp_path, capsys):
 
     figures.CHECKS.clear()
     assert main(["figures", "--data", str(datadir), "-o", str(tmp_path)]) == 0
-    for name in ("fig2a", "fig2b", "fig2c", "fig3", "figS3", "crossover", "exponents"):
+    for name in ("fig2a", "fig2b", "fig2c", "fig3", "fig3_detail", "figS3", "crossover", "exponents"):
         for ext in ("png", "pdf"):
             f = tmp_path / f"{name}.{ext}"
             assert f.exists() and f.stat().st_size > 1000, f
-    assert {"fig2a", "fig3", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(figures.CHECKS)
+    assert {"fig2a", "fig3", "fig3_detail", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(figures.CHECKS)
     bad = {k: v for k, v in figures.CHECKS.items() if any(v.values())}
     assert not bad, bad
 
@@ -70,3 +70,13 @@ def test_layout_check_can_fail():
     ax.plot(np.linspace(0, 1, 50), np.linspace(0, 1, 50), "o", label="data under its own legend")
     ax.legend(loc="center", fontsize=20)
     assert figures.layout_problems(fig)["under_legend"] > 0
+
+
+def test_inset_check_can_fail():
+    """An inset over the data is counted (fig3 draws its collapses as insets)."""
+    from leidensweep import figures
+
+    fig, ax = figures.subplots(figsize=(3, 3))
+    ax.plot(np.linspace(0, 1, 50), np.linspace(0, 1, 50), "-")
+    ax.inset_axes([0.3, 0.3, 0.4, 0.4])
+    assert figures.layout_problems(fig)["under_inset"] > 0
