@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import click
+import numpy as np
 
 from . import __version__, sweep, threads
 from . import config as cfgmod
@@ -223,6 +224,115 @@ def power_cmd(data, outdir, figdir, n_sims, seed):
     lines = reports.power_report(reports.open_dataset(data), outdir, figdir, n_sims=n_sims, seed=seed)
     click.echo("\n".join(lines))
     click.echo(f"wrote {outdir}/power.csv, {outdir}/power.md, {figdir}/figS2.png")
+
+
+def _assignments(items, option: str) -> dict:
+    """NAME=VALUE pairs (SI, or with a unit: R=7mm, E=30 kPa) into a dict of SI floats."""
+    from .config import parse_quantity
+
+    out = {}
+    for item in items:
+        for part in item.split(","):
+            name, eq, value = part.partition("=")
+            name = name.strip()
+            if not eq or not name or not value.strip():
+                raise ParameterError(option, part, "NAME=VALUE, e.g. nu=0.5 or R=7mm")
+            if name not in Material.names():
+                raise ParameterError(option, name, "a parameter among " + ", ".join(Material.names()))
+            try:
+                out[name] = parse_quantity(value.strip(), name)
+            except ValueError as e:
+                raise ParameterError(f"{option} {name}", value.strip(), "a number, SI or with a unit", hint=str(e)) from None
+    return out
+
+
+def _finite(v):
+    """JSON without NaN or Infinity (not JSON): null instead."""
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite(x) for x in v]
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    if isinstance(v, np.floating):
+        return _finite(float(v))
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
+
+
+@cli.command("infer")
+@click.argument("data", metavar="DATA", type=click.Path(dir_okay=False))
+@click.option("--fit", "fit", required=True, help="parameters to fit, comma-separated (e.g. E,delta_T)")
+@click.option("--fixed", multiple=True, help="NAME=VALUE held fixed (SI or with a unit: R=7mm); repeatable")
+@click.option("--start", multiple=True, help="NAME=VALUE starting value of a fitted parameter (default Table S2)")
+@click.option("--model", default="auto", show_default=True,
+              help="rigid | hertz | halfspace | auto | fem (auto: the finite sphere where it matters)")
+@click.option("--accuracy", type=float, default=None,
+              help="model accuracy for --model auto (default: a third of the smallest relative noise)")
+@click.option("--no-intervals", is_flag=True, help="skip the profile-likelihood intervals (faster)")
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
+@click.option("-o", "--outdir", type=click.Path(file_okay=False), default=None,
+              help="write infer.json and the figure infer.png/pdf (data, model, residuals) here")
+def infer_cmd(data, fit, fixed, start, model, accuracy, no_intervals, fmt, outdir):
+    """Fit material parameters (e.g. E, delta_T) to measured gap heights or profiles.
+
+    DATA: CSV with one row per sphere (R, h_center and/or h_neck, sigma or *_err) or per
+    profile point (R, r, h, sigma), units in the header as in `R [mm]`; or a netCDF of
+    profiles (docs/infer.md).  Exit status: 0 fitted, 2 bad data or options, 3 the fit did
+    not converge.
+    """
+    from . import measurements
+    from .infer import infer
+
+    names = [f.strip() for f in fit.split(",") if f.strip()]
+    fixed_d, start_d = _assignments(fixed, "fixed"), _assignments(start, "start")
+    if accuracy is not None and not (0 < accuracy < 1):
+        raise ParameterError("accuracy", accuracy, "0 < accuracy < 1")
+    bad = sorted(set(start_d) - set(names))
+    if bad:
+        raise ParameterError("start", bad[0], "a fitted parameter (" + ", ".join(names) + ")")
+    if outdir is not None:
+        check_writable(Path(outdir) / "infer.json", "outdir")
+    obs = measurements.read(data, fixed_R=fixed_d.get("R"))
+    res = infer(obs, names, fixed_d, model=model, accuracy=accuracy, start=start_d, intervals=not no_intervals)
+    out = _finite(res.asdict())
+    if outdir is not None:
+        from . import figures
+
+        Path(outdir).mkdir(parents=True, exist_ok=True)
+        (Path(outdir) / "infer.json").write_text(json.dumps(out, indent=2))
+        if res.predicted is not None:
+            figures.infer_figure(obs, res, outdir)
+    if fmt == "json":
+        click.echo(json.dumps(out, indent=2))
+    else:
+        click.echo(_infer_text(obs, res, fixed_d))
+        if outdir is not None:
+            click.echo(f"wrote {outdir}/infer.json" + (f", {outdir}/infer.png" if res.predicted is not None else ""))
+    if not res.converged:
+        sys.exit(3)
+
+
+def _infer_text(obs, res, fixed) -> str:
+    lines = [f"data: {obs.summary()} from {obs.source}",
+             "fixed: " + (", ".join(f"{k} = {v:g}" for k, v in fixed.items()) or "none"),
+             "Table S2 defaults: " + ", ".join(f"{k} = {v:g}" for k, v in res.defaults.items()),
+             f"model: " + ", ".join(f"{k} ({v} sphere(s))" for k, v in res.model_used.items())
+             + f", accuracy {res.accuracy:.2g}",
+             f"{'converged' if res.converged else 'NOT CONVERGED'}: {res.message}"]
+    for k, p in res.parameters.items():
+        iv = "".join(("(" if not p.interval_open[0] else "(open ") + f"{p.interval[0]:.5g}, {p.interval[1]:.5g}"
+                     + (")" if not p.interval_open[1] else " open)"))
+        lines.append(f"  {k} = {p.value:.5g} +- {p.stderr:.2g}   68 % profile-likelihood interval {iv}")
+    if len(res.parameters) > 1:
+        names = list(res.parameters)
+        lines.append("  correlation: " + ", ".join(f"{a}-{b} {res.correlation[a][b]:+.4f}"
+                                                  for i, a in enumerate(names) for b in names[i + 1:]))
+    lines.append(f"  chi^2 = {res.chi2:.4g} for {res.dof} degrees of freedom (chi^2/dof = {res.chi2_per_dof:.3g});"
+                 f" {res.nfev} model evaluations, {res.model_solves} solves, {res.wall_time_s:.2f} s")
+    lines += [f"  warning: {w}" for w in res.warnings]
+    return "\n".join(lines)
 
 
 def _text(sol) -> str:
