@@ -318,7 +318,7 @@ def _infer_text(obs, res, fixed) -> str:
     lines = [f"data: {obs.summary()} from {obs.source}",
              "fixed: " + (", ".join(f"{k} = {v:g}" for k, v in fixed.items()) or "none"),
              "Table S2 defaults: " + ", ".join(f"{k} = {v:g}" for k, v in res.defaults.items()),
-             f"model: " + ", ".join(f"{k} ({v} sphere(s))" for k, v in res.model_used.items())
+             "model: " + ", ".join(f"{k} ({v} sphere(s))" for k, v in res.model_used.items())
              + f", accuracy {res.accuracy:.2g}",
              f"{'converged' if res.converged else 'NOT CONVERGED'}: {res.message}"]
     for k, p in res.parameters.items():

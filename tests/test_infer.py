@@ -33,7 +33,7 @@ def truth_heights():
 
 @pytest.fixture(scope="module")
 def truth_profiles():
-    R, sph, r, h = [], [], [], []
+    sph, r, h = [], [], []
     for j, Rj in enumerate(R_P):
         s = solve(R=float(Rj), E=E0, delta_T=DT0, model="halfspace")
         k = np.nonzero(s.r < 1.4)[0][::8]  # every 8th node up to 1.4 l_H: ~40 points
