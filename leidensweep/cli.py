@@ -270,11 +270,14 @@ def _finite(v):
               help="rigid | hertz | halfspace | auto | fem (auto: the finite sphere where it matters)")
 @click.option("--accuracy", type=float, default=None,
               help="model accuracy for --model auto (default: a third of the smallest relative noise)")
+@click.option("--preset", type=click.Choice(("fast", "default", "fine")), default="default", show_default=True,
+              help="mesh preset of the half-space table")
+@click.option("--workers", type=int, default=None, help="processes for the finite-sphere solves (default: all cores)")
 @click.option("--no-intervals", is_flag=True, help="skip the profile-likelihood intervals (faster)")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default=None,
               help="write infer.json and the figure infer.png/pdf (data, model, residuals) here")
-def infer_cmd(data, fit, fixed, start, model, accuracy, no_intervals, fmt, outdir):
+def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_intervals, fmt, outdir):
     """Fit material parameters (e.g. E, delta_T) to measured gap heights or profiles.
 
     DATA: CSV with one row per sphere (R, h_center and/or h_neck, sigma or *_err) or per
@@ -289,13 +292,16 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, no_intervals, fmt, outdi
     fixed_d, start_d = _assignments(fixed, "fixed"), _assignments(start, "start")
     if accuracy is not None and not (0 < accuracy < 1):
         raise ParameterError("accuracy", accuracy, "0 < accuracy < 1")
+    if workers is not None and workers < 1:
+        raise ParameterError("workers", workers, ">= 1")
     bad = sorted(set(start_d) - set(names))
     if bad:
         raise ParameterError("start", bad[0], "a fitted parameter (" + ", ".join(names) + ")")
     if outdir is not None:
         check_writable(Path(outdir) / "infer.json", "outdir")
     obs = measurements.read(data, fixed_R=fixed_d.get("R"))
-    res = infer(obs, names, fixed_d, model=model, accuracy=accuracy, start=start_d, intervals=not no_intervals)
+    res = infer(obs, names, fixed_d, model=model, accuracy=accuracy, start=start_d, preset=preset,
+                intervals=not no_intervals, workers=workers)
     out = _finite(res.asdict())
     if outdir is not None:
         from . import figures

@@ -371,7 +371,7 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
                 break
             rungs = new_rungs
         converged &= bool(res.success)
-        messages.insert(0, res.message)
+        messages.insert(0, res.message.rstrip(".").replace("`", ""))
     except ModelFailure as e:
         return _failed(str(e), fit, fixed, defaults, fw, acc, t0)
 

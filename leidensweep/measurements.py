@@ -12,7 +12,7 @@ Owns the data formats of measurements (docs/infer.md) and their validation; no p
 Values are SI (metres) unless the header carries a unit, as in `R [mm]` or `h (um)`; the
 unit must be a length.  A column that is fixed on the command line (`--fixed R=7mm`) may be
 left out.  Every problem is one :class:`~leidensweep.errors.ParameterError` naming the line
-(the header is line 1) and the column.
+(counting from 1, comment lines starting with # included) and the column.
 """
 
 from __future__ import annotations
@@ -106,22 +106,25 @@ def read(path, fixed_R: float | None = None) -> Observations:
 
 def parse_csv(text: str, source: str = "DATA", fixed_R: float | None = None) -> Observations:
     """Parse CSV text (a header row, then one row per sphere or per profile point)."""
-    lines = [ln for ln in text.splitlines()]
-    if not lines or not lines[0].strip():
+    lines = text.splitlines()
+    # comment lines (#) may precede the header
+    h0 = next((i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")), None)
+    if h0 is None:
         raise ParameterError("DATA", source, "a CSV file with a header row (R, h_center, ...)")
+    hdr = f"line {h0 + 1}"
     cols, factors = [], []
-    for raw in lines[0].split(","):
+    for raw in lines[h0].split(","):
         m = _HEADER.match(raw)
         if not m:
-            raise ParameterError("line 1", raw.strip(), "a column name, optionally with a unit: R [mm]")
+            raise ParameterError(hdr, raw.strip(), "a column name, optionally with a unit: R [mm]")
         cols.append(m.group(1))
-        factors.append(_unit_factor(m.group(1), m.group(2), "line 1"))
+        factors.append(_unit_factor(m.group(1), m.group(2), hdr))
     dup = sorted({c for c in cols if cols.count(c) > 1})
     if dup:
-        raise ParameterError("line 1", dup[0], "each column once")
+        raise ParameterError(hdr, dup[0], "each column once")
     data = {c: [] for c in cols}
     lineno = []
-    for i, ln in enumerate(lines[1:], start=2):
+    for i, ln in enumerate(lines[h0 + 1:], start=h0 + 2):
         if not ln.strip() or ln.lstrip().startswith("#"):
             continue
         cells = ln.split(",")
@@ -177,7 +180,7 @@ def _heights(arr, rows, source, fixed_R) -> Observations:
     R = _radius(arr, rows, fixed_R, n)
     unknown = sorted(set(arr) - {"R", "sigma", "sphere", *present, *(f"{c}_err" for c in present)})
     if unknown:
-        raise ParameterError("line 1", unknown[0], "columns among R, h_center, h_neck, sigma,"
+        raise ParameterError("header", unknown[0], "columns among R, h_center, h_neck, sigma,"
                              " h_center_err, h_neck_err, sphere")
     for c in present:
         v = arr[c]
@@ -230,7 +233,7 @@ def _profiles(arr, rows, source, fixed_R) -> Observations:
             raise ParameterError("DATA", f"no column {c}", "columns R, r, h, sigma (one row per profile point)")
     unknown = sorted(set(arr) - {"R", "r", "h", "sigma", "sphere"})
     if unknown:
-        raise ParameterError("line 1", unknown[0], "columns among R, r, h, sigma, sphere (profiles)")
+        raise ParameterError("header", unknown[0], "columns among R, r, h, sigma, sphere (profiles)")
     n = rows.size
     R = _radius(arr, rows, fixed_R, n)
     _positive(arr, "r", rows, allowed=">= 0 [m] (radius from the axis)", zero_ok=True)

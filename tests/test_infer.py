@@ -130,27 +130,36 @@ def test_profiles_identify_both(truth_profiles):
 
 
 def _coverage(make, n_seeds=200):
-    inside = 0
+    """(fraction of seeds whose interval covers E0, the same for the Jacobian error bar,
+    mean chi^2 / its expectation dof, its standard error)."""
+    inside = inside_se = 0
+    chi2, dof = [], None
     for seed in range(n_seeds):
         res = infer(make(np.random.default_rng(1000 + seed)), ["E"], {"delta_T": DT0}, model="halfspace")
-        lo, hi = res.parameters["E"].interval
-        inside += lo <= E0 <= hi
-    return inside / n_seeds
+        p = res.parameters["E"]
+        inside += p.interval[0] <= E0 <= p.interval[1]
+        inside_se += abs(p.value - E0) <= p.stderr
+        chi2.append(res.chi2)
+        dof = res.dof
+    return inside / n_seeds, inside_se / n_seeds, np.mean(chi2) / dof, np.sqrt(2.0 / dof / n_seeds)
 
 
 @pytest.mark.slow
 def test_coverage_heights(truth_heights):
-    """The 1-sigma profile-likelihood interval covers the truth in 68 +- 5 % of 200 seeds."""
+    """The 1-sigma profile-likelihood interval (and the Jacobian error bar) covers the truth
+    in 68 +- 5 % of 200 seeds, and chi^2/dof averages to 1 within 3 of its standard errors."""
     hc, hn = truth_heights
-    frac = _coverage(lambda rng: heights_obs(hc, hn, rng))
-    assert 0.63 <= frac <= 0.73, frac
+    frac, frac_se, chi, se = _coverage(lambda rng: heights_obs(hc, hn, rng))
+    assert 0.63 <= frac <= 0.73 and 0.63 <= frac_se <= 0.73, (frac, frac_se)
+    assert abs(chi - 1) < 3 * se, (chi, se)
 
 
 @pytest.mark.slow
 def test_coverage_profiles(truth_profiles):
     sph, r, h = truth_profiles
-    frac = _coverage(lambda rng: profile_obs(sph, r, h, rng))
-    assert 0.63 <= frac <= 0.73, frac
+    frac, frac_se, chi, se = _coverage(lambda rng: profile_obs(sph, r, h, rng))
+    assert 0.63 <= frac <= 0.73 and 0.63 <= frac_se <= 0.73, (frac, frac_se)
+    assert abs(chi - 1) < 3 * se, (chi, se)
 
 
 def test_cli_json_and_figure(truth_heights, tmp_path):
