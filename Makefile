@@ -58,6 +58,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_threads.py
 	$(BIN)/python scripts/bench_fem.py
 	$(BIN)/python scripts/finite_size_map.py
+	$(BIN)/python scripts/bench_infer.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -75,3 +75,21 @@ def test_readme_exponent_table_matches_the_fit(fig2c_table):
         regime = "hertz" if regime == "Hertzian" else "rigid"
         line = f"| {q} | R | {regime} | {fit} | {window} | {n} | {exponent} | {stderr} |"
         assert line in fig2c_table, line
+
+
+def test_infer_worked_example_halfspace_row():
+    """docs/infer.md's half-space row of the worked example, regenerated from the shipped
+    synthetic data (the finite-sphere rows take a minute each: make test-all runs them
+    through tests/test_infer.py instead)."""
+    import json
+
+    from leidensweep.infer import infer
+    from leidensweep.measurements import read
+
+    res = infer(read(ROOT / "data" / "synthetic_heights.csv"), ["E", "delta_T"], model="halfspace")
+    e, t = res.parameters["E"], res.parameters["delta_T"]
+    row = (f"| {e.value / 1e3:.1f} +- {e.stderr / 1e3:.1f} | {t.value:.1f} +- {t.stderr:.1f} |"
+           f" {res.correlation['E']['delta_T']:+.4f} | {res.chi2:.1f} / {res.dof} |")
+    doc = (ROOT / "docs" / "infer.md").read_text()
+    assert row in doc, row
+    json.dumps(res.asdict())  # serialisable as the CLI writes it
