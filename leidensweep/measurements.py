@@ -33,6 +33,8 @@ _DIMENSIONS = {"m": "a length", "Pa": "a pressure", "kg m-3": "a density", "m s-
 _OTHER_UNITS = {"s": "a time", "ms": "a time", "us": "a time", "kg": "a mass", "g": "a mass", "N": "a force",
                 "C": "a temperature", "degC": "a temperature", "°C": "a temperature", "Hz": "a frequency"}
 HEIGHT_COLUMNS = ("h_center", "h_neck")
+#: The optional column naming the sphere of each row (text, not a number).
+LABEL = "sphere"
 _HEADER = re.compile(r"^\s*([A-Za-z_]\w*)\s*(?:[\[(]\s*([^\])]*?)\s*[\])])?\s*$")
 #: Largest data file read: a measurement table is kilobytes; this refuses /dev/zero & co.
 MAX_BYTES = 64 << 20
@@ -131,7 +133,7 @@ def parse_csv(text: str, source: str = "DATA", fixed_R: float | None = None) -> 
         if len(cells) != len(cols):
             raise ParameterError(f"line {i}", f"{len(cells)} values", f"{len(cols)} values, one per column")
         for c, f, cell in zip(cols, factors, cells):
-            if c == "sphere":
+            if c == LABEL:
                 data[c].append(cell.strip())
                 continue
             try:
@@ -142,7 +144,7 @@ def parse_csv(text: str, source: str = "DATA", fixed_R: float | None = None) -> 
         lineno.append(i)
     if not lineno:
         raise ParameterError("DATA", source, "at least one data row under the header")
-    arr = {c: (np.asarray(v, object) if c == "sphere" else np.asarray(v, float)) for c, v in data.items()}
+    arr = {c: (np.asarray(v, object) if c == LABEL else np.asarray(v, float)) for c, v in data.items()}
     rows = np.asarray(lineno)
     if "r" in arr or "h" in arr:
         return _profiles(arr, rows, source, fixed_R)

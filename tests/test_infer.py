@@ -7,8 +7,6 @@ recovering the truth also checks the table against independent solves.
 """
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -162,18 +160,20 @@ def test_coverage_profiles(truth_profiles):
     assert abs(chi - 1) < 3 * se, (chi, se)
 
 
-def test_cli_json_and_figure(truth_heights, tmp_path):
+def test_cli_json_and_figure(truth_heights, tmp_path, capsys):
     hc, hn = truth_heights
     rng = np.random.default_rng(3)
     lines = ["R [mm],h_center [um],h_neck [um],sigma [um]"]
     for R, a, b in zip(R_H, hc + SIG_H * rng.standard_normal(20), hn + SIG_H * rng.standard_normal(20)):
         lines.append(f"{R * 1e3:.9g},{a * 1e6:.9g},{b * 1e6:.9g},{SIG_H * 1e6:.9g}")
     (tmp_path / "h.csv").write_text("\n".join(lines) + "\n")
-    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "infer", str(tmp_path / "h.csv"), "--fit", "E",
-                        "--fixed", f"delta_T={DT0}", "--model", "halfspace", "--format", "json",
-                        "-o", str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr
-    out = json.loads(p.stdout)
+    from leidensweep.cli import main
+
+    code = main(["infer", str(tmp_path / "h.csv"), "--fit", "E", "--fixed", f"delta_T={DT0}", "--model", "halfspace",
+                 "--format", "json", "-o", str(tmp_path / "out")])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    out = json.loads(cap.out)
     assert {"parameters", "correlation", "chi2", "dof", "converged", "model_used"} <= set(out)
     e = out["parameters"]["E"]
     assert {"value", "stderr", "interval"} <= set(e) and abs(e["value"] - E0) < 4 * e["stderr"]

@@ -1,8 +1,5 @@
 """Measurement files: units in headers, and one clear line for every kind of bad data."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -65,20 +62,31 @@ def test_bad_data_one_error(case):
     assert where in str(e.value) and "\n" not in str(e.value)
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "leidensweep.cli", "infer", *args], capture_output=True, text=True,
-                          timeout=120)
+class _Run:
+    def __init__(self, code, err):
+        self.returncode, self.stderr = code, err
+
+
+@pytest.fixture
+def _cli(capsys):
+    """`leidensweep infer ARGS` in this process (the console script's own entry, main)."""
+    from leidensweep.cli import main
+
+    def run(*args):
+        code = main(["infer", *args])
+        return _Run(code, capsys.readouterr().err)
+    return run
 
 
 @pytest.mark.parametrize("case", ["negative height", "neck above contact", "unit of a pressure", "missing R"])
-def test_cli_bad_data_exit_2_one_line(case, tmp_path):
+def test_cli_bad_data_exit_2_one_line(case, tmp_path, _cli):
     f = tmp_path / "d.csv"
     f.write_text(BAD[case][0])
     p = _cli(str(f), "--fit", "E")
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and BAD[case][1] in p.stderr, p.stderr
 
 
-def test_cli_fewer_data_than_parameters(tmp_path):
+def test_cli_fewer_data_than_parameters(tmp_path, _cli):
     f = tmp_path / "d.csv"
     f.write_text("R,h_center,sigma\n0.007,1.5e-5,1e-7\n")
     p = _cli(str(f), "--fit", "E,delta_T")
@@ -89,7 +97,7 @@ def test_cli_fewer_data_than_parameters(tmp_path):
                                         (["--fit", "E", "--fixed", "E=3"], "fixed"),
                                         (["--fit", "E", "--model", "exact"], "model"),
                                         (["--fit", "E", "--fixed", "nu=0.7"], "nu")])
-def test_cli_bad_options(args, field, tmp_path):
+def test_cli_bad_options(args, field, tmp_path, _cli):
     f = tmp_path / "d.csv"
     f.write_text("R,h_center,sigma\n0.007,1.5e-5,1e-7\n0.01,1.7e-5,1e-7\n")
     p = _cli(str(f), *args)
