@@ -363,10 +363,11 @@ def test_validity_is_stored_per_point_and_fit_drops_invalid(tmp_path, capsys):
     assert int(ds.sel(E=1e8).valid) == 1 and str(ds.sel(E=1e8).warning.values) == ""
     n_bad = int((ds.valid == 0).sum())
     ds.close()
-    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r")]) == 0
+    # (the mesh check re-solves on the fine preset: not what this test is about)
+    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--no-mesh-check"]) == 0
     err = capsys.readouterr().err
     assert f"{n_bad} converged point(s) outside the validity of their model left out" in err
-    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--include-invalid"]) == 0
+    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--include-invalid", "--no-mesh-check"]) == 0
     assert "kept (--include-invalid)" in capsys.readouterr().err
 
 
