@@ -386,13 +386,14 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
         if intervals:
             (a, b), opened = _profile_interval(resid, u, j, se_u[j], chi2, lo, hi)
         else:
+            # without the profile likelihood: the Jacobian's +-1 sigma (in ln theta for log parameters)
             (a, b), opened = (u[j] - se_u[j], u[j] + se_u[j]), (False, False)
-        conv = (lambda v: math.exp(v)) if lg else float
+        conv = (lambda v: math.exp(min(v, 700.0)) if np.isfinite(v) else (math.inf if v > 0 else 0.0)) if lg else float
         params[k] = Parameter(k, th[k], th[k] * se_u[j] if lg else se_u[j], (conv(a), conv(b)), opened, lg)
         if any(opened):
             side = " and ".join(s for s, o in zip(("below", "above"), opened) if o)
-            warnings_.append(f"{k} is not bounded {side} by these data (within a factor {SPAN:g} of the start,"
-                             f" {start[k]:g})")
+            where = f"within a factor {SPAN:g} of the start, {start[k]:g}" if lg else "within its range -0.99..0.5"
+            warnings_.append(f"{k} is not bounded {side} by these data ({where})")
     with np.errstate(invalid="ignore", divide="ignore"):
         rho = cov / np.sqrt(np.outer(np.diag(cov), np.diag(cov)))
     corr = {a: {b: float(rho[i, j]) for j, b in enumerate(fit)} for i, a in enumerate(fit)}
@@ -481,10 +482,18 @@ def _profile_interval(resid, u_hat, j, se, chi2_min, lo, hi):
         if not others.any():
             r = resid(uf)
             return float(r @ r) - chi2_min - 1.0
-        res = least_squares(lambda v: resid(v, others, uf), warm[d], bounds=(lo[others], hi[others]),
-                            x_scale="jac", diff_step=1e-6, xtol=1e-10, ftol=1e-10)
-        warm[d] = res.x
-        return float(res.fun @ res.fun) - chi2_min - 1.0
+        # from the last profile point and from the estimate: a warm start alone can stall where
+        # the other parameter's effect is stationary (nu = 0 in E / (1 - nu^2))
+        best = None
+        for x0 in (warm[d], u_hat[others]):
+            res = least_squares(lambda v: resid(v, others, uf), x0, bounds=(lo[others], hi[others]),
+                                x_scale="jac", diff_step=1e-6, xtol=1e-10, ftol=1e-10)
+            if best is None or res.cost < best.cost:
+                best = res
+            if np.array_equal(warm[d], u_hat[others]):
+                break
+        warm[d] = best.x
+        return float(best.fun @ best.fun) - chi2_min - 1.0
 
     ends, opened = [], []
     for d in (-1, 1):
@@ -504,8 +513,8 @@ def _profile_interval(resid, u_hat, j, se, chi2_min, lo, hi):
                 def g(t):
                     return known[t] if t in known else prof(t, d)
 
-                end, op = brentq(g, min(a, b), max(a, b), xtol=1e-4 * max(se, 1e-6)
-                                 if np.isfinite(se) else 1e-6), False
+                tol = 1e-4 * min(max(se, 1e-6), 1.0) if np.isfinite(se) else 1e-4
+                end, op = brentq(g, min(a, b), max(a, b), xtol=tol), False
                 break
             if b == bound:
                 break

@@ -211,3 +211,17 @@ def test_auto_uses_the_finite_sphere_and_recovers_E():
     assert abs(p.value - E0) < 3 * p.stderr
     hs = infer(obs, ["E"], {"delta_T": DT0}, model="halfspace", intervals=False)
     assert abs(hs.parameters["E"].value - E0) > 5 * hs.parameters["E"].stderr
+
+
+@pytest.mark.slow
+def test_exact_degeneracy_E_nu(truth_heights):
+    """E and nu enter only through E / (1 - nu^2): nu is not bounded (open interval, a
+    warning), and E's profile interval is the range that nu in [-0.99, 0.5] can
+    compensate, E* (1 - 0.5^2) .. E* (nu = 0): a ratio of 4/3 (the Jacobian error is
+    meaningless here)."""
+    hc, hn = truth_heights
+    res = infer(heights_obs(hc, hn, np.random.default_rng(8)), ["E", "nu"], {"delta_T": DT0}, model="halfspace")
+    assert all(res.parameters["nu"].interval_open)
+    lo, hi = res.parameters["E"].interval
+    assert hi / lo == pytest.approx(4 / 3, rel=0.02)
+    assert any("not separately identifiable" in w for w in res.warnings)
