@@ -152,7 +152,8 @@ def parse_csv(text: str, source: str = "DATA", fixed_R: float | None = None) -> 
 
 
 def _where(rows, k, col):
-    return f"line {rows[k]}, column {col}" if rows is not None else f"sphere {k}, {col}"
+    """Where value k sits: its CSV line, or (netCDF) its index among the finite points."""
+    return f"line {rows[k]}, column {col}" if rows is not None else f"point {k}, variable {col}"
 
 
 def _positive(arr, col, rows, allowed="> 0 [m]", zero_ok=False):
@@ -236,7 +237,7 @@ def _profiles(arr, rows, source, fixed_R) -> Observations:
     unknown = sorted(set(arr) - {"R", "r", "h", "sigma", "sphere"})
     if unknown:
         raise ParameterError("header", unknown[0], "columns among R, r, h, sigma, sphere (profiles)")
-    n = rows.size
+    n = arr["h"].size
     R = _radius(arr, rows, fixed_R, n)
     _positive(arr, "r", rows, allowed=">= 0 [m] (radius from the axis)", zero_ok=True)
     _positive(arr, "h", rows, allowed="> 0 [m] (a gap height)")
@@ -267,13 +268,13 @@ def _read_netcdf(p: Path, fixed_R) -> Observations:
         for c in ("r", "h", "sigma"):
             if c not in ds:
                 raise ParameterError("DATA", f"no variable {c}", "variables R(sphere), r and h (sphere, point), sigma")
-        arr, f = {}, {}
+        f = {}
         for c in ("R", "r", "h", "sigma"):
             if c in ds:
                 f[c] = _unit_factor(c, ds[c].attrs.get("units"), f"variable {c}")
         h = np.atleast_2d(np.asarray(ds["h"].values, float)) * f["h"]
         r = np.broadcast_to(np.atleast_2d(np.asarray(ds["r"].values, float)) * f["r"], h.shape)
-        ns, npnt = h.shape
+        ns = h.shape[0]
         sig = np.asarray(ds["sigma"].values, float) * f["sigma"]
         sig = np.broadcast_to(sig.reshape(-1, 1) if sig.ndim == 1 else sig, h.shape)
         if "R" in ds:
@@ -284,26 +285,10 @@ def _read_netcdf(p: Path, fixed_R) -> Observations:
             Rv = None
     m = np.isfinite(h) & np.isfinite(r)
     idx = np.nonzero(m)
-    arr = {"r": r[m], "h": h[m], "sigma": np.asarray(sig)[m]}
+    if idx[0].size == 0:
+        raise ParameterError("DATA", str(p), "at least one finite profile point")
+    arr = {"r": r[m], "h": h[m], "sigma": np.asarray(sig)[m],
+           LABEL: np.asarray([f"sphere {i}" for i in idx[0]], object)}
     if Rv is not None:
         arr["R"] = Rv[idx[0]]
-    arr["sphere"] = np.asarray([f"sphere {i}" for i in idx[0]], object)
-    return _profiles_nc(arr, idx[0], ns, fixed_R, str(p), Rv)
-
-
-def _profiles_nc(arr, sph, ns, fixed_R, source, Rv):
-    n = sph.size
-    if n == 0:
-        raise ParameterError("DATA", source, "at least one finite profile point")
-    R = _radius({"R": arr["R"]} if "R" in arr else {}, None, fixed_R, n)
-    for c, allowed, zero in (("r", ">= 0 [m]", True), ("h", "> 0 [m] (a gap height)", False),
-                             ("sigma", "> 0 [m] (the standard deviation)", False)):
-        v = arr[c]
-        bad = ~np.isfinite(v) | ((v < 0) if zero else (v <= 0))
-        if bad.any():
-            k = int(np.nonzero(bad)[0][0])
-            raise ParameterError(f"sphere {sph[k]}, variable {c}", float(v[k]), allowed)
-    used, inv = np.unique(sph, return_inverse=True)
-    Rs = np.asarray([R[np.argmax(sph == s)] for s in used])
-    return Observations("profiles", Rs, tuple(f"sphere {s}" for s in used), inv.astype(int), np.full(n, "h"),
-                        arr["r"], arr["h"], arr["sigma"], source)
+    return _profiles(arr, None, str(p), fixed_R)
