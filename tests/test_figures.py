@@ -46,9 +46,8 @@ def test_figures_command(datadir, tmp_path, capsys):
 
 
 def test_fit_command_tables(datadir, tmp_path):
-    # the mesh check is exercised by tests/test_fit.py and tests/test_readme.py
     p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "fit", str(datadir / "fig2c.nc"), "-o",
-                        str(tmp_path), "--no-mesh-check"], capture_output=True, text=True, timeout=300)
+                        str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     rows = json.loads((tmp_path / "fig2c_fit.json").read_text())
     keys = {"quantity", "axis", "regime", "window", "n", "exponent", "stderr", "theory", "deviation_sigma"}
