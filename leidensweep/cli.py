@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 
 import click
-import numpy as np
 
 from . import __version__, sweep, threads
 from . import config as cfgmod
@@ -246,21 +245,6 @@ def _assignments(items, option: str) -> dict:
     return out
 
 
-def _finite(v):
-    """JSON without NaN or Infinity (not JSON): null instead."""
-    if isinstance(v, dict):
-        return {k: _finite(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_finite(x) for x in v]
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
-    if isinstance(v, np.floating):
-        return _finite(float(v))
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
-
-
 @cli.command("infer")
 @click.argument("data", metavar="DATA", type=click.Path(dir_okay=False))
 @click.option("--fit", "fit", required=True, help="parameters to fit, comma-separated (e.g. E,delta_T)")
@@ -302,7 +286,7 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
     obs = measurements.read(data, fixed_R=fixed_d.get("R"))
     res = infer(obs, names, fixed_d, model=model, accuracy=accuracy, start=start_d, preset=preset,
                 intervals=not no_intervals, workers=workers)
-    out = _finite(res.asdict())
+    out = res.asdict()
     if outdir is not None:
         from . import figures
 

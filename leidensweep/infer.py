@@ -185,12 +185,26 @@ class Inference:
         return self.chi2 / self.dof if self.dof > 0 else float("nan")
 
     def asdict(self) -> dict:
-        return {"parameters": {k: p.asdict() for k, p in self.parameters.items()},
+        """The JSON contract of `infer --format json` (docs/datasets.md): non-finite values
+        are None (null), numpy scalars plain numbers."""
+        return _json_safe({"parameters": {k: p.asdict() for k, p in self.parameters.items()},
                 "correlation": self.correlation, "chi2": self.chi2, "dof": self.dof,
                 "chi2_per_dof": self.chi2_per_dof, "converged": self.converged, "message": self.message,
                 "model_used": self.model_used, "fixed": self.fixed, "defaults": self.defaults,
                 "warnings": self.warnings, "nfev": self.nfev, "model_solves": self.model_solves,
-                "accuracy": self.accuracy, "wall_time_s": self.wall_time_s}
+                "accuracy": self.accuracy, "wall_time_s": self.wall_time_s})
+
+
+def _json_safe(v):
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    return v
 
 
 class Forward:
@@ -208,11 +222,12 @@ class Forward:
         self.nfev = 0
         self.workers = workers or default_workers()
 
-    def materials(self, theta: dict) -> list[Material]:
-        return [Material(**{**self.base, **theta, "R": float(R)}) for R in self.obs.R]
+    def materials(self, theta: dict, radii=None) -> list[Material]:
+        """The scene of each sphere (radii: the data's unless given)."""
+        return [Material(**{**self.base, **theta, "R": float(R)}) for R in (self.obs.R if radii is None else radii)]
 
-    def scales(self, theta: dict):
-        return [self.scene.geo.checked_scales(m) for m in self.materials(theta)]
+    def scales(self, theta: dict, radii=None):
+        return [self.scene.geo.checked_scales(m) for m in self.materials(theta, radii)]
 
     def predict(self, theta: dict, with_ratio: bool = True) -> np.ndarray:
         self.nfev += 1
@@ -412,11 +427,12 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     if chi2 / max(obs.n - p, 1) > 3.0 and obs.n > p:
         warnings_.append(f"chi^2/dof = {chi2 / (obs.n - p):.3g}: the model does not describe these data within their"
                          " errors (a wrong fixed parameter, underestimated sigma, or the wrong model)")
-    for j, (s, mat) in enumerate(zip(fw.scales(th), fw.materials(th))):
-        hc = fw.table.heights(np.asarray([s.lam]))[0][0]
-        ok, why = validity.assess(rungs[j], s.lH_over_R, validity.slenderness(hc, s.lam, s.lH_over_R, geometry))
+    sc = fw.scales(th)
+    hc = fw.table.heights(np.asarray([s.lam for s in sc]))[0]
+    for j, s in enumerate(sc):
+        ok, why = validity.assess(rungs[j], s.lH_over_R, validity.slenderness(hc[j], s.lam, s.lH_over_R, geometry))
         if not ok:
-            warnings_.append(f"sphere {obs.label[j]} (R = {mat.R:g} m): {why[0]}")
+            warnings_.append(f"sphere {obs.label[j]} (R = {obs.R[j]:g} m): {why[0]}")
     used: dict[str, int] = {}
     for rg in rungs:
         used[rg] = used.get(rg, 0) + 1
@@ -432,7 +448,7 @@ def _curves(fw: Forward, th: dict) -> dict:
     o = fw.obs
     if o.kind == "heights":
         Rg = np.geomspace(o.R.min() / 1.1, o.R.max() * 1.1, 120)
-        sc = [fw.scene.geo.checked_scales(Material(**{**fw.base, **th, "R": float(R)})) for R in Rg]
+        sc = fw.scales(th, Rg)
         hc, hn = fw.table.heights(np.asarray([s.lam for s in sc]))
         dH = np.asarray([s.delta_H for s in sc])
         out = {"R": Rg}
