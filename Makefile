@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 LS := $(BIN)/leidensweep
 
 # A dataset is recomputed when its config or the package changed.
-PKG := $(wildcard leidensweep/*.py leidensweep/models/*.py)
+PKG := $(wildcard leidensweep/*.py leidensweep/*/*.py)
 FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder figS4
 FEM_DATA := data/fig2b_fem.nc data/fig2c_fem.nc data/fig3_fem.nc
 DATA := $(FIGS:%=data/%.nc)

@@ -6,7 +6,7 @@ docs/physics.md).  Layers, each importing only the ones before it:
 * :mod:`~leidensweep.errors`, :mod:`~leidensweep.scales` (parameters, Table S1, Eq. 4,
   the accepted lambda range), :mod:`~leidensweep.regimes` (named regime boundaries);
 * :mod:`~leidensweep.kernels` (deflection and Reynolds operators), the closed-form rungs
-  (:mod:`leidensweep.models.rigid`, ``hertz``, ``cylinder``), :mod:`~leidensweep.geometry`
+  (:mod:`leidensweep.laws.rigid`, ``hertz``, ``cylinder``), :mod:`~leidensweep.solution` (the result type), :mod:`~leidensweep.geometry`
   (sphere and cylinder, the registry), :mod:`~leidensweep.mesh`, :mod:`~leidensweep.settings`;
 * :mod:`~leidensweep.film` (the film problem and Newton), the models (halfspace, picard,
   fem, auto), :mod:`~leidensweep.scene` (the validated scene schema),

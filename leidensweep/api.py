@@ -19,7 +19,7 @@ from .errors import ParameterError
 from .models import auto
 from .models import fem
 from .models.halfspace import solve_halfspace
-from .models.result import Solution
+from .solution import Solution
 from .scales import Material, Scales, check_lambda, scales
 from .scene import GEOMETRIES, MODELS, PRESET_NAMES, Scene
 from .settings import PRESETS, SolverSettings

@@ -1,7 +1,7 @@
 """Figures of the paper, drawn from sweep datasets only (no solving in here).
 
 Each function takes opened xarray datasets and an output directory and writes NAME.png and
-NAME.pdf.  Theory lines come from the theory formulas (models.rigid, models.hertz)
+NAME.pdf.  Theory lines come from the theory formulas (laws.rigid, laws.hertz)
 evaluated on the dataset's own lambda and delta_H; regimes are shaded by lambda
 (:mod:`leidensweep.regimes`: Hertzian lam < 1e-3, transition 1e-3..10, rigid lam > 10).
 
@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from . import regimes
 from .fit import quantities
 from .geometry import get as get_geometry
-from .models import hertz, rigid
+from .laws import hertz, rigid
 
 C_CONTACT, C_NECK, C_RIGID = "#6a3d9a", "#ff7f00", "black"
 REGIME_EDGES = (regimes.HERTZIAN, regimes.RIGID)

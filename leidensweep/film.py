@@ -17,7 +17,7 @@ independently; the elastic residual is linear, so one full Newton step removes i
 Solvers over it: :func:`newton` (exact Jacobian J = T_P + T_h [G | 1], dense LU, a
 positivity cap on each step and Armijo backtracking; the halfspace and fem models) and the
 Picard baseline (:mod:`leidensweep.models.picard`).  :meth:`FilmProblem.solution` is the one
-place a :class:`~leidensweep.models.result.Solution` is built from a solver's state.
+place a :class:`~leidensweep.solution.Solution` is built from a solver's state.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import scipy.linalg as sla
 
 from .geometry import Geometry
 from .kernels import Reynolds
-from .models.result import Solution
+from .solution import Solution
 from .settings import SolverSettings
 
 

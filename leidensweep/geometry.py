@@ -24,7 +24,7 @@ import numpy as np
 
 from . import kernels
 from .errors import ParameterError
-from .models import cylinder, hertz, rigid
+from .laws import cylinder, hertz, rigid
 from .scales import Material, Scales, check_lambda, cylinder_scales, scales
 
 

@@ -33,7 +33,7 @@ from leidensweep import __version__  # noqa: E402
 from leidensweep.geometry import SPHERE  # noqa: E402
 from leidensweep.settings import presets_digest  # noqa: E402
 from leidensweep.mesh import MeshSpec  # noqa: E402
-from leidensweep.models import hertz, rigid  # noqa: E402
+from leidensweep.laws import hertz, rigid  # noqa: E402
 from leidensweep.models.halfspace import PRESETS, SolverSettings, solve_halfspace  # noqa: E402
 from leidensweep.models.picard import solve_picard  # noqa: E402
 

@@ -7,7 +7,7 @@ Solves lambda on a log grid over [1e-12, 1e-7], then fits
     q(lam) = C lam^a (1 + b lam^w)        (leading correction to scaling, w fitted),
 for q = h_neck, 1 - r_neck and P~(r_neck), and prints the exponents with standard errors
 next to the theory (9/32, 3/16, 3/32).  With the exponent fixed at its theory value the
-fit gives the prefactor C quoted in leidensweep/models/hertz.py.
+fit gives the prefactor C quoted in leidensweep/laws/hertz.py.
 """
 
 from __future__ import annotations

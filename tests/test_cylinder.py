@@ -9,7 +9,7 @@ from scipy.integrate import quad
 from leidensweep import kernels, solve
 from leidensweep.config import loads
 from leidensweep.fit import fit_dataset, line_fit
-from leidensweep.models import cylinder as cy
+from leidensweep.laws import cylinder as cy
 from leidensweep.scales import Material, cylinder_scales
 from leidensweep.sweep import run
 

@@ -6,7 +6,8 @@ import pytest
 sympy = pytest.importorskip("sympy")
 skfem = pytest.importorskip("skfem")
 
-from leidensweep.models import fem, hertz  # noqa: E402
+from leidensweep.laws import hertz  # noqa: E402
+from leidensweep.models import fem  # noqa: E402
 from leidensweep.models.halfspace import solve_halfspace  # noqa: E402
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from leidensweep import solve
 from leidensweep.mesh import MeshSpec
-from leidensweep.models import hertz, rigid
+from leidensweep.laws import hertz, rigid
 from leidensweep.models.halfspace import SolverSettings, solve_halfspace
 
 from conftest import loglog_slope

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.special import gamma
 
-from leidensweep.models import hertz
+from leidensweep.laws import hertz
 
 
 def test_contact_profile_solves_bernoulli_ode():

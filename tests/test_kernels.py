@@ -10,7 +10,7 @@ from scipy.special import ellipe, ellipk
 from leidensweep import kernels
 from leidensweep.geometry import CYLINDER, SPHERE
 from leidensweep.mesh import make_mesh
-from leidensweep.models import hertz
+from leidensweep.laws import hertz
 
 
 def uniform_mesh(n):

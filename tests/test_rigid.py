@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from leidensweep.models import rigid
+from leidensweep.laws import rigid
 
 
 @pytest.mark.parametrize("y", [1.0, 1.5, 2.999, 3.001, 10.0, 1e3, 1e6])

@@ -41,7 +41,7 @@ from ..geometry import SPHERE
 from ..mesh import band, make_mesh, neck_width
 from ..settings import SolverSettings
 from .halfspace import solve_halfspace
-from .result import Solution
+from ..solution import Solution
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from ..kernels import DeadlineExceeded
 from ..mesh import make_mesh
 from ..settings import PRESETS, SolverSettings, settings_for  # noqa: F401  (re-exported)
 from . import picard
-from .result import Solution
+from ..solution import Solution
 
 #: The rigid closed form is an accurate enough first guess down to this lambda; below it the
 #: solve starts here and continues in lambda (a numerical choice, not a regime boundary).

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.special import beta, betainc
 
 from .hertz import HertzSolution
-from .result import Solution
+from ..solution import Solution
 
 FORCE_TARGET = math.pi / 4.0  # int_0^inf P dx in Hertzian units
 

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from scipy.special import spence
 
-from .result import Solution
+from ..solution import Solution
 
 _PI2_6 = math.pi**2 / 6.0
 

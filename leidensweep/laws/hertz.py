@@ -22,7 +22,7 @@ import math
 import numpy as np
 from scipy.special import hyp2f1
 
-from .result import Solution
+from ..solution import Solution
 
 # Neck prefactors measured with the halfspace solver (scripts/neck_prefactors.py, default
 # preset, 11 lambdas over [1e-12, 1e-7], exponent fixed at its theory value with a fitted

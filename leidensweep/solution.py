@@ -8,7 +8,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..scales import Material, Scales
+from .scales import Material, Scales
 
 
 @dataclass
