@@ -19,8 +19,10 @@ from . import config as cfgmod
 from .api import solve
 from .config import ConfigError
 from .errors import ParameterError
+from .executors import check_workers
+from .models import registry
 from .scales import Material
-from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, Scene
+from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, Scene, check_field
 from .sweep import OutputBusy, OutputConflict, OutputError, check_writable
 
 _MATERIAL_OPTS = {
@@ -90,8 +92,6 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
         check_writable(Path(save), "save")
     scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy,
                   refine=refine, tol=tol, relax=relax)
-    if lam is not None and set(material) - ({"nu"} if model == "fem" else set()):
-        raise ParameterError("lambda", lam, "either --lambda or dimensional parameters, not both")
     if lam is None and not material:
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
     sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)
@@ -134,8 +134,7 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     kept); 2 bad input; 3 some points failed (stored with converged = 0 and their message);
     130 interrupted by SIGINT, 143 by SIGTERM (finished chunks are kept: re-run to continue).
     """
-    if workers is not None and workers < 1:
-        raise ParameterError("workers", workers, ">= 1")
+    check_workers(workers)
     if max_points is not None and max_points < 1:
         raise ParameterError("max-points", max_points, ">= 1")
     cfg = cfgmod.load(config_path, max_points=max_points or cfgmod.MAX_POINTS)
@@ -250,11 +249,11 @@ def _assignments(items, option: str) -> dict:
 @click.option("--fit", "fit", required=True, help="parameters to fit, comma-separated (e.g. E,delta_T)")
 @click.option("--fixed", multiple=True, help="NAME=VALUE held fixed (SI or with a unit: R=7mm); repeatable")
 @click.option("--start", multiple=True, help="NAME=VALUE starting value of a fitted parameter (default Table S2)")
-@click.option("--model", default="auto", show_default=True,
-              help="rigid | hertz | halfspace | auto | fem (auto: the finite sphere where it matters)")
+@click.option("--model", type=click.Choice(MODELS), default="auto", show_default=True,
+              help="the model (auto: the finite sphere where it matters)")
 @click.option("--accuracy", type=float, default=None,
               help="model accuracy for --model auto (default: a third of the smallest relative noise)")
-@click.option("--preset", type=click.Choice(("fast", "default", "fine")), default="default", show_default=True,
+@click.option("--preset", type=click.Choice(registry.MESH_PRESETS), default="default", show_default=True,
               help="mesh preset of the half-space table")
 @click.option("--workers", type=int, default=None, help="processes for the finite-sphere solves (default: all cores)")
 @click.option("--no-intervals", is_flag=True, help="skip the profile-likelihood intervals (faster)")
@@ -274,10 +273,9 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
 
     names = [f.strip() for f in fit.split(",") if f.strip()]
     fixed_d, start_d = _assignments(fixed, "fixed"), _assignments(start, "start")
-    if accuracy is not None and not (0 < accuracy < 1):
-        raise ParameterError("accuracy", accuracy, "0 < accuracy < 1")
-    if workers is not None and workers < 1:
-        raise ParameterError("workers", workers, ">= 1")
+    if accuracy is not None:
+        check_field("accuracy", accuracy)
+    check_workers(workers)
     bad = sorted(set(start_d) - set(names))
     if bad:
         raise ParameterError("start", bad[0], "a fitted parameter (" + ", ".join(names) + ")")
@@ -338,7 +336,7 @@ def _text(sol) -> str:
         + f"h~(0) = {num(sol.h_center, '.6g')}   h~_neck = {num(sol.h_neck, '.6g')} at r~ ="
         f" {num(sol.r_neck, '.5g')}   h0 = {num(sol.h0, '.6g')}   P~max = {num(sol.p_max, '.5g')}",
     ]
-    if sol.model in ("halfspace", "fem"):
+    if registry.get(sol.model).reports_evidence:
         lines.append(f"  residual {num(sol.residual, '.1e')}, force-balance error {num(sol.force_error, '.1e')},"
                      f" mass-balance error {num(sol.mass_error, '.1e')}, {sol.n_nodes} nodes")
     if sol.scales is not None and sol.converged:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import importlib
 import os
 import signal
 import threading
@@ -34,6 +35,13 @@ KINDS = ("process", "dask")
 #: Seconds to wait for a dask scheduler before giving up with one line
 #: (environment LEIDENSWEEP_CONNECT_TIMEOUT_S overrides it).
 CONNECT_TIMEOUT_S = 10.0
+
+
+def check_workers(workers: int | None) -> int | None:
+    """Refuse a worker count below 1 (None: the default); the one check of `--workers`."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ParameterError("workers", workers, "an integer >= 1")
+    return workers
 
 
 def default_workers() -> int:
@@ -61,11 +69,19 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="leidensweep-parent-watch", daemon=True).start()
 
 
+#: What a worker imports before its first task, so that it starts warm under any start
+#: method: a forked worker inherits these from its parent, a `spawn` or `forkserver` worker
+#: would otherwise pay the imports inside its first chunk (docs/configs.md gives the cost).
+WARM_MODULES = ("leidensweep.models.registry", "leidensweep.store")
+
+
 def _worker_init(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)
     pin_process()
+    for m in WARM_MODULES:
+        importlib.import_module(m)
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
@@ -96,9 +112,7 @@ def executor(kind: str = "process", workers: int | None = None, scheduler: str |
     """Context manager yielding a concurrent.futures.Executor."""
     if kind not in KINDS:
         raise ParameterError("executor", kind, "one of " + ", ".join(KINDS))
-    workers = workers or default_workers()
-    if workers < 1:
-        raise ParameterError("workers", workers, ">= 1")
+    workers = check_workers(workers) or default_workers()
     if kind == "process":
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
                                    initargs=(os.getpid(),))

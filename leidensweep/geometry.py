@@ -9,8 +9,9 @@ A geometry owns everything that differs between a sphere and a cylinder on its s
   int P dx = pi/4),
 * its base profile (the parabola r^2/2 in Hertzian units) and the flux weighting of its
   Reynolds equation (axisymmetric or planar),
-* its closed-form rungs (rigid, hertz) and their first guesses, and its rigid exponent,
-* which models of the ladder exist for it.
+* its closed-form rungs (rigid, hertz) and their first guesses, and its rigid exponent.
+
+Which models support a geometry is the models' declaration (:mod:`leidensweep.models.registry`).
 
 Names are resolved by :func:`get`, the one place where an unknown name is refused; no other
 module compares geometry strings.
@@ -35,7 +36,6 @@ class Geometry:
     force_target: float       # int_0^inf (r) P dr in Hertzian units
     planar: bool              # Reynolds flux weight: 1 (planar) or r (axisymmetric)
     rigid_exponent: float     # h ~ lambda^a in the rigid regime
-    models: tuple[str, ...]   # models of the ladder available for this geometry
 
     def scales(self, material: Material) -> Scales:
         raise NotImplementedError
@@ -100,7 +100,6 @@ class Sphere(Geometry):
     force_target = 1.0 / 3.0
     planar = False
     rigid_exponent = 1.0 / 2.0
-    models = ("rigid", "hertz", "halfspace", "auto", "fem")
 
     def scales(self, material):
         return scales(material)
@@ -145,7 +144,6 @@ class Cylinder(Geometry):
     force_target = cylinder.FORCE_TARGET
     planar = True
     rigid_exponent = 2.0 / 5.0
-    models = ("rigid", "hertz", "halfspace")
 
     def scales(self, material):
         return cylinder_scales(material)

@@ -39,13 +39,12 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq, least_squares
 
-from . import validity
+from .cache import Cache
 from .api import solve
 from .errors import ParameterError
 from .executors import default_workers, executor
 from .measurements import Observations
-from .models import auto
-from .regimes import FEM_MAX_LH_OVER_R
+from .models import registry
 from .scales import Material
 from .scene import Scene
 
@@ -66,15 +65,13 @@ class ModelFailure(RuntimeError):
     """The solver did not converge at a lambda the fit needed."""
 
 
-_TABLES: dict = {}
+#: lambda tables by (the whole frozen scene, profiles): repeated fits share their solves
+TABLES = Cache("lambda tables", 8)
 
 
 def table_for(scene: Scene, profiles: bool) -> "LambdaTable":
     """The process's table for this scene (in memory only: repeated fits share their solves)."""
-    key = (scene.model, scene.geometry, scene.preset, profiles)
-    if key not in _TABLES:
-        _TABLES[key] = LambdaTable(scene, profiles)
-    return _TABLES[key]
+    return TABLES.get((scene, profiles), lambda: LambdaTable(scene, profiles))
 
 
 class LambdaTable:
@@ -212,9 +209,16 @@ class Forward:
 
     def __init__(self, obs: Observations, base: dict, model: str, accuracy: float, geometry: str = "sphere",
                  preset: str = "default", workers: int | None = None):
-        self.obs, self.base, self.model, self.accuracy = obs, dict(base), model, accuracy
-        table_model = model if model in ("rigid", "hertz", "halfspace") else "halfspace"
-        self.scene = Scene(model=table_model, geometry=geometry, preset=preset if preset != "reference" else "default")
+        self.obs, self.base, self.accuracy = obs, dict(base), accuracy
+        self.model = registry.get(model)
+        g = Scene(geometry=geometry).geo
+        # a model of lambda alone is tabulated itself; one with point parameters (fem, auto)
+        # is the half-space table times the finite sphere's factors where they matter
+        table_model = self.model if not self.model.params(g) else registry.HALFSPACE
+        self.scene = Scene(model=table_model.name, geometry=geometry,
+                           preset=preset if preset in table_model.presets else "default")
+        self.auto = Scene(model=model, geometry=geometry, preset=preset, accuracy=accuracy)
+        self.preset = preset
         self.table = table_for(self.scene, obs.kind == "profiles")
         self._solves0 = self.table.solves
         self.ratio = np.ones(obs.n)
@@ -247,14 +251,21 @@ class Forward:
         return out * self.ratio if with_ratio else out
 
     def rungs(self, theta: dict) -> list[str]:
-        """The rung each sphere needs at theta (auto: validity-aware, from the measured maps)."""
-        if self.model != "auto":
-            return [self.model] * self.obs.R.size
+        """The rung each sphere needs at theta: the model's own resolution (auto: the same
+        choice as `solve`, from the measured maps); a half-space rung is this table's."""
+        table = self.scene.model_obj.label(self.scene, self.scene.settings())
         out = []
-        for m, s in zip(self.materials(theta), self.scales(theta)):
-            choice, _, _ = auto.choose(s.lam, self.accuracy, s.lH_over_R, m.nu, FEM_MAX_LH_OVER_R)
-            out.append("fem" if choice == "fem" else f"halfspace:{self.scene.preset}")
+        for m in self.materials(theta):
+            pt = self.model.point(material=m.asdict(), geometry=self.scene.geo)
+            rung = self.model.resolve(pt, self.auto, self.auto.settings()).model
+            out.append(rung.label(self.auto, self.auto.settings()) if rung.params(self.scene.geo) else table)
         return out
+
+    @staticmethod
+    def needs_solve(rung: str) -> bool:
+        """Whether a sphere's rung is solved per sphere (a model with point parameters: fem)
+        rather than read from the lambda table."""
+        return bool(registry.family(rung).params(Scene().geo))
 
     def update_ratio(self, theta: dict, rungs: list[str]):
         """Finite-size factors m_fem / m_table at theta for the spheres that need the finite
@@ -262,7 +273,8 @@ class Forward:
         self.ratio = np.ones(self.obs.n)
         base = self.predict(theta, with_ratio=False)
         o = self.obs
-        todo = [(j, mat.asdict()) for j, (rung, mat) in enumerate(zip(rungs, self.materials(theta))) if rung == "fem"]
+        todo = [(j, {**mat.asdict(), "model": registry.family(rung).name, "preset": self.preset})
+                for j, (rung, mat) in enumerate(zip(rungs, self.materials(theta))) if self.needs_solve(rung)]
         w = min(self.workers, len(todo))
         if w > 1:
             with executor("process", workers=w) as ex:
@@ -281,9 +293,10 @@ class Forward:
             self.ratio[m] = q / base[m]
 
 
-def _fem_solve(material: dict) -> tuple:
-    """One finite-sphere solve (a pool task): (converged, message, h_center_m, h_neck_m, r~, h~, l_H, delta_H)."""
-    sol = solve(model="fem", **material)
+def _fem_solve(scene: dict) -> tuple:
+    """One finite-sphere solve (a pool task; `scene`: model, preset and material):
+    (converged, message, h_center_m, h_neck_m, r~, h~, l_H, delta_H)."""
+    sol = solve(**scene)
     return (bool(sol.converged), sol.message, sol.h_center_m, sol.h_neck_m, sol.r, sol.h, sol.scales.l_H,
             sol.scales.delta_H)
 
@@ -367,7 +380,7 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
         u = res.x
         rungs = fw.rungs(theta(u))
         passes = 0
-        while "fem" in rungs:
+        while any(fw.needs_solve(rg) for rg in rungs):
             if passes == MAX_FEM_PASSES:
                 converged = False
                 messages.append(f"the finite-size factors did not settle in {MAX_FEM_PASSES} passes")
@@ -430,8 +443,8 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     sc = fw.scales(th)
     hc = fw.table.heights(np.asarray([s.lam for s in sc]))[0]
     for j, s in enumerate(sc):
-        ok, why = validity.assess(rungs[j], s.lH_over_R, validity.slenderness(hc[j], s.lam, s.lH_over_R, geometry))
-        if not ok:
+        _, why = registry.assess(rungs[j], s, hc[j], s.lam, geometry)
+        if why:
             warnings_.append(f"sphere {obs.label[j]} (R = {obs.R[j]:g} m): {why[0]}")
     used: dict[str, int] = {}
     for rg in rungs:

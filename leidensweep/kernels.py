@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import ellipkm1, roots_legendre
+
+from .cache import Cache
 
 _C = 8.0 / np.pi**2  # prefactor of the non-dimensional deflection integral (Eq. S12)
 
@@ -125,34 +126,20 @@ def _key(r: np.ndarray) -> str:
     return hashlib.sha1(np.ascontiguousarray(r, dtype=float).tobytes()).hexdigest()
 
 
-_CACHE: "OrderedDict[str, np.ndarray]" = OrderedDict()
-_CACHE_SIZE = 8
-cache_stats = {"hits": 0, "misses": 0}
+#: deflection operators by (operator name, mesh digest): the last few meshes of a sweep
+OPERATORS = Cache("operators", 8)
 
 
 def cached_operator(name: str, r: np.ndarray, build) -> np.ndarray:
-    """The operator `name` on mesh r, from an LRU cache over the last few meshes, else
+    """The operator `name` on mesh r, from the LRU cache over the last few meshes, else
     `build()` (then cached).  The returned array is shared and read-only.  Each geometry
     (:mod:`leidensweep.geometry`) caches its deflection operator here under its own name.
     """
-    k = name + ":" + _key(r)
-    G = _CACHE.get(k)
-    if G is not None:
-        _CACHE.move_to_end(k)
-        cache_stats["hits"] += 1
-        return G
-    cache_stats["misses"] += 1
-    G = build()
-    G.setflags(write=False)
-    _CACHE[k] = G
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return G
+    return OPERATORS.get((name, _key(r)), build)
 
 
 def clear_cache() -> None:
-    _CACHE.clear()
-    cache_stats.update(hits=0, misses=0)
+    OPERATORS.clear()
 
 
 @dataclass(frozen=True)

@@ -20,11 +20,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
+from .cache import Cache
 from .geometry import SPHERE, Geometry
+
+#: band meshes by (lambda band, spec, geometry): a sweep's neighbours share one mesh
+MESHES = Cache("meshes", 64)
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,8 @@ def make_mesh(lam: float | tuple[float, float], spec: MeshSpec = MeshSpec(),
         lo, hi = band(float(lam), spec.band_decades)
     else:
         lo, hi = min(lam), max(lam)
-    return _make_mesh(float(lo), float(hi), spec, geometry)
+    lo, hi = float(lo), float(hi)
+    return MESHES.get((lo, hi, spec, geometry.name), lambda: _make_mesh(lo, hi, spec, geometry))
 
 
 def band(lam: float, decades: float) -> tuple[float, float]:
@@ -96,7 +100,6 @@ def band(lam: float, decades: float) -> tuple[float, float]:
     return 10.0 ** (k * decades), 10.0 ** ((k + 1) * decades)
 
 
-@lru_cache(maxsize=64)
 def _make_mesh(lam_lo: float, lam_hi: float, spec: MeshSpec, geometry: Geometry = SPHERE) -> np.ndarray:
     r_max = spec.trunc * geometry.lateral_scale(lam_hi)
     nodes = [0.0]

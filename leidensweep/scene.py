@@ -13,13 +13,15 @@ from dataclasses import asdict, dataclass, fields, replace
 
 from . import geometry as geo
 from .errors import ParameterError
-from .settings import METHODS, PRESETS, SolverSettings, settings_for
+from .models import registry
+from .settings import METHODS, SolverSettings, settings_for
 
-#: The model ladder, cheapest first (docs/physics.md).
-MODELS = ("rigid", "hertz", "halfspace", "auto", "fem")
+#: The model ladder, cheapest first (docs/physics.md), from the registry.
+MODELS = registry.NAMES
 GEOMETRIES = geo.NAMES
-#: "reference" is the finite sphere's direct FE path (model fem only; the film mesh of "default").
-PRESET_NAMES = tuple(PRESETS) + ("reference",)
+#: Every preset some model accepts ("reference": the finite sphere's direct FE path, with the
+#: film mesh of "default").
+PRESET_NAMES = tuple(dict.fromkeys(p for m in registry.REGISTRY.values() for p in m.presets))
 
 
 def _real(v) -> bool:
@@ -78,11 +80,16 @@ class Scene:
 
     def combination_problem(self) -> tuple[str, object, str] | None:
         """(field, value, allowed) of an invalid combination of valid fields, else None."""
-        if self.model not in geo.get(self.geometry).models:
-            return ("model", self.model, f"one of {', '.join(geo.get(self.geometry).models)} for geometry"
+        m = self.model_obj
+        if self.geometry not in m.geometries:
+            ok = registry.for_geometry(self.geometry)
+            return ("model", self.model, f"one of {', '.join(ok)} for geometry"
                     f" {self.geometry} (the measured ladder and the finite sphere are the sphere's)")
-        if self.preset == "reference" and self.model != "fem":
-            return ("preset", self.preset, "fast | default | fine (reference is model fem's direct path)")
+        if self.preset not in m.presets:
+            extra = [f"{p} is model {n}'s" for n, o in registry.REGISTRY.items() for p in o.presets
+                     if p == self.preset]
+            return ("preset", self.preset, " | ".join(m.presets) + f" for model {self.model}"
+                    + (f" ({'; '.join(extra)})" if extra else ""))
         if self.relax is not None and self.method != "picard":
             return ("relax", self.relax, "only with method = picard")
         return None
@@ -91,10 +98,16 @@ class Scene:
     def geo(self) -> geo.Geometry:
         return geo.get(self.geometry)
 
+    @property
+    def model_obj(self) -> registry.Model:
+        """The registered model of this scene (:mod:`leidensweep.models.registry`)."""
+        return registry.get(self.model)
+
     def settings(self) -> SolverSettings:
         """The SolverSettings of this scene: the preset plus explicit overrides."""
         over = {k: getattr(self, k) for k in ("tol", "max_iter", "max_time_s", "relax") if getattr(self, k) is not None}
-        st = settings_for("default" if self.preset == "reference" else self.preset, method=self.method, **over)
+        mesh_preset = self.preset if self.preset in registry.MESH_PRESETS else "default"
+        st = settings_for(mesh_preset, method=self.method, **over)
         if self.refine is not None:
             st = replace(st, mesh=replace(st.mesh, refine=st.mesh.refine * self.refine))
         return st

@@ -1,4 +1,10 @@
-"""The result object shared by every model (docs/datasets.md)."""
+"""The result object shared by every model (docs/datasets.md): frozen, built complete.
+
+A solver returns a raw :class:`Solution` (profiles and the evidence of its solve); the
+model's :meth:`~leidensweep.models.registry.Model.finish` adds the scene's material, scales,
+rung and validity in one :func:`dataclasses.replace`.  Nothing changes a Solution after
+that: its fields are frozen and its arrays read-only.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ import numpy as np
 from .scales import Material, Scales
 
 
-@dataclass
+@dataclass(frozen=True)
 class Solution:
     """A steady floating state in Hertzian units (r~ = r/l_H, h~ = h/delta_H, P~ = P/P_H).
 
@@ -43,8 +49,19 @@ class Solution:
     material: Optional[Material] = None
     scales: Optional[Scales] = None
     settings: dict = field(default_factory=dict)
-    warnings: list = field(default_factory=list)
+    warnings: tuple = ()
     valid: bool = True  # inside the assumptions of its model (leidensweep.validity)
+    rung: str = ""      # the rung that solved it, as datasets name it (`halfspace:default`)
+    slenderness: float = float("nan")  # gap / lateral film scale (dimensional calls)
+
+    def __post_init__(self):
+        for k in ("r", "h", "p"):
+            a = np.array(getattr(self, k), dtype=float)
+            a.flags.writeable = False
+            object.__setattr__(self, k, a)  # frozen: the one place the arrays are set
+        object.__setattr__(self, "warnings", tuple(self.warnings))
+        if not self.rung:
+            object.__setattr__(self, "rung", self.model)
 
     # -- derived quantities ---------------------------------------------------------
     @property

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, validity
+from . import __version__
 from .scales import LONG_NAMES as MATERIAL_LONG_NAMES
 from .scales import UNITS as MATERIAL_UNITS
 
@@ -100,22 +100,23 @@ _KEPT_IF_FAILED = ("iterations", "wall_time_s", "residual")
 def record(sol) -> dict:
     """The plain-data record of one solve (what checkpoints hold and :func:`encode` reads)."""
     rec = {k: float(getattr(sol, k)) for k in SCALARS}
-    rec.update(converged=bool(sol.converged), message=sol.message,
-               model_used=sol.settings.get("rung", sol.model), r=sol.r, h=sol.h, p=sol.p)
+    rec.update(converged=bool(sol.converged), message=sol.message, model_used=sol.rung, r=sol.r, h=sol.h,
+               p=sol.p)
     return rec
 
 
 def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: dict | None = None,
            scales: list | None = None, material: dict | None = None, attrs: dict | None = None,
-           geometry: str = "sphere", model: str = "halfspace"):
+           checks: list | None = None):
     """The one encoder: records of solves (C order over `dims`) to an xarray Dataset.
 
     Scalars over `dims`, profiles over `dims + ("node",)` NaN-padded to the longest mesh
     (with a NaN fill value in `.encoding`), `converged`, `message`, `model_used`; with
     `scales` (one Scales per record) the Hertzian scales, l_H/R and the heights in metres;
     `material` adds the fixed material parameters as scalars.  Every point gets `valid`
-    and `warning` (:mod:`leidensweep.validity`, for the model that solved it; `model` for a
-    point whose record names none), dimensional ones also `slenderness`.  A record that did not
+    and `warning`, dimensional ones also `slenderness`, from `checks` (one (slenderness,
+    warnings) per record, as the model judged it: :func:`leidensweep.models.registry.assess`);
+    this function only encodes.  A record that did not
     converge has NaN values (and keeps its iteration count, time and residual): a failed
     solve is never written as a number.  Units and long names come from VARIABLES.
     """
@@ -148,12 +149,10 @@ def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: 
             var[k] = (dims, np.array([getattr(sc, k) for sc in scales], dtype=float).reshape(shape))
         var["h_center_m"] = (dims, data["h_center"].reshape(shape) * var["delta_H"][1])
         var["h_neck_m"] = (dims, data["h_neck"].reshape(shape) * var["delta_H"][1])
-        slender = np.array([validity.slenderness(h, lam, sc.lH_over_R, geometry) if np.isfinite(h) else np.nan
-                            for h, lam, sc in zip(data["h_center"], data["lam"], scales)])
+        slender = np.array([c[0] for c in checks], dtype=float)
         var["slenderness"] = (dims, slender.reshape(shape))
-        for i, (rec, sc) in enumerate(zip(records, scales)):
-            ok, w = validity.assess(str(rec.get("model_used") or model), sc.lH_over_R, slender[i])
-            valid[i], warning[i] = ok, "; ".join(w)
+        for i, (_, w) in enumerate(checks):
+            valid[i], warning[i] = not w, "; ".join(w)
     var["valid"] = (dims, valid.reshape(shape))
     var["warning"] = (dims, np.array(warning, dtype=str).reshape(shape))
     for k, v in (material or {}).items():
@@ -171,7 +170,7 @@ def solution_to_dataset(sol):
     attrs = {**provenance(sol.model, sol.settings), "message": sol.message, "geometry": sol.geometry}
     return encode([record(sol)], scales=None if sol.scales is None else [sol.scales],
                   material=None if sol.material is None else sol.material.asdict(), attrs=attrs,
-                  geometry=sol.geometry, model=sol.model)
+                  checks=[(sol.slenderness, list(sol.warnings))])
 
 
 def fsync_replace(tmp: Path, final: Path) -> None:

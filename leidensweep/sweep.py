@@ -2,9 +2,11 @@
 
 Owns the execution of `leidensweep run`:
 
-* planning -- grid points map to lambda (:mod:`leidensweep.scales`); points that share a
-  lambda (to 12 digits) share one solve (for the finite sphere, model = fem, the key is
-  (lambda, l_H/R, nu)); the unique keys, sorted by lambda from large to small,
+* planning -- grid points map to the model's points (:meth:`Model.point
+  <leidensweep.models.registry.Model.point>`); points with the same key (lambda and the
+  model's named point parameters, to 12 digits: lambda alone for the half-space models,
+  (lambda, l_H/R, nu) for the finite sphere) share one solve; the unique keys, sorted by
+  lambda from large to small,
   are cut into contiguous chunks, so inside a chunk every solve starts from its
   neighbour's solution (continuation) and neighbours share band meshes and cached
   deflection operators (:func:`leidensweep.mesh.make_mesh`);
@@ -13,7 +15,7 @@ Owns the execution of `leidensweep run`:
 * checkpoints -- each finished chunk is written atomically (fsync, rename) to
   `.<output>.part/chunk-NNNNN.npz`: plain arrays, read back with ``allow_pickle=False`` so a
   crafted file cannot run code, and tied to the config digest, the run digest (solver
-  settings and package version) and the chunk's grid points.  A re-run (or `--resume`)
+  settings and package version), the names of the point keys and the chunk's grid points.  A re-run (or `--resume`)
   loads them and solves only the rest; a damaged or foreign chunk is re-solved with a
   one-line notice.  A different config into the same output is refused unless overwrite;
 * safety -- one run per output at a time (a lock file `.<output>.lock`), temporary files
@@ -43,14 +45,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, kernels, mesh
-from .api import solve  # imported here, so forked workers start warm
+from . import __version__, cache
 from .config import Config
 from .errors import ParameterError
-from .executors import default_workers, executor
+from .executors import check_workers, default_workers, executor
+from .models import registry
 from .scales import Material
 from .store import PROFILES, SCALARS, encode, fsync_replace, provenance, record, write_atomic
-
+from .threads import pinned
 
 
 class OutputConflict(Exception):
@@ -74,8 +76,7 @@ class RunReport:
         return 3 if self.failures else 0
 
 
-def lam_key(lam: float) -> float:
-    return float(f"{lam:.12e}")
+lam_key = registry.lam_key
 
 
 @dataclass
@@ -86,31 +87,21 @@ class Plan:
     lams: np.ndarray
     scales: list | None       # Scales per point (dimensional sweeps), else None
     keys: list[tuple]         # solve keys; equal keys share one solve
-
-
-def finite_size_matters(scene) -> bool:
-    """Whether a solve depends on l_H/R and nu beyond lambda: the finite sphere, and `auto`
-    on the sphere (it picks fem where the half-space models' finite-size error is too large)."""
-    return scene.model == "fem" or (scene.model == "auto" and "fem" in scene.geo.models)
+    key_names: tuple = ("lam",)  # what each key entry is: lambda, then the model's point parameters
 
 
 def plan(cfg: Config) -> Plan:
-    """Grid points, their lambda (refused outside the accepted range before any work), their
-    scales, and their solve keys: (lambda, l_H/R, nu) for the finite sphere (model fem),
-    lambda alone (and zeros) for every half-space model."""
+    """Grid points, their model points (lambda refused outside the accepted range before any
+    work), their scales, and their solve keys (:meth:`Model.key
+    <leidensweep.models.registry.Model.key>`)."""
     pts = cfg.points()
-    if not cfg.dimensional:
-        lams = np.array([p["lam"] for p in pts])
-        return Plan(pts, lams, None, [(lam_key(v), 0.0, 0.0) for v in lams])
-    g = cfg.scene.geo
-    mats = [Material(**{**cfg.material, **p}) for p in pts]
-    sc = [g.checked_scales(m) for m in mats]
-    lams = np.array([s.lam for s in sc])
-    if finite_size_matters(cfg.scene):
-        keys = [(lam_key(s.lam), float(f"{s.lH_over_R:.12e}"), float(m.nu)) for s, m in zip(sc, mats)]
+    model, g = cfg.scene.model_obj, cfg.scene.geo
+    if cfg.dimensional:
+        points = [model.point(material={**cfg.material, **p}, geometry=g) for p in pts]
     else:
-        keys = [(lam_key(v), 0.0, 0.0) for v in lams]
-    return Plan(pts, lams, sc, keys)
+        points = [model.point(p["lam"], geometry=g) for p in pts]
+    sc = [q.scales for q in points] if cfg.dimensional else None
+    return Plan(pts, np.array([q.lam for q in points]), sc, [model.key(q) for q in points], model.key_names(g))
 
 
 def plan_chunks(unique_keys) -> list[list[tuple]]:
@@ -122,35 +113,28 @@ def plan_chunks(unique_keys) -> list[list[tuple]]:
     return [lams[i : i + size] for i in range(0, n, size)]
 
 
-def key_has_size(tasks) -> bool:
-    """A dimensional plan's keys carry l_H/R (> 0); a lam sweep's are (lam, 0, 0)."""
-    return bool(tasks) and tasks[0][1] > 0
-
-
+@pinned()  # BLAS on one thread per worker (leidensweep.threads)
 def solve_chunk(tasks: list[tuple], scene, settings, reuse: bool = True) -> list[dict]:
-    """Solve a contiguous run of lambdas with continuation (runs in a worker).
+    """Solve a contiguous run of keys with continuation (runs in a worker).
 
-    reuse=False solves every point cold (no guess, empty mesh and operator caches): the
-    baseline that the sweep benchmark compares against.
+    reuse=False solves every point cold (no guess, empty caches): the baseline that the
+    sweep benchmark compares against.
     """
     out = []
     prev = None
-    finite = finite_size_matters(scene) and key_has_size(tasks)
+    model = scene.model_obj
     for key in tasks:
-        lam = key[0]
-        extra = {"lH_over_R": key[1], "nu": key[2]} if finite else {}
         if not reuse:
-            kernels.clear_cache()
-            mesh._make_mesh.cache_clear()
+            cache.clear_all()
         try:
-            sol = solve(lam, scene=scene, settings=settings, guess=prev, **extra)
+            sol = registry.solve_point(model, model.point_of_key(key, scene.geo), scene, settings, prev)
         except Exception as e:  # a solver crash is a failed point, not a dead sweep
-            out.append({"lam": lam, "key": list(key), "converged": False,
+            out.append({"lam": key[0], "key": list(key), "converged": False,
                         "message": f"{type(e).__name__}: {e}"})
             continue
         rec = record(sol)
-        rec.update(lam=lam, key=list(key))
-        if sol.converged and sol.model == "halfspace" and reuse:
+        rec.update(lam=key[0], key=list(key))
+        if sol.converged and registry.get(sol.model).continues and reuse:
             prev = sol
         out.append(rec)
     return out
@@ -176,7 +160,9 @@ def run_digest(cfg: Config, settings) -> str:
 def _encode_chunk(records: list[dict], meta: dict) -> dict:
     """A chunk as plain arrays (no object arrays: it is read back with allow_pickle=False)."""
     n = len(records)
-    arrs = {"meta": np.array(json.dumps(meta)), "keys": np.array([r["key"] for r in records], float).reshape(n, 3)}
+    width = len(meta["key_names"])
+    keys = np.array([[np.nan if v is None else v for v in r["key"]] for r in records], float).reshape(n, width)
+    arrs = {"meta": np.array(json.dumps(meta)), "keys": keys}
     for k in SCALARS:
         arrs[k] = np.array([float(r.get(k, np.nan)) for r in records])
     arrs["converged"] = np.array([bool(r["converged"]) for r in records])
@@ -195,7 +181,7 @@ def _decode_chunk(z) -> list[dict]:
     offs = np.concatenate(([0], np.cumsum(z["sizes"])))
     for i, key in enumerate(z["keys"]):
         rec = {k: float(z[k][i]) for k in SCALARS}
-        rec.update(key=[float(v) for v in key], converged=bool(z["converged"][i]),
+        rec.update(key=[None if np.isnan(v) else float(v) for v in key], converged=bool(z["converged"][i]),
                    message=str(z["message"][i]), model_used=str(z["model_used"][i]))
         if z["sizes"][i] > 0:
             for k in PROFILES:
@@ -234,6 +220,9 @@ def _read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
                 why = "it belongs to another config"
             elif got.get("run_digest") != meta["run_digest"]:
                 why = "it was solved with other solver settings"
+            elif got.get("key_names") != list(meta["key_names"]):
+                why = (f"its points are keyed by ({', '.join(got.get('key_names') or ['lam, l_H/R, nu'])}),"
+                       f" this run's by ({', '.join(meta['key_names'])})")
             elif got.get("chunk") != meta["chunk"]:
                 why = f"it holds chunk {got.get('chunk')}, not {meta['chunk']}"
             if why is None:
@@ -368,91 +357,30 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     """
     t0 = time.perf_counter()
     path = Path(out) if out is not None else Path("data") / f"{cfg.name}.nc"
-    workers = workers or default_workers()
-    if workers < 1:
-        raise ParameterError("workers", workers, ">= 1")
+    workers = check_workers(workers) or default_workers()
     check_writable(path)
     settings = cfg.scene.settings()
-    digest = cfg.digest()
-    rdigest = run_digest(cfg, settings)
+    digest, rdigest = cfg.digest(), run_digest(cfg, settings)
     pl = plan(cfg)
-    keys = pl.keys
-    unique = sorted(set(keys))
+    unique = sorted(set(pl.keys))
     chunks = plan_chunks(unique)
     report = RunReport(path=path, n_points=len(pl.points), n_unique=len(unique), n_chunks=len(chunks))
+    meta = {"config_digest": digest, "run_digest": rdigest, "version": __version__,
+            "key_names": list(pl.key_names)}
     with _locked(path):
         _clean_stale_temps(path)
+        if _up_to_date(path, digest, rdigest, overwrite, quiet):
+            report.up_to_date = True
+            report.wall_time_s = time.perf_counter() - t0
+            _failures_from(path, report)
+            return report
         pdir = part_dir(path)
-        if path.exists() and not overwrite:
-            attrs = _existing_attrs(path)
-            d = (attrs or {}).get("config_digest")
-            if d != digest:
-                raise OutputConflict(f"{path} holds a different sweep (config digest {d}, this config"
-                                     f" {digest}); choose another -o or pass --overwrite")
-            if attrs.get("run_digest") == rdigest:
-                report.up_to_date = True
-                report.wall_time_s = time.perf_counter() - t0
-                _failures_from(path, report)
-                return report
-            if not quiet:
-                print(f"leidensweep: notice: {path} was made by another package version or solver"
-                      " settings; solving it again", file=sys.stderr, flush=True)
-        if pdir.exists():
-            try:
-                man = json.loads((pdir / "manifest.json").read_text())
-            except (OSError, ValueError):
-                man = {}
-            if not isinstance(man, dict) or man.get("digest") != digest:
-                if not overwrite:
-                    raise OutputConflict(f"{pdir} holds checkpoints of a different sweep; pass --overwrite"
-                                         " to discard them")
-                shutil.rmtree(pdir)
-            elif overwrite:
-                shutil.rmtree(pdir)
-        meta = {"config_digest": digest, "run_digest": rdigest, "version": __version__}
-        fresh = not pdir.exists()
-        try:
-            pdir.mkdir(parents=True, exist_ok=True)
-            (pdir / "manifest.json").write_text(json.dumps({"digest": digest, "n_chunks": len(chunks),
-                                                            **meta}))
-        except OSError as e:
-            raise OutputError(f"cannot write checkpoints into {pdir}: {e.strerror or e}") from None
-
-        results: dict[tuple, dict] = {}
-        todo = []
-        for i, ch in enumerate(chunks):
-            f = chunk_file(pdir, i)
-            recs = _read_chunk(f, {**meta, "chunk": i}, ch) if f.exists() else None
-            if recs is None:
-                todo.append((i, ch))
-                continue
-            for rec in recs:
-                results[tuple(rec["key"])] = rec
-            report.n_from_checkpoint += len(recs)
-        n_todo = sum(len(c) for _, c in todo)
-        if todo and not quiet:
-            print(f"[{cfg.name}] {n_todo} solves in {len(todo)} chunks on {workers} {executor_kind}"
-                  f" worker(s)" + (f", {report.n_from_checkpoint} from checkpoints" if report.n_from_checkpoint
-                                   else ""), file=sys.stderr, flush=True)
-        prog = _Progress(n_todo, quiet, cfg.name)
+        fresh = _prepare_checkpoints(pdir, digest, meta, len(chunks), overwrite)
+        results, todo = _load_checkpoints(pdir, chunks, meta, report)
         if todo:
-            with _drop_if_empty(pdir, fresh), executor(executor_kind, workers, scheduler) as ex:
-                # Smallest lambdas first: they cost the most, and starting the longest jobs
-                # first keeps workers from idling at the end (longest-processing-time order).
-                futs = {ex.submit(solve_chunk, ch, cfg.scene, settings, reuse): i
-                        for i, ch in reversed(todo)}
-                try:
-                    for fut in as_completed(futs):
-                        recs = fut.result()
-                        _write_chunk(pdir, futs[fut], recs, meta)
-                        for rec in recs:
-                            results[tuple(rec["key"])] = rec
-                        report.n_solved += len(recs)
-                        prog.update(len(recs))
-                finally:
-                    for f in futs:
-                        f.cancel()
-                    prog.close()
+            with _drop_if_empty(pdir, fresh):
+                _solve_chunks(cfg, todo, settings, reuse, meta, pdir, results, report,
+                              workers=workers, executor_kind=executor_kind, scheduler=scheduler, quiet=quiet)
         ds = assemble(cfg, pl, results, settings, digest, rdigest)
         try:
             write_atomic(ds, path)
@@ -463,6 +391,91 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     report.failures = [(k[0], results[k]["message"]) for k in unique if not results[k]["converged"]]
     report.wall_time_s = time.perf_counter() - t0
     return report
+
+
+def _up_to_date(path: Path, digest: str, rdigest: str, overwrite: bool, quiet: bool) -> bool:
+    """True when `path` already holds this sweep, solved as this run would; OutputConflict
+    when it holds another config (unless overwrite)."""
+    if not path.exists() or overwrite:
+        return False
+    attrs = _existing_attrs(path)
+    d = (attrs or {}).get("config_digest")
+    if d != digest:
+        raise OutputConflict(f"{path} holds a different sweep (config digest {d}, this config"
+                             f" {digest}); choose another -o or pass --overwrite")
+    if attrs.get("run_digest") == rdigest:
+        return True
+    if not quiet:
+        print(f"leidensweep: notice: {path} was made by another package version or solver"
+              " settings; solving it again", file=sys.stderr, flush=True)
+    return False
+
+
+def _prepare_checkpoints(pdir: Path, digest: str, meta: dict, n_chunks: int, overwrite: bool) -> bool:
+    """The checkpoint folder of this run (kept when it holds this config's chunks); returns
+    whether it was made fresh."""
+    if pdir.exists():
+        try:
+            man = json.loads((pdir / "manifest.json").read_text())
+        except (OSError, ValueError):
+            man = {}
+        if not isinstance(man, dict) or man.get("digest") != digest:
+            if not overwrite:
+                raise OutputConflict(f"{pdir} holds checkpoints of a different sweep; pass --overwrite"
+                                     " to discard them")
+            shutil.rmtree(pdir)
+        elif overwrite:
+            shutil.rmtree(pdir)
+    fresh = not pdir.exists()
+    try:
+        pdir.mkdir(parents=True, exist_ok=True)
+        (pdir / "manifest.json").write_text(json.dumps({"digest": digest, "n_chunks": n_chunks, **meta}))
+    except OSError as e:
+        raise OutputError(f"cannot write checkpoints into {pdir}: {e.strerror or e}") from None
+    return fresh
+
+
+def _load_checkpoints(pdir: Path, chunks: list, meta: dict, report: RunReport) -> tuple[dict, list]:
+    """(records by key from the chunks already solved, the (index, chunk) pairs still to do)."""
+    results: dict[tuple, dict] = {}
+    todo = []
+    for i, ch in enumerate(chunks):
+        f = chunk_file(pdir, i)
+        recs = _read_chunk(f, {**meta, "chunk": i}, ch) if f.exists() else None
+        if recs is None:
+            todo.append((i, ch))
+            continue
+        for rec in recs:
+            results[tuple(rec["key"])] = rec
+        report.n_from_checkpoint += len(recs)
+    return results, todo
+
+
+def _solve_chunks(cfg: Config, todo: list, settings, reuse: bool, meta: dict, pdir: Path, results: dict,
+                  report: RunReport, *, workers: int, executor_kind: str, scheduler, quiet: bool) -> None:
+    """Solve the chunks still to do on the executor, checkpointing each as it finishes."""
+    n_todo = sum(len(c) for _, c in todo)
+    if not quiet:
+        print(f"[{cfg.name}] {n_todo} solves in {len(todo)} chunks on {workers} {executor_kind}"
+              f" worker(s)" + (f", {report.n_from_checkpoint} from checkpoints" if report.n_from_checkpoint
+                               else ""), file=sys.stderr, flush=True)
+    prog = _Progress(n_todo, quiet, cfg.name)
+    with executor(executor_kind, workers, scheduler) as ex:
+        # Smallest lambdas first: they cost the most, and starting the longest jobs
+        # first keeps workers from idling at the end (longest-processing-time order).
+        futs = {ex.submit(solve_chunk, ch, cfg.scene, settings, reuse): i for i, ch in reversed(todo)}
+        try:
+            for fut in as_completed(futs):
+                recs = fut.result()
+                _write_chunk(pdir, futs[fut], recs, meta)
+                for rec in recs:
+                    results[tuple(rec["key"])] = rec
+                report.n_solved += len(recs)
+                prog.update(len(recs))
+        finally:
+            for f in futs:
+                f.cancel()
+            prog.close()
 
 
 def _failures_from(path: Path, report: RunReport) -> None:
@@ -483,6 +496,12 @@ def assemble(cfg: Config, pl: Plan, results: dict, settings, digest: str, rdiges
     else:
         coords = {a.name: ("point", a.values) for a in cfg.axes}
     records = [{**results[k], "lam": float(k[0])} for k in pl.keys]
+    checks = None
+    if pl.scales is not None:  # validity per grid point: points sharing a solve differ in l_H/R
+        checks = [registry.assess(rec.get("model_used") or cfg.scene.model, sc,
+                                  rec.get("h_center", np.nan) if rec["converged"] else np.nan,
+                                  rec["lam"], cfg.scene.geo)
+                  for rec, sc in zip(records, pl.scales)]
     attrs = {**provenance(cfg.scene.model, settings.asdict()), "config_text": cfg.text,
              "config_digest": digest, "run_digest": rdigest, "config_name": cfg.name,
              "grid_mode": cfg.mode, "geometry": cfg.scene.geometry, "preset": cfg.scene.preset}
@@ -490,4 +509,4 @@ def assemble(cfg: Config, pl: Plan, results: dict, settings, digest: str, rdiges
     if cfg.dimensional:
         material = Material(**cfg.material).asdict()
     return encode(records, dims=cfg.dims, shape=cfg.shape, coords=coords, scales=pl.scales,
-                  material=material, attrs=attrs, geometry=cfg.scene.geometry, model=cfg.scene.model)
+                  material=material, attrs=attrs, checks=checks)

@@ -5,7 +5,8 @@ MAX_SLENDERNESS).  The half-space models (rigid, hertz, halfspace) also assume a
 small against the sphere, l_H/R <= MAX_LH_OVER_R; the finite sphere (fem) is built for
 l_H/R < FEM_MAX_LH_OVER_R (:mod:`leidensweep.regimes`).  A non-dimensional result (lambda
 only) has no l_H/R and is valid.  Used for single solves (`Solution.valid`, `warnings`)
-and for every point of a sweep (`valid`, `warning`, `slenderness` in the dataset).
+and for every point of a sweep (`valid`, `warning`, `slenderness` in the dataset), through
+each model's :meth:`~leidensweep.models.registry.Model.validity`, which composes these.
 """
 
 from __future__ import annotations
@@ -21,25 +22,32 @@ def slenderness(h_center: float, lam: float, lH_over_R: float, geometry="sphere"
     return h_center * lH_over_R / get_geometry(geometry).lateral_scale(lam)
 
 
-def assess(model: str, lH_over_R: float | None, slender: float = math.nan) -> tuple[bool, list[str]]:
-    """(valid, warnings) of a result of `model` ("rigid", "hertz", "halfspace[:preset]", "fem")."""
-    if lH_over_R is None or not math.isfinite(lH_over_R):
-        return True, []
-    family = model.split(":")[0]
-    out = []
-    if family == "fem":
-        if lH_over_R >= regimes.FEM_MAX_LH_OVER_R:
-            out.append(f"l_H/R = {lH_over_R:.3g} >= {regimes.FEM_MAX_LH_OVER_R}: past the finite sphere's limit;"
-                       " no model here is valid for this scene (the sphere is squashed flat)")
-    elif lH_over_R > regimes.MAX_LH_OVER_R:
-        if lH_over_R < regimes.FEM_MAX_LH_OVER_R:
-            out.append(f"l_H/R = {lH_over_R:.3g} > {regimes.MAX_LH_OVER_R}: the contact is not small against the"
-                       " sphere, so the half-space elasticity of this model is not physical here (use model = fem)")
-        else:
-            out.append(f"l_H/R = {lH_over_R:.3g} > {regimes.MAX_LH_OVER_R}: the contact is not small against the"
-                       " sphere, so the half-space elasticity of this model is not physical here (nor is any"
-                       f" model here: fem is built for l_H/R < {regimes.FEM_MAX_LH_OVER_R})")
+def _known(lH_over_R) -> bool:
+    return lH_over_R is not None and math.isfinite(lH_over_R)
+
+
+def halfspace_warnings(lH_over_R: float | None) -> list[str]:
+    """The half-space models (rigid, hertz, halfspace): the contact small against the sphere."""
+    if not _known(lH_over_R) or lH_over_R <= regimes.MAX_LH_OVER_R:
+        return []
+    head = (f"l_H/R = {lH_over_R:.3g} > {regimes.MAX_LH_OVER_R}: the contact is not small against the"
+            " sphere, so the half-space elasticity of this model is not physical here")
+    if lH_over_R < regimes.FEM_MAX_LH_OVER_R:
+        return [head + " (use model = fem)"]
+    return [head + f" (nor is any model here: fem is built for l_H/R < {regimes.FEM_MAX_LH_OVER_R})"]
+
+
+def fem_warnings(lH_over_R: float | None) -> list[str]:
+    """The finite sphere (fem): built for l_H/R < FEM_MAX_LH_OVER_R."""
+    if _known(lH_over_R) and lH_over_R >= regimes.FEM_MAX_LH_OVER_R:
+        return [f"l_H/R = {lH_over_R:.3g} >= {regimes.FEM_MAX_LH_OVER_R}: past the finite sphere's limit;"
+                " no model here is valid for this scene (the sphere is squashed flat)"]
+    return []
+
+
+def film_warnings(slender: float) -> list[str]:
+    """Every model: a thin film (lubrication), gap / lateral scale <= MAX_SLENDERNESS."""
     if math.isfinite(slender) and slender > regimes.MAX_SLENDERNESS:
-        out.append(f"gap / lateral scale = {slender:.3g} > {regimes.MAX_SLENDERNESS}: the film is not thin,"
-                   " so lubrication theory does not apply")
-    return not out, out
+        return [f"gap / lateral scale = {slender:.3g} > {regimes.MAX_SLENDERNESS}: the film is not thin,"
+                " so lubrication theory does not apply"]
+    return []

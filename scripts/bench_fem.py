@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from leidensweep import kernels, mesh
+from leidensweep import cache
 from leidensweep.models import fem
 from leidensweep.models.halfspace import solve_halfspace
 from leidensweep.threads import pinned
@@ -31,9 +31,7 @@ VARIANTS = [fem.CorrectionSpec(n_contact=12, stride=4), fem.CorrectionSpec(n_con
 
 
 def cold():
-    kernels.clear_cache()
-    mesh._make_mesh.cache_clear()
-    fem._cached_correction.cache_clear()
+    cache.clear_all()
 
 
 def timed(fn, repeats=3):

@@ -28,7 +28,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from leidensweep import kernels, mesh  # noqa: E402
+from leidensweep import cache, kernels, mesh  # noqa: E402
 from leidensweep import __version__  # noqa: E402
 from leidensweep.geometry import SPHERE  # noqa: E402
 from leidensweep.settings import presets_digest  # noqa: E402
@@ -223,8 +223,7 @@ def scaling(lam, refines):
         stt = pstats.Stats(pr).stats
         tj = sum(v[2] for k, v in stt.items() if k[2] == "newton_step")
         tlu = sum(v[2] for k, v in stt.items() if k[2] in ("lu_factor", "_lu_solve", "lu_solve"))
-        kernels.clear_cache()
-        mesh._make_mesh.cache_clear()
+        cache.clear_all()
         tracemalloc.start()
         solve_halfspace(lam, st)
         peak = tracemalloc.get_traced_memory()[1] / 2**20

@@ -21,7 +21,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from leidensweep import kernels, mesh  # noqa: E402
+from leidensweep import cache, kernels, mesh  # noqa: E402
 from leidensweep.mesh import MeshSpec, make_mesh  # noqa: E402
 from leidensweep.models.halfspace import PRESETS, SolverSettings, solve_halfspace  # noqa: E402
 
@@ -32,8 +32,7 @@ def timed(fn, cold):
     ts = []
     for _ in range(REPEATS):
         if cold:
-            kernels.clear_cache()
-            mesh._make_mesh.cache_clear()
+            cache.clear_all()
         t = time.perf_counter()
         out = fn()
         ts.append(time.perf_counter() - t)

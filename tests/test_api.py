@@ -3,7 +3,6 @@
 import pytest
 
 from leidensweep import ParameterError, Scene, solve
-from leidensweep.api import validity_warnings
 from leidensweep.geometry import get
 
 
@@ -34,9 +33,10 @@ def test_scene_settings_apply_overrides():
 
 def test_validity_warnings_follow_the_physics():
     # the worked sphere: l_H/R = 0.15, a thin film: nothing to warn about
-    assert validity_warnings(solve(R=7e-3, E=50e3)) == []
+    s = solve(R=7e-3, E=50e3)
+    assert s.warnings == () and s.valid
     # R = 40 mm, E = 1 kPa: l_H/R ~ 0.97, past what any model here is built for
-    w = validity_warnings(solve(R=40e-3, E=1e3, preset="fast"))
+    w = solve(R=40e-3, E=1e3, preset="fast").warnings
     assert any("l_H/R" in x and "nor is any model" in x for x in w)
     # l_H/R ~ 0.38 (Fig S4's softest sphere): the half-space model warns and points to fem
     w = solve(R=23.6e-3, E=10e3, preset="fast").warnings

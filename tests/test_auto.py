@@ -14,17 +14,17 @@ def test_auto_meets_requested_accuracy(lam, acc):
     ref = solve(lam=lam, preset="fine", settings=None)
     err = max(abs(s.h_center / ref.h_center - 1), abs(s.h_neck / ref.h_neck - 1))
     # measured against 'fine' (itself ~1e-5 off the converged answer)
-    assert err <= acc + 3e-5, (s.settings["rung"], err)
+    assert err <= acc + 3e-5, (s.rung, err)
     assert s.message.startswith("auto:")
 
 
 def test_auto_prefers_cheap_rungs():
-    assert solve(lam=1e5, model="auto", accuracy=1e-3).settings["rung"] == "rigid"
-    assert solve(lam=1e-6, model="auto", accuracy=1e-3).settings["rung"] == "halfspace:fast"
-    assert solve(lam=1e-6, model="auto", accuracy=1e-4).settings["rung"] == "halfspace:default"
+    assert solve(lam=1e5, model="auto", accuracy=1e-3).rung == "rigid"
+    assert solve(lam=1e-6, model="auto", accuracy=1e-3).rung == "halfspace:fast"
+    assert solve(lam=1e-6, model="auto", accuracy=1e-4).rung == "halfspace:default"
     # unreachable accuracy: the most accurate rung, and the choice says so
     s = solve(lam=1e-6, model="auto", accuracy=1e-9)
-    assert s.settings["rung"] == "halfspace:fine" and "no rung reaches" in s.message
+    assert s.rung == "halfspace:fine" and "no rung reaches" in s.message
 
 
 def test_shipped_table_matches_the_presets():
@@ -37,11 +37,11 @@ def test_shipped_table_matches_the_presets():
 def test_auto_picks_fem_where_the_finite_size_error_is_too_large():
     soft = dict(R=23.6e-3, E=10e3)  # l_H/R = 0.38, Fig S4's softest sphere
     s = solve(model="auto", accuracy=1e-2, **soft)
-    assert s.settings["rung"] == "fem" and s.model == "fem" and s.valid and not s.warnings
+    assert s.rung == "fem" and s.model == "fem" and s.valid and not s.warnings
     s = solve(model="auto", accuracy=0.2, **soft)
-    assert s.settings["rung"] != "fem" and s.model != "fem"
+    assert s.rung != "fem" and s.model != "fem"
     # the worked sphere at a loose target stays on the cheap half-space ladder
-    assert solve(R=7e-3, E=50e3, model="auto", accuracy=2e-2).settings["rung"].startswith(("halfspace", "hertz"))
+    assert solve(R=7e-3, E=50e3, model="auto", accuracy=2e-2).rung.startswith(("halfspace", "hertz"))
 
 
 def test_finite_size_map_matches_the_reference_fem():

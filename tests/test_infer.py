@@ -82,7 +82,7 @@ def test_recovers_E_heights(truth_heights):
     lo, hi = p.interval
     assert lo < p.value < hi and (hi - lo) / 2 == pytest.approx(p.stderr, rel=0.1)
     assert 0.5 < res.chi2_per_dof < 1.6  # 39 dof: 1 +- 0.23
-    assert res.model_used == {"halfspace": 20}
+    assert res.model_used == {"halfspace:default": 20}  # the rung label, as solve and sweeps name it
 
 
 def test_wrong_fixed_parameter_shows_in_chi2(truth_heights):

@@ -141,7 +141,7 @@ def test_cache_reuses_operator():
     r = make_mesh(1e-5)
     a = SPHERE.deflection_matrix(r)
     b = SPHERE.deflection_matrix(np.array(r))
-    assert a is b and kernels.cache_stats == {"hits": 1, "misses": 1}
+    assert a is b and (kernels.OPERATORS.hits, kernels.OPERATORS.misses) == (1, 1)
     c = CYLINDER.deflection_matrix(r)  # the same mesh, another geometry: another operator
-    assert c is not a and kernels.cache_stats["misses"] == 2
+    assert c is not a and kernels.OPERATORS.misses == 2
     assert not a.flags.writeable

@@ -35,14 +35,14 @@ def test_solve_runs_pinned(monkeypatch):
     monkeypatch.delenv(threads.ENV, raising=False)
     seen = []
 
-    import leidensweep.api as api
+    from leidensweep.models import registry
 
-    real = api.RUNGS["rigid"]
+    real = registry.Rigid.solve
 
-    def spy(*a):
+    def spy(self, *a):
         seen.append(threads.current())
-        return real(*a)
+        return real(self, *a)
 
-    monkeypatch.setitem(api.RUNGS, "rigid", spy)
+    monkeypatch.setattr(registry.Rigid, "solve", spy)
     solve(lam=1.0, model="rigid")
     assert seen and set(seen[0]) == {1}

@@ -30,12 +30,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Optional
 
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from .. import kernels
+from ..cache import Cache
 from ..film import FilmProblem, newton
 from ..geometry import SPHERE
 from ..mesh import band, make_mesh, neck_width
@@ -291,7 +292,7 @@ class FemField:
     nu: float
 
 
-@dataclass
+@dataclass(frozen=True)
 class FemSolution(Solution):
     """A fem result: a :class:`Solution` plus the displacement field of the whole sphere."""
 
@@ -333,8 +334,6 @@ def finite_size_correction(lam: float, rho_c: float, nu: float, spec: Correction
     to the compliance of hat j is dK(r_i, r_j) w_j (bilinear interpolation).  One LU of the
     stiffness matrix, one solve with all modes (and gravity) as right-hand sides.
     """
-    from .. import kernels
-
     t0 = time.perf_counter()
     fs = spec.fem_spec()
     mesh = sphere_mesh(rho_c, lam, fs)
@@ -361,18 +360,20 @@ def finite_size_correction(lam: float, rho_c: float, nu: float, spec: Correction
                       build_time_s=time.perf_counter() - t0, n_dofs=el.K.shape[0])
 
 
-@lru_cache(maxsize=8)
-def _cached_correction(lam_band: tuple, rho_c: float, nu: float, spec: CorrectionSpec) -> Correction:
-    # the FE mesh depends on lambda only through the neck width at the rim: one correction
-    # serves a half-decade band of lambda (the band of the halfspace meshes), so a sweep at
-    # fixed (l_H/R, nu) builds it once
-    return finite_size_correction(lam_band[0], rho_c, nu, spec)
+#: finite-size corrections by (lambda band, l_H/R, nu, spec): read-only, shared in a process
+CORRECTIONS = Cache("fem corrections", 8)
 
 
 def correction_for(lam: float, rho_c: float, nu: float, spec: CorrectionSpec = FAST,
                    band_decades: float = 0.5) -> Correction:
-    """The (cached) finite-size correction for a lambda band, l_H/R and nu."""
-    return _cached_correction(band(lam, band_decades), float(rho_c), float(nu), spec)
+    """The (cached) finite-size correction for a lambda band, l_H/R and nu.
+
+    The FE mesh depends on lambda only through the neck width at the rim: one correction
+    serves a band of lambda (the band of the halfspace meshes), so a sweep at fixed
+    (l_H/R, nu) builds it once."""
+    lam_band = band(lam, band_decades)
+    key = (lam_band, float(rho_c), float(nu), spec)
+    return CORRECTIONS.get(key, lambda: finite_size_correction(lam_band[0], float(rho_c), float(nu), spec))
 
 
 def corrected_problem(lam: float, rho_c: float, nu: float, settings: SolverSettings,

@@ -1,0 +1,339 @@
+"""The model registry: every model of the ladder as an object, and the one place that maps
+their names (as :mod:`leidensweep.geometry` does for geometries).
+
+A :class:`Model` declares
+
+* its ``name``, the ``geometries`` it supports and the ``presets`` it accepts;
+* the extra point parameters it needs beyond lambda (:class:`Param`: none for the half-space
+  rungs, ``lH_over_R`` and ``nu`` for the finite sphere), from which :meth:`Model.point`
+  builds one validated :class:`Point` for the API, the CLI and configs alike (one rule, one
+  error text) and :meth:`Model.key` the sweep key (named, variable length);
+* whether it ``continues`` from an earlier solution (sweeps pass a guess);
+* :meth:`Model.resolve` (a rung resolves to itself; ``auto`` to the cheapest rung whose
+  measured error meets the accuracy), :meth:`Model.solve` and :meth:`Model.validity`
+  (the physical assumptions of the model, :mod:`leidensweep.validity`);
+* :meth:`Model.finish`, which turns a solver's raw result into the complete, frozen
+  :class:`~leidensweep.solution.Solution` of a scene point (scales, rung, validity).
+
+No other module compares model names: they ask a model object (``model.takes("nu")``,
+``model.continues``, ``get(name)``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from .. import regimes, validity
+from ..errors import ParameterError
+from ..geometry import Geometry
+from ..geometry import get as get_geometry
+from ..scales import Material, Scales, check_lambda
+from ..settings import PRESETS, SolverSettings
+from ..solution import Solution
+from . import auto as ladder
+from . import fem as fem_model
+from .halfspace import solve_halfspace
+
+#: the film-mesh presets every model accepts; "reference" is the finite sphere's direct path
+MESH_PRESETS = tuple(PRESETS)
+
+
+@dataclass(frozen=True)
+class Param:
+    """An extra point parameter of a model: its check and its allowed range as errors say it."""
+
+    name: str
+    allowed: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = True
+    high_open: bool = True
+    default: float | None = None   # None: required (a dimensional call derives it)
+
+    def check(self, value) -> float:
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(self.name, value, self.allowed) from None
+        above = v > self.low if self.low_open else v >= self.low
+        below = v < self.high if self.high_open else v <= self.high
+        if not (math.isfinite(v) and above and below):
+            raise ParameterError(self.name, value, self.allowed)
+        return v
+
+
+#: the finite sphere's point parameters: l_H/R (Table S1) and the Poisson ratio
+LH_OVER_R = Param("lH_over_R", f"0 < l_H/R < {regimes.FEM_MAX_LH_OVER_R} (the finite sphere's range)",
+                  0.0, regimes.FEM_MAX_LH_OVER_R)
+NU = Param("nu", "Poisson ratio, -1 < nu <= 0.5", -1.0, 0.5, high_open=False, default=0.5)
+
+
+@dataclass(frozen=True)
+class Point:
+    """One validated scene point: lambda, the model's named point parameters, and for a
+    dimensional call its material and scales."""
+
+    lam: float
+    params: tuple = ()                 # ((name, value), ...) in the model's order
+    material: Material | None = None
+    scales: Scales | None = None
+
+    def get(self, name: str, default=None):
+        return dict(self.params).get(name, default)
+
+    @property
+    def lH_over_R(self) -> float | None:
+        """l_H/R of the scene: the scales' (dimensional), else the point parameter, else None."""
+        if self.scales is not None:
+            return self.scales.lH_over_R
+        return self.get("lH_over_R")
+
+
+def lam_key(lam: float) -> float:
+    """lambda to 12 digits: points closer than that share one solve."""
+    return float(f"{lam:.12e}")
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """What a model resolves a point to: the rung that solves it, its settings, the note
+    that says why (auto), and the measured preset it chose (auto's half-space rungs)."""
+
+    model: "Model"
+    settings: SolverSettings
+    note: str = ""
+    preset: str | None = None
+
+
+class Model:
+    """Interface of a model of the ladder (see the module docstring)."""
+
+    name: str
+    geometries: tuple[str, ...] = ("sphere", "cylinder")
+    presets: tuple[str, ...] = MESH_PRESETS
+    continues: bool = False        # starts from an earlier solution when given one
+    reports_evidence: bool = False  # a numerical solve: residual and balances are worth printing
+
+    # -- points --------------------------------------------------------------------------
+    def params(self, geometry: Geometry) -> tuple[Param, ...]:
+        """The extra point parameters this model needs on `geometry`."""
+        return ()
+
+    def takes(self, name: str, geometry="sphere") -> bool:
+        return any(p.name == name for p in self.params(get_geometry(geometry)))
+
+    def point(self, lam=None, params: dict | None = None, material: dict | None = None,
+              geometry="sphere") -> Point:
+        """Validate a scene point: lambda (with this model's point parameters) or the
+        dimensional parameters (from which the point parameters follow).  One rule for the
+        API, the CLI and configs; ParameterError naming the field on bad input."""
+        g = get_geometry(geometry)
+        params = {k: v for k, v in (params or {}).items() if v is not None}
+        material = dict(material or {})
+        unknown = set(material) - set(Material.names())
+        if unknown:
+            name = sorted(unknown)[0]
+            raise ParameterError(name, material[name], "a parameter among " + ", ".join(Material.names()))
+        mine = {p.name: p for p in self.params(g)}
+        for k in params:
+            if k not in mine:
+                takers = [m.name for m in REGISTRY.values() if m.takes(k, g)]
+                raise ParameterError(k, params[k], f"only with model {' | '.join(takers) or 'none'}"
+                                     f" (this scene's model is {self.name} on the {g.name})")
+        if lam is not None:
+            # a point parameter that is also a material parameter (nu) may come either way
+            for k in list(material):
+                if k in mine:
+                    params.setdefault(k, material.pop(k))
+            if material:
+                raise ParameterError("lambda", lam, "either lambda or dimensional parameters, not both")
+            # every parameter of the model has an entry (None: not given, no default)
+            vals = tuple((p.name, p.check(params[p.name]) if p.name in params else p.default)
+                         for p in mine.values())
+            return Point(check_lambda(lam), vals)
+        if params:
+            k = sorted(params)[0]
+            raise ParameterError(k, params[k], "only with --lambda (a dimensional scene fixes it)")
+        mat = Material(**material)
+        sc = g.checked_scales(mat)
+        derived = {"lH_over_R": sc.lH_over_R, "nu": mat.nu}
+        return Point(sc.lam, tuple((p.name, derived[p.name]) for p in mine.values()), mat, sc)
+
+    def key_names(self, geometry: Geometry) -> tuple[str, ...]:
+        """Names of a sweep key's entries: lambda and the point parameters."""
+        return ("lam",) + tuple(p.name for p in self.params(geometry))
+
+    def key(self, point: Point) -> tuple:
+        """The sweep key of a point: equal keys share one solve (12 significant digits;
+        None where a parameter was not given)."""
+        return (lam_key(point.lam),) + tuple(None if v is None else lam_key(v) for _, v in point.params)
+
+    def point_of_key(self, key, geometry: Geometry) -> Point:
+        """The (non-dimensional) point a sweep key stands for."""
+        names = self.key_names(geometry)[1:]
+        return Point(float(key[0]), tuple((n, None if v is None else float(v)) for n, v in zip(names, key[1:])))
+
+    # -- solving -------------------------------------------------------------------------
+    def resolve(self, point: Point, scene, settings: SolverSettings) -> "Resolution":
+        """The model that solves this point (a rung: itself) and its settings."""
+        return Resolution(self, settings)
+
+    def label(self, scene, settings: SolverSettings, chosen_preset: str | None = None) -> str:
+        """The rung as results and datasets name it (`model_used`)."""
+        return self.name
+
+    def solve(self, point: Point, scene, settings: SolverSettings, guess: Solution | None) -> Solution:
+        raise NotImplementedError
+
+    def validity(self, lH_over_R: float | None, slender: float = math.nan) -> list[str]:
+        """Warnings for a scene outside this model's assumptions (empty: valid)."""
+        return validity.halfspace_warnings(lH_over_R) + validity.film_warnings(slender)
+
+    def finish(self, raw: Solution, point: Point, rung: str, note: str = "") -> Solution:
+        """The complete, frozen result of `point`: material, scales, rung and validity."""
+        warns: list = []
+        slender = math.nan
+        if point.scales is not None:
+            slender, warns = assess(self, point.scales, raw.h_center if raw.converged else math.nan, raw.lam,
+                                    raw.geometry)
+        msg = f"{note}; {raw.message}" if note else raw.message
+        return replace(raw, material=point.material, scales=point.scales, rung=rung, warnings=tuple(warns),
+                       valid=not warns, message=msg, slenderness=slender)
+
+    def __repr__(self) -> str:
+        return f"<model {self.name}>"
+
+
+class Rigid(Model):
+    """The undeformed parabola, lubrication only: closed form (lambda >> 1)."""
+
+    name = "rigid"
+
+    def solve(self, point, scene, settings, guess):
+        return scene.geo.solve_rigid(point.lam)
+
+
+class Hertz(Model):
+    """The Hertzian-limit asymptotics: contact profile Eq. S18, neck scalings Eq. S30."""
+
+    name = "hertz"
+
+    def solve(self, point, scene, settings, guess):
+        return scene.geo.solve_hertz(point.lam)
+
+
+class Halfspace(Model):
+    """The coupled film problem of Eq. S12 with the half-space compliance (any lambda)."""
+
+    name = "halfspace"
+    continues = True
+    reports_evidence = True
+
+    def label(self, scene, settings, chosen_preset=None):
+        name = chosen_preset or scene.preset
+        return f"halfspace:{name if settings.mesh == PRESETS.get(name) else 'custom'}"
+
+    def solve(self, point, scene, settings, guess):
+        return solve_halfspace(point.lam, settings, guess=guess, geometry=scene.geo)
+
+
+class Fem(Model):
+    """The finite elastic sphere (axisymmetric linear elasticity coupled to the film)."""
+
+    name = "fem"
+    geometries = ("sphere",)
+    presets = MESH_PRESETS + ("reference",)
+    reports_evidence = True
+
+    def params(self, geometry):
+        return (LH_OVER_R, NU) if geometry.name in self.geometries else ()
+
+    def solve(self, point, scene, settings, guess):
+        lr = point.lH_over_R
+        if lr is None or not (0 < lr < regimes.FEM_MAX_LH_OVER_R):
+            raise ParameterError("lH_over_R", lr, f"0 < l_H/R < {regimes.FEM_MAX_LH_OVER_R} for model"
+                                 " fem (or a dimensional call)")
+        spec = fem_model.REFERENCE if scene.preset == "reference" else fem_model.FAST
+        return fem_model.solve_fem(point.lam, lr, point.get("nu", 0.5), spec=spec,
+                                   settings=replace(settings, method="newton"), start=None)
+
+    def validity(self, lH_over_R, slender=math.nan):
+        return validity.fem_warnings(lH_over_R) + validity.film_warnings(slender)
+
+
+class Auto(Model):
+    """The cheapest rung whose measured error meets the accuracy (:mod:`leidensweep.models.auto`);
+    on the sphere, the finite sphere where the half-space models' finite-size error is too large."""
+
+    name = "auto"
+    geometries = ("sphere",)  # the measured ladder and finite-size map are the sphere's
+
+    def params(self, geometry):
+        if geometry.name not in FEM.geometries:
+            return ()
+        return (replace(LH_OVER_R, default=None), NU)
+
+    def resolve(self, point, scene, settings):
+        lr = point.lH_over_R if self.params(scene.geo) else None
+        choice, _, note = ladder.choose(point.lam, scene.accuracy, lr, point.get("nu", 0.5),
+                                        regimes.FEM_MAX_LH_OVER_R)
+        rung, preset = split_rung(choice)
+        if preset is not None:  # keep caps and tolerances, take the measured preset's mesh
+            settings = replace(settings, mesh=PRESETS[preset])
+        return Resolution(get(rung), settings, note, preset)
+
+    def solve(self, point, scene, settings, guess):
+        res = self.resolve(point, scene, settings)
+        return res.model.solve(point, scene, res.settings, guess if res.model.continues else None)
+
+
+RIGID, HERTZ, HALFSPACE, FEM, AUTO = Rigid(), Hertz(), Halfspace(), Fem(), Auto()
+#: every model, cheapest first (the order the CLI lists them)
+REGISTRY: dict[str, Model] = {m.name: m for m in (RIGID, HERTZ, HALFSPACE, AUTO, FEM)}
+NAMES = tuple(REGISTRY)
+
+
+def get(model: "str | Model") -> Model:
+    """The model of a name (or the object itself); unknown names are refused here."""
+    if isinstance(model, Model):
+        return model
+    try:
+        return REGISTRY[model]
+    except (KeyError, TypeError):
+        raise ParameterError("model", model, " | ".join(NAMES)) from None
+
+
+def for_geometry(geometry) -> tuple[str, ...]:
+    """Names of the models that support a geometry."""
+    g = get_geometry(geometry)
+    return tuple(n for n, m in REGISTRY.items() if g.name in m.geometries)
+
+
+def split_rung(rung: str) -> tuple[str, str | None]:
+    """A rung label (`halfspace:default`, `fem`) as (model name, mesh preset or None)."""
+    name, _, preset = str(rung).partition(":")
+    return name, preset or None
+
+
+def family(rung: str) -> Model:
+    """The model of a rung label as results store it (`halfspace:default` -> halfspace)."""
+    return get(split_rung(rung)[0])
+
+
+def assess(model: "Model | str", scales: Scales, h_center: float, lam: float, geometry) -> tuple[float, list]:
+    """(film slenderness, validity warnings) of a dimensional point solved by `model` (or
+    its rung label); h_center NaN for a failed solve.  The one validity path of single
+    solves and of every point of a sweep."""
+    m = model if isinstance(model, Model) else family(model)
+    lr = scales.lH_over_R
+    slender = validity.slenderness(h_center, lam, lr, geometry) if math.isfinite(h_center) else math.nan
+    return slender, m.validity(lr, slender)
+
+
+def solve_point(model: Model, point: Point, scene, settings: SolverSettings, guess=None) -> Solution:
+    """Resolve, solve and finish one point: the complete result (the API and sweeps)."""
+    res = model.resolve(point, scene, settings)
+    rung = res.model
+    raw = rung.solve(point, scene, res.settings, guess if rung.continues else None)
+    return rung.finish(raw, point, rung.label(scene, res.settings, res.preset), res.note)
