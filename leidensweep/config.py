@@ -324,9 +324,10 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
     names = [a.name for a in axes]
     if "lam" in names and len(names) > 1:
         problems.append(f"{source}: [grid] lam: cannot be mixed with dimensional axes ({', '.join(n for n in names if n != 'lam')})")
-    if "lam" in names and scene is not None and scene.model == "fem":
-        problems.append(f"{source}: [scene] model = \"fem\": the finite sphere also depends on l_H/R;"
-                        " sweep dimensional axes (R, E, ...) instead of lam")
+    needs = scene.model_obj.requires(scene.geo) if scene is not None else ()
+    if "lam" in names and needs:
+        problems.append(f"{source}: [scene] model = \"{scene.model}\": the model also depends on"
+                        f" {', '.join(needs)}; sweep dimensional axes (R, E, ...) instead of lam")
     if "lam" in names and material:
         problems.append(f"{source}: [material]: a lam sweep is non-dimensional; remove [material]")
     n_points = (math.prod(a.values.size for a in axes) if mode == "product"

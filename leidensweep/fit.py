@@ -35,6 +35,7 @@ from scipy.optimize import OptimizeWarning, curve_fit
 from . import regimes
 from .errors import ParameterError
 from .geometry import get as get_geometry
+from .models import registry
 
 #: Exponents of the non-dimensional laws (docs/physics.md), per quantity and regime.
 THEORY_LAM = {
@@ -381,7 +382,7 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
     override = parse_window(window) if window else None
     preset = ds.attrs.get("preset", "default")
     other_preset = "default" if preset == "fine" else "fine"
-    halfspace_data = ds.attrs.get("model") in ("halfspace", "auto") and preset in ("fast", "default", "fine")
+    halfspace_data = registry.get(ds.attrs.get("model", "halfspace")).film_mesh and preset in registry.MESH_PRESETS
     other: dict = {}
     rows: list[FitRow] = []
     for regime, (lo, hi) in REGIMES.items():

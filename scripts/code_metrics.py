@@ -88,8 +88,13 @@ def model_comparisons() -> list[str]:
     for p in _files():
         if _rel(p) in REGISTRY_FILES:
             continue
-        for node in ast.walk(ast.parse(p.read_text())):
+        tree = ast.parse(p.read_text())
+        regime_dicts = {id(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                        and any(_names_a_regime(t) or "REGIME" in getattr(t, "id", "") for t in n.targets)}
+        for node in ast.walk(tree):
             where = f"{_rel(p)}:{getattr(node, 'lineno', 0)}"
+            if id(node) in regime_dicts:
+                continue  # a table of fit regimes ("hertz", "rigid"), not of models
             if isinstance(node, ast.Compare):
                 ops = [node.left, *node.comparators]
                 if any(_names_a_regime(x) for x in ops):

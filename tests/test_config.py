@@ -79,7 +79,7 @@ def test_every_problem_at_once_with_locations():
     ("[grid]\nR = [\"1 kg\"]\n", "unit 'kg' not accepted for R"),
     ("[scene]\nmodel = 3\n[grid]\nR = [1e-3]\n", "[scene] model = 3"),
     ("[grid\n", "not valid TOML"),
-    ("[scene]\nmodel = \"fem\"\n[grid]\nlam = [1e-8]\n", "also depends on l_H/R"),
+    ("[scene]\nmodel = \"fem\"\n[grid]\nlam = [1e-8]\n", "also depends on lH_over_R"),
 ])
 def test_single_problems(text, needle):
     p = problems(text)

@@ -28,6 +28,9 @@ from ..settings import PRESETS, SolverSettings, settings_for  # noqa: F401  (re-
 from . import picard
 from ..solution import Solution
 
+#: the name this driver's results carry (`Solution.model`)
+NAME = "halfspace"
+
 #: The rigid closed form is an accurate enough first guess down to this lambda; below it the
 #: solve starts here and continues in lambda (a numerical choice, not a regime boundary).
 LAM_START = 1e-2
@@ -42,7 +45,7 @@ def _capped(lam, r, geometry, msg, t0, st) -> Solution:
     """A solve stopped before it had a state: NaN profiles, converged = False."""
     nan = np.full(np.asarray(r).size, np.nan)
     return Solution(lam=lam, r=np.asarray(r, dtype=float).copy(), h=nan, p=nan.copy(), h0=float("nan"),
-                    model="halfspace", geometry=geometry.name, converged=False, iterations=0,
+                    model=NAME, geometry=geometry.name, converged=False, iterations=0,
                     residual=float("nan"), force_error=float("nan"),
                     wall_time_s=time.perf_counter() - t0, message=msg, settings=st.asdict())
 
@@ -109,7 +112,7 @@ def solve_halfspace(
     if guess is not None:
         res = newton(prob, prob.from_solution(guess), lam, st, t_end)
         extra_it = res.iterations
-        if res.converged and guess.model == "halfspace" and guess.lam == lam:
+        if res.converged and guess.model == NAME and guess.lam == lam:
             extra_it += guess.iterations
             note = f" (started from a {guess.n_nodes}-node solution)"
     if res is None or not res.converged:
@@ -121,4 +124,4 @@ def solve_halfspace(
                 break
         extra_it, note = total, ""
     res = replace(res, iterations=extra_it, message=res.message + note)
-    return prob.solution(res, lam, t0, st.asdict(), "halfspace")
+    return prob.solution(res, lam, t0, st.asdict(), NAME)

@@ -49,7 +49,8 @@ class Param:
     high: float = math.inf
     low_open: bool = True
     high_open: bool = True
-    default: float | None = None   # None: required (a dimensional call derives it)
+    default: float | None = None   # None: not given unless the scene says (a dimensional call derives it)
+    required: bool = False          # the model cannot solve without it
 
     def check(self, value) -> float:
         try:
@@ -65,7 +66,7 @@ class Param:
 
 #: the finite sphere's point parameters: l_H/R (Table S1) and the Poisson ratio
 LH_OVER_R = Param("lH_over_R", f"0 < l_H/R < {regimes.FEM_MAX_LH_OVER_R} (the finite sphere's range)",
-                  0.0, regimes.FEM_MAX_LH_OVER_R)
+                  0.0, regimes.FEM_MAX_LH_OVER_R, required=True)
 NU = Param("nu", "Poisson ratio, -1 < nu <= 0.5", -1.0, 0.5, high_open=False, default=0.5)
 
 
@@ -113,12 +114,18 @@ class Model:
     geometries: tuple[str, ...] = ("sphere", "cylinder")
     presets: tuple[str, ...] = MESH_PRESETS
     continues: bool = False        # starts from an earlier solution when given one
+    film_mesh: bool = False         # its results depend on the half-space film mesh preset (a
+                                    # second preset estimates their mesh error: fit's mesh check)
     reports_evidence: bool = False  # a numerical solve: residual and balances are worth printing
 
     # -- points --------------------------------------------------------------------------
     def params(self, geometry: Geometry) -> tuple[Param, ...]:
         """The extra point parameters this model needs on `geometry`."""
         return ()
+
+    def requires(self, geometry) -> tuple[str, ...]:
+        """Point parameters without which this model cannot solve (a lam sweep cannot give them)."""
+        return tuple(p.name for p in self.params(get_geometry(geometry)) if p.required)
 
     def takes(self, name: str, geometry="sphere") -> bool:
         return any(p.name == name for p in self.params(get_geometry(geometry)))
@@ -229,6 +236,7 @@ class Halfspace(Model):
     name = "halfspace"
     continues = True
     reports_evidence = True
+    film_mesh = True
 
     def label(self, scene, settings, chosen_preset=None):
         name = chosen_preset or scene.preset
@@ -268,11 +276,12 @@ class Auto(Model):
 
     name = "auto"
     geometries = ("sphere",)  # the measured ladder and finite-size map are the sphere's
+    film_mesh = True
 
     def params(self, geometry):
         if geometry.name not in FEM.geometries:
             return ()
-        return (replace(LH_OVER_R, default=None), NU)
+        return (replace(LH_OVER_R, required=False), NU)
 
     def resolve(self, point, scene, settings):
         lr = point.lH_over_R if self.params(scene.geo) else None
