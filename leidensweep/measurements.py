@@ -96,7 +96,8 @@ def read(path, fixed_R: float | None = None) -> Observations:
     size = p.stat().st_size
     if size > MAX_BYTES:
         raise ParameterError("DATA", str(path), f"a file under {MAX_BYTES >> 20} MiB")
-    head = p.open("rb").read(8)
+    with p.open("rb") as fh:
+        head = fh.read(8)
     if p.suffix in (".nc", ".nc4", ".cdf") or head.startswith((b"CDF", b"\x89HDF")):
         return _read_netcdf(p, fixed_R)
     try:

@@ -47,5 +47,9 @@ def test_validity_warnings_follow_the_physics():
 
 
 def test_cylinder_rungs_come_from_the_registry():
-    s = solve(lam=1e3, model="rigid", geometry="cylinder")
-    assert s.geometry == "cylinder" and s.h_center == pytest.approx((4.5 * 2**0.5 * 1e3) ** 0.4)
+    """The cylinder's rigid rung is its own (not the sphere's): it approaches the cylinder's
+    halfspace solve as lambda grows (0.8 % at 1e3, 0.04 % at 1e6, measured)."""
+    err = {lam: abs(solve(lam=lam, model="rigid", geometry="cylinder").h_center
+                    / solve(lam=lam, geometry="cylinder").h_center - 1) for lam in (1e3, 1e6)}
+    assert err[1e6] < 1e-3 and err[1e6] < err[1e3] / 5
+    assert solve(lam=1e3, model="rigid", geometry="cylinder").geometry == "cylinder"

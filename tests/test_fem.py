@@ -181,3 +181,24 @@ def test_correction_is_shared_within_a_band():
     b = fem.correction_for(2.9e-6, 0.2, 0.5)   # the same half-decade band
     c = fem.correction_for(2.9e-6, 0.21, 0.5)  # another l_H/R
     assert a is b and c is not a
+
+
+def test_displacement_file_against_a_manufactured_load():
+    """The u_z that `solve --model fem --save` writes, for a manufactured film pressure
+    P~ = 1 - r~^2 (and gravity), equals the surface displacement the film problem uses:
+    its condensed compliance times P plus the gravity sag, extracted by a different path."""
+    fp = fem.FemProblem(1e-4, 0.2, 0.5, fem.FemSpec(n_contact=4, n_neck=2, neck=False))
+    r = fp.prob.r
+    P = np.clip(1 - r**2, 0, None)
+    P[-1] = 0.0
+    sol = fem.FemSolution(lam=1e-4, r=r, h=np.ones_like(r), p=P, h0=0.0, model="fem", field=fp.field(P))
+    ds = fem.displacement_dataset(sol)
+    f = fem.hertzian_factors(0.2, 0.5)
+    rho = r * 0.2
+    expected = (fp.prob.G @ P) * f["deltaH"] + fp.prob.base * f["deltaH"] - (1 - np.sqrt(1 - rho**2))
+    rr, zz = ds.r.values, ds.z.values
+    lower = np.isclose(zz, -np.sqrt(np.clip(1 - rr**2, 0, None)), atol=1e-9)
+    idx = [int(np.flatnonzero(lower)[np.argmin(np.abs(rr[lower] - x))]) for x in rho]
+    assert np.max(np.abs(rr[idx] - rho)) < 1e-12
+    np.testing.assert_allclose(ds.u_z.values[idx], expected, atol=1e-12 * np.max(np.abs(expected)))
+    assert ds.u_z.attrs["units"] == "R" and np.max(np.abs(expected)) > 0.05

@@ -33,11 +33,21 @@ def test_outer_profile_limits():
     np.testing.assert_allclose(hertz.h_outer(r) - (r**2 / 2 - 1), 4 / (3 * np.pi * r), rtol=1e-3)
 
 
-def test_hertz_solution_contract():
-    s = hertz.solve_hertz(1e-8)
-    assert s.h_center == pytest.approx((6e-8) ** 0.25)
-    assert s.p_max == pytest.approx(1.0)
-    assert np.all(s.h > 0)
+def test_hertz_rung_against_the_halfspace_solve():
+    """The rung's contact height and offset against an independent halfspace solve: h~(0)
+    to 1e-3 at lam = 1e-10, and the Hertz identity h~(0) = h0 + 1 (the contact is flattened
+    by exactly the parabola's depth at r~ = 1) holds for the rung to round-off and for the
+    solver to within 1e-3 at lam = 1e-12."""
+    from leidensweep import solve
+
+    s, ref = hertz.solve_hertz(1e-10), solve(lam=1e-10)
+    assert s.h_center / ref.h_center == pytest.approx(1.0, abs=1e-3)
+    for lam in (1e-12, 1e-6, 1e-3):
+        r = hertz.solve_hertz(lam)
+        assert r.h0 + 1.0 == pytest.approx(r.h_center, rel=1e-12)
+    ref = solve(lam=1e-12)
+    assert ref.h_center - ref.h0 == pytest.approx(1.0, abs=1e-3)
+    assert s.p_max == pytest.approx(ref.p_max, rel=3e-2) and np.all(s.h > 0)
 
 
 def test_neck_rung_approaches_the_halfspace_solution():

@@ -1,5 +1,6 @@
-"""The package's layering: no import cycle (function-local imports included), no geometry
-string compared outside the registry, and `import leidensweep` loads no solver."""
+"""The package's layering: the README's layer table (scripts/code_metrics.py holds it), no
+import cycle (function-local imports included), no geometry or model name compared outside
+its registry, and `import leidensweep` loads no solver."""
 
 import ast
 import re
@@ -60,6 +61,26 @@ def test_no_import_cycle():
     for m in sorted(g):
         if m not in state:
             visit(m)
+
+
+def _metrics():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("code_metrics", PKG.parent / "scripts" / "code_metrics.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_layer_table_is_enforced():
+    """Every module is in the README's layer table and imports nothing from a later layer."""
+    assert _metrics().upward_imports() == []
+
+
+def test_model_names_are_compared_only_in_the_registry():
+    """No `== "fem"`, `in ("halfspace", ...)`, dict dispatch on model names or `rung:preset`
+    parsing outside models/registry.py."""
+    assert _metrics().model_comparisons() == []
 
 
 def test_geometry_names_are_compared_only_in_the_registry():

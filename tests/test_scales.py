@@ -19,13 +19,19 @@ def test_lambda_three_ways():
         assert s.lH_over_R == pytest.approx(s.l_H / m.R, rel=1e-14)
 
 
-def test_table_s1_scales():
-    m = Material()
-    s = scales(m)
-    F = 4 * math.pi / 3 * 1000 * 9.81 * 7e-3**3
-    assert s.F == pytest.approx(F)
-    assert s.l_H == pytest.approx((3 * 0.75 * F * 7e-3 / (4 * 50e3)) ** (1 / 3))
-    assert s.P_H * 2 * math.pi * s.l_H**2 / 3 == pytest.approx(F)
+def test_table_s1_scales_obey_hertz_contact_mechanics():
+    """Not Table S1 retyped: the scales must satisfy Hertz's laws, each an independent
+    relation -- the weight of the sphere, the force-indentation law F = (4/3) E* R^(1/2)
+    d^(3/2) with d = delta_H and E* = E/(1-nu^2), and the semi-elliptic pressure of peak P_H
+    carrying F over the disk of radius l_H."""
+    for kw in ({}, {"R": 2e-2, "E": 1e4, "nu": 0.3}, {"R": 1e-4, "E": 1e9, "nu": -0.5}):
+        m = Material(**kw)
+        s = scales(m)
+        assert s.F == pytest.approx(m.rho_solid * m.g * 4 / 3 * math.pi * m.R**3, rel=1e-14)
+        E_star = m.E / (1 - m.nu**2)
+        assert 4 / 3 * E_star * math.sqrt(m.R) * s.delta_H**1.5 == pytest.approx(s.F, rel=1e-12)
+        assert s.delta_H == pytest.approx(s.l_H**2 / m.R, rel=1e-14)
+        assert s.P_H * 2 * math.pi * s.l_H**2 / 3 == pytest.approx(s.F, rel=1e-12)
 
 
 def test_paper_lambda_of_worked_example():

@@ -26,6 +26,8 @@ from dataclasses import dataclass, replace
 
 from .. import regimes, validity
 from ..errors import ParameterError
+from ..film import FilmProblem
+from ..mesh import make_mesh
 from ..geometry import Geometry
 from ..geometry import get as get_geometry
 from ..scales import Material, Scales, check_lambda
@@ -193,6 +195,11 @@ class Model:
     def solve(self, point: Point, scene, settings: SolverSettings, guess: Solution | None) -> Solution:
         raise NotImplementedError
 
+    def problem(self, point: Point, scene, settings: SolverSettings):
+        """The discrete film problem a numerical model solves at this point
+        (:class:`leidensweep.film.FilmProblem`), or None for a closed form."""
+        return None
+
     def validity(self, lH_over_R: float | None, slender: float = math.nan) -> list[str]:
         """Warnings for a scene outside this model's assumptions (empty: valid)."""
         return validity.halfspace_warnings(lH_over_R) + validity.film_warnings(slender)
@@ -245,6 +252,9 @@ class Halfspace(Model):
     def solve(self, point, scene, settings, guess):
         return solve_halfspace(point.lam, settings, guess=guess, geometry=scene.geo)
 
+    def problem(self, point, scene, settings):
+        return FilmProblem.halfspace(make_mesh(point.lam, settings.mesh, scene.geo), scene.geo)
+
 
 class Fem(Model):
     """The finite elastic sphere (axisymmetric linear elasticity coupled to the film)."""
@@ -268,6 +278,9 @@ class Fem(Model):
 
     def validity(self, lH_over_R, slender=math.nan):
         return validity.fem_warnings(lH_over_R) + validity.film_warnings(slender)
+
+    def problem(self, point, scene, settings):
+        return fem_model.corrected_problem(point.lam, point.lH_over_R, point.get("nu", 0.5), settings)[0]
 
 
 class Auto(Model):
