@@ -18,9 +18,9 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from . import regimes
-from .fit import quantities
+from .fit import chain_factor, quantities
 from .geometry import get as get_geometry
-from .laws import hertz, rigid
+from .laws import exponents, hertz, rigid
 
 C_CONTACT, C_NECK, C_RIGID = "#6a3d9a", "#ff7f00", "black"
 REGIME_EDGES = (regimes.HERTZIAN, regimes.RIGID)
@@ -233,7 +233,7 @@ def _fig3_curves(ds3, fem, ax, gamma_max=6.0):
         m = np.isfinite(r) & (r <= 1.5)
         r, h, p = r[m], h[m], p[m]
         lab = rf"$10^{{{np.log10(lam):.0f}}}$"
-        g = (r - 1) / lam ** (3 / 16)
+        g = (r - 1) / lam ** exponents.NECK_OFFSET
         if fem is None:
             ax["h"].plot(r, h, color=c, lw=1, label=lab)
             ax["p"].plot(r, p, color=c, lw=1)
@@ -254,9 +254,9 @@ def _fig3_curves(ds3, fem, ax, gamma_max=6.0):
         gm = (g > -8) & (g < 6)
         ge = (g > -8) & (g < gamma_max)  # the outer law is approached only as gamma -> infinity
         if "hn" in ax:
-            ax["hn"].plot(g[ge], h[ge] / lam ** (9 / 32), color=c, lw=1)
+            ax["hn"].plot(g[ge], h[ge] / lam ** exponents.NECK, color=c, lw=1)
         if "pn" in ax:
-            ax["pn"].plot(g[gm], p[gm] / lam ** (3 / 32), color=c, lw=1)
+            ax["pn"].plot(g[gm], p[gm] / lam ** exponents.NECK_PRESSURE, color=c, lw=1)
     rr = np.linspace(0, 1.5, 400)
     ax["h"].plot(rr, np.where(rr < 1, 0, hertz.h_outer(rr)), "k--", lw=1, label="Hertz")
     ax["p"].plot(rr, hertz.pressure(rr), "k--", lw=1, label="Hertz")
@@ -354,7 +354,7 @@ def figS3(ds, outdir, fit_row=None):
     if bad.any():
         ax.plot(R[bad], h[bad], "^", mfc="none", mec="0.55", ms=5, label="outside the model's validity")
     ref = np.argmax(R * ok)
-    for expo, col, lab in ((7 / 12, C_CONTACT, r"contact law $R^{7/12}$"), (43 / 96, "k", r"neck law $R^{43/96}$")):
+    for expo, col, lab in ((exponents.CONTACT_R, C_CONTACT, r"contact law $R^{7/12}$"), (exponents.NECK_R, "k", r"neck law $R^{43/96}$")):
         ax.plot(R, h[ref] * (R / R[ref]) ** expo, "--", color=col, lw=1.2, label=lab)
     if fit_row is not None:
         Rw = R[inwin]
@@ -442,7 +442,7 @@ def cylinder(ds, outdir, rows):
         ok = ds.converged.values.astype(bool)
         i = int(np.argmax(x * ok))
         h_end = ds.h_center_m.values[i] * 1e6
-        ax.plot(x, h_end * 3 * (x / x[i]) ** (5 / 8), "-", color="tab:green", lw=1.5,
+        ax.plot(x, h_end * 3 * (x / x[i]) ** exponents.CYLINDER_CONTACT_R, "-", color="tab:green", lw=1.5,
                 label=r"$R^{5/8}$ (SM, shifted up x3)")
         # the fitted slopes and the symbols go into the legend (beside the axes), not over the data
         if c is not None:
@@ -512,9 +512,9 @@ def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None, ds
     panels = [("sphere", ds_lam, rows_lam, True)] + ([("cylinder", ds_cyl, rows_cyl, False)] if ds_cyl is not None else [])
     n = len(panels) + (ds_R is not None)
     fig, axs = subplots(1, n, figsize=(5.6 * n, 4.6), squeeze=False)
-    styles = {"h_center": (C_CONTACT, "contact $h(0)$", 1 / 4), "h_neck": (C_NECK, "neck $h_{min}$", 9 / 32),
-              "p_neck": ("tab:green", "neck pressure $P(r_{neck})$", 3 / 32),
-              "neck_offset": ("tab:blue", r"neck offset $1 - r_{neck}$", 3 / 16)}
+    styles = {"h_center": (C_CONTACT, "contact $h(0)$", exponents.CONTACT), "h_neck": (C_NECK, "neck $h_{min}$", exponents.NECK),
+              "p_neck": ("tab:green", "neck pressure $P(r_{neck})$", exponents.NECK_PRESSURE),
+              "neck_offset": ("tab:blue", r"neck offset $1 - r_{neck}$", exponents.NECK_OFFSET)}
     for k, (ax, (label, ds, rows, first)) in enumerate(zip(axs[0], panels)):
         axis = ds.h_center.dims[0]
         ok = ds.converged.values.astype(bool) & (ds.valid.values.astype(bool) if "valid" in ds else True)
@@ -578,8 +578,8 @@ def _dimensional_slopes(ax, ds, rows, letter):
 
 
 def _dlog(ds, axis):
-    """d ln lambda / d ln axis (an exact power law across the dataset)."""
-    return np.polyfit(np.log(ds[axis].values.astype(float)), np.log(ds.lam.values.astype(float)), 1)[0]
+    """d ln lambda / d ln axis (:func:`leidensweep.fit.chain_factor`)."""
+    return chain_factor(ds, axis, "lam")
 
 
 def infer_figure(obs, inf, outdir, name="infer"):

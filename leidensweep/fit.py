@@ -35,17 +35,11 @@ from scipy.optimize import OptimizeWarning, curve_fit
 from . import regimes
 from .errors import ParameterError
 from .geometry import get as get_geometry
+from .laws import exponents
 from .models import registry
 
 #: Exponents of the non-dimensional laws (docs/physics.md), per quantity and regime.
-THEORY_LAM = {
-    ("h_center", "hertz"): 1 / 4,
-    ("h_neck", "hertz"): 9 / 32,
-    ("neck_offset", "hertz"): 3 / 16,
-    ("p_neck", "hertz"): 3 / 32,
-    ("h_center", "rigid"): 1 / 2,
-    ("h_neck", "rigid"): 1 / 2,
-}
+THEORY_LAM = exponents.LAMBDA
 CORRECTED = ("h_neck", "neck_offset", "p_neck")
 REGIMES = {"hertz": (0.0, regimes.FIT_HERTZIAN_MAX), "rigid": (regimes.FIT_RIGID_MIN, math.inf)}
 HEIGHTS_M = {"h_center": "h_center_m", "h_neck": "h_neck_m"}
@@ -304,8 +298,9 @@ def auto_window(x, y, start: str, settle: float = 0.02) -> np.ndarray:
     return mask
 
 
-def _chain(ds, axis, name):
-    """dln(name)/dln(axis), an exact power law across the dataset (1 if axis is lam)."""
+def chain_factor(ds, axis, name="lam"):
+    """d ln(name) / d ln(axis) across a dataset (an exact power law: the scales are), 1 if
+    they are the same; the one place the chain rule's factors are measured."""
     if name == axis:
         return 1.0
     v = np.asarray(ds[name].values, float)
@@ -377,8 +372,8 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
         ok &= ds.valid.values.astype(bool)
     qs = quantities(ds, dimensional)
     dh = np.asarray(ds.delta_H.values, float) if dimensional else np.ones_like(x)
-    dlam = _chain(ds, axis, "lam") if axis != "lam" else 1.0
-    ddel = _chain(ds, axis, "delta_H") if dimensional else 0.0
+    dlam = chain_factor(ds, axis, "lam") if axis != "lam" else 1.0
+    ddel = chain_factor(ds, axis, "delta_H") if dimensional else 0.0
     override = parse_window(window) if window else None
     preset = ds.attrs.get("preset", "default")
     other_preset = "default" if preset == "fine" else "fine"
@@ -421,7 +416,7 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
                     sel[idx[sub]] = True
                 if sel.sum() < 3:
                     continue
-                theory = a_lam * (1.0 if axis == "lam" else dlam) + (ddel if name.endswith("_m") else 0.0)
+                theory = exponents.chain(a_lam, dlam, ddel if name.endswith("_m") else 0.0)
                 win = f"{x[sel].min():.3g}..{x[sel].max():.3g}"
                 lf = line_fit(x[sel], y[sel])
                 C = math.exp(lf.intercept)
@@ -456,14 +451,14 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
                     else:
                         asy = replace(asy, note=f"{asy.note}; mesh part not estimated")
                 scale = 1.0 if axis == "lam" else abs(dlam)
-                a_x = asy.exponent * (1.0 if axis == "lam" else dlam) + (ddel if name.endswith("_m") else 0.0)
+                a_x = exponents.chain(asy.exponent, dlam, ddel if name.endswith("_m") else 0.0)
                 win_a = f"{x[full].min():.3g}..{x[full].max():.3g}" if full.any() else ""
                 err = asy.stderr * scale
                 if np.isfinite(a_x) and err > 0 and abs(a_x - theory) > 3 * err:
                     # say what the data show rather than leave a bare "-10 sigma"
                     ends = _end_slopes(lam[full], yl, regime)
                     asy = replace(asy, note=f"{asy.note}; off theory by {abs(a_x - theory) / err:.0f} sigma: the local"
-                                            f" exponent has settled at {ends * (1.0 if axis == 'lam' else dlam) + (ddel if name.endswith('_m') else 0.0):.4f}"
+                                            f" exponent has settled at {exponents.chain(ends, dlam, ddel if name.endswith('_m') else 0.0):.4f}"
                                             " over its last 3 slopes, the data do not reach the law in this window")
                 rows.append(FitRow(name, axis, regime, "asymptotic", win_a, int(full.sum()), a_x, err, theory,
                                    (a_x - theory) / err if err > 0 else float("nan"), bool(np.isfinite(a_x)),

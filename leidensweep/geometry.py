@@ -25,7 +25,7 @@ import numpy as np
 
 from . import kernels
 from .errors import ParameterError
-from .laws import cylinder, hertz, rigid
+from .laws import cylinder, exponents, hertz, rigid
 from .scales import Material, Scales, check_lambda, cylinder_scales, scales
 
 
@@ -134,7 +134,7 @@ class Sphere(Geometry):
     def asymptotes(self, lam):
         lam = np.asarray(lam, dtype=float)
         return {"rigid": rigid.h0_rigid_array(lam), "contact": (6.0 * lam) ** 0.25,
-                "neck": hertz.NECK_H * lam ** (9 / 32)}
+                "neck": hertz.NECK_H * lam ** exponents.NECK}
 
 
 class Cylinder(Geometry):
@@ -175,7 +175,7 @@ class Cylinder(Geometry):
     def asymptotes(self, lam):
         lam = np.asarray(lam, dtype=float)
         return {"rigid": cylinder.h0_rigid(lam), "contact": (12.0 * lam) ** 0.25,
-                "neck": cylinder.NECK_H * lam ** (9 / 32)}
+                "neck": cylinder.NECK_H * lam ** exponents.NECK}
 
 
 SPHERE = Sphere()

@@ -21,9 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
+from .laws import exponents
 
-CONTACT = 7 / 12
-NECK = 43 / 96
+CONTACT = exponents.CONTACT_R
+NECK = exponents.NECK_R
 
 
 @dataclass

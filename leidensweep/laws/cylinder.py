@@ -32,6 +32,7 @@ import math
 import numpy as np
 from scipy.special import beta, betainc
 
+from . import exponents
 from .hertz import HertzSolution
 from ..solution import Solution
 
@@ -100,7 +101,7 @@ class CylinderHertzSolution(HertzSolution):
 
     @property
     def _neck(self):
-        return NECK_H * self.lam ** (9 / 32), 1.0 + NECK_R * self.lam ** (3 / 16)
+        return NECK_H * self.lam ** exponents.NECK, 1.0 + NECK_R * self.lam ** exponents.NECK_OFFSET
 
 
 def solve_rigid(lam: float, x=None):
@@ -121,7 +122,7 @@ def solve_hertz(lam: float, x=None):
                             1.0 + np.geomspace(1e-6, 5.0, 200)))
     x = np.asarray(x, dtype=float)
     piece = np.where(x < 1.0, lam**0.25 * h_contact(np.minimum(x, 1.0)), h_outer(x))
-    h = np.maximum(piece, NECK_H * lam ** (9 / 32))
+    h = np.maximum(piece, NECK_H * lam ** exponents.NECK)
     hc = (12.0 * lam) ** 0.25
     sol = CylinderHertzSolution(lam=lam, r=x, h=h, p=hertz_pressure(x), h0=hc - 0.25 - math.log(2) / 2,
                                 model="hertz", geometry="cylinder", message="asymptotic (lam -> 0)")
