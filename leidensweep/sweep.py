@@ -210,7 +210,8 @@ def _read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
     belongs to another run: other config, settings, package version or chunk plan."""
     why = None
     try:
-        with np.load(file, allow_pickle=False) as z:
+        # our own handle: np.load leaves the file open when it raises on a damaged one
+        with open(file, "rb") as fh, np.load(fh, allow_pickle=False) as z:
             got = json.loads(str(z["meta"][()]))
             if not isinstance(got, dict):
                 why = "no run metadata"
