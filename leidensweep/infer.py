@@ -346,11 +346,7 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     acc = default_accuracy(obs) if accuracy is None else float(accuracy)
     fw = Forward(obs, {**defaults, **fixed}, model, acc, geometry, preset, workers)
     start = {**{k: getattr(Material(), k) for k in fit}, **(start or {})}
-    logs = [k != "nu" for k in fit]
-    u0 = np.asarray([math.log(start[k]) if lg else start[k] for k, lg in zip(fit, logs)])
-    lo = np.where(logs, u0 - math.log(SPAN), -0.99)
-    hi = np.where(logs, u0 + math.log(SPAN), 0.5)
-    u0 = np.clip(u0, lo + 1e-9, hi - 1e-9)
+    logs, u0, lo, hi = _search_box(fit, start)
 
     def theta(u):
         return {k: (math.exp(v) if lg else float(v)) for k, v, lg in zip(fit, u, logs)}
@@ -368,47 +364,83 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
             return np.full(obs.n, 1e6)  # outside the accepted scenes: a wall, not a crash
         return (obs.y - m) / obs.sigma
 
-    messages, converged = [], True
-
     def lsq(u):
         return least_squares(resid, u, bounds=(lo, hi), x_scale="jac", diff_step=1e-6,
                              xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=100 * (p + 1))
 
     try:
-        # pass 0 with the table alone (finite-size factors 1): cheap, and close to the answer
-        res = lsq(u0)
-        u = res.x
-        rungs = fw.rungs(theta(u))
-        passes = 0
-        while any(fw.needs_solve(rg) for rg in rungs):
-            if passes == MAX_FEM_PASSES:
-                converged = False
-                messages.append(f"the finite-size factors did not settle in {MAX_FEM_PASSES} passes")
-                break
-            u_at = u
-            fw.update_ratio(theta(u_at), rungs)
-            passes += 1
-            res = lsq(u)
-            u = res.x
-            se = _stderr(res.jac)
-            moved = np.abs(u - u_at) / np.where(np.isfinite(se) & (se > 0), se, np.inf)
-            new_rungs = fw.rungs(theta(u))
-            if np.all(moved < 0.05) and new_rungs == rungs:
-                messages.append(f"finite-size factors from {fw.fem_solves} fem solves in {passes} pass(es),"
-                                f" the last within {moved.max():.2g} standard errors of the estimate")
-                break
-            rungs = new_rungs
-        converged &= bool(res.success)
-        messages.insert(0, res.message.rstrip(".").replace("`", ""))
+        res, rungs, converged, messages = _fit_passes(fw, lsq, u0, theta)
     except ModelFailure as e:
         return _failed(str(e), fit, fixed, defaults, fw, acc, t0)
-
+    u = res.x
     r = resid(u)
     chi2 = float(r @ r)
-    J = res.jac
-    cov = _cov(J)
-    se_u = np.sqrt(np.diag(cov))
+    cov = _cov(res.jac)
     th = theta(u)
+    params, warnings_ = _parameters(fit, logs, resid, u, cov, chi2, lo, hi, th, start, intervals)
+    corr, rho = _correlation(fit, cov)
+    warnings_ += _degeneracy_warnings(fit, rho, params)
+    if chi2 / max(obs.n - p, 1) > 3.0 and obs.n > p:
+        warnings_.append(f"chi^2/dof = {chi2 / (obs.n - p):.3g}: the model does not describe these data within their"
+                         " errors (a wrong fixed parameter, underestimated sigma, or the wrong model)")
+    warnings_ += _validity_warnings(fw, th, rungs, geometry)
+    used: dict[str, int] = {}
+    for rg in rungs:
+        used[rg] = used.get(rg, 0) + 1
+    pred = fw.predict(th)  # before nfev is read: it counts this evaluation too
+    return Inference(parameters=params, correlation=corr, chi2=chi2, dof=obs.n - p, converged=converged,
+                     message="; ".join(messages), model_used=used, fixed=fixed, defaults=defaults,
+                     warnings=warnings_, nfev=fw.nfev, model_solves=fw.table.solves - fw._solves0 + fw.fem_solves,
+                     wall_time_s=time.perf_counter() - t0, accuracy=acc, predicted=pred, rungs=rungs,
+                     curves=_curves(fw, th))
+
+
+def _search_box(fit, start):
+    """(log scale per parameter, start, lower and upper bounds) of the fit's variables:
+    ln theta within a factor SPAN of the start (nu linear on its range)."""
+    logs = [k != "nu" for k in fit]
+    u0 = np.asarray([math.log(start[k]) if lg else start[k] for k, lg in zip(fit, logs)])
+    lo = np.where(logs, u0 - math.log(SPAN), -0.99)
+    hi = np.where(logs, u0 + math.log(SPAN), 0.5)
+    return logs, np.clip(u0, lo + 1e-9, hi - 1e-9), lo, hi
+
+
+def _fit_passes(fw: Forward, lsq, u0, theta):
+    """Least squares with the table alone (finite-size factors 1: cheap, and close to the
+    answer), then passes with the finite sphere's factors held fixed, until the estimate
+    moves by < 0.05 standard errors and the rungs stay.  (result, rungs, converged, messages)."""
+    messages, converged = [], True
+    res = lsq(u0)
+    u = res.x
+    rungs = fw.rungs(theta(u))
+    passes = 0
+    while any(fw.needs_solve(rg) for rg in rungs):
+        if passes == MAX_FEM_PASSES:
+            converged = False
+            messages.append(f"the finite-size factors did not settle in {MAX_FEM_PASSES} passes")
+            break
+        u_at = u
+        fw.update_ratio(theta(u_at), rungs)
+        passes += 1
+        res = lsq(u)
+        u = res.x
+        se = _stderr(res.jac)
+        moved = np.abs(u - u_at) / np.where(np.isfinite(se) & (se > 0), se, np.inf)
+        new_rungs = fw.rungs(theta(u))
+        if np.all(moved < 0.05) and new_rungs == rungs:
+            messages.append(f"finite-size factors from {fw.fem_solves} fem solves in {passes} pass(es),"
+                            f" the last within {moved.max():.2g} standard errors of the estimate")
+            break
+        rungs = new_rungs
+    converged &= bool(res.success)
+    messages.insert(0, res.message.rstrip(".").replace("`", ""))
+    return res, rungs, converged, messages
+
+
+def _parameters(fit, logs, resid, u, cov, chi2, lo, hi, th, start, intervals):
+    """Each fitted parameter with its Jacobian error and profile-likelihood interval, and a
+    warning for each side the data leave open."""
+    se_u = np.sqrt(np.diag(cov))
     params, warnings_ = {}, []
     for j, (k, lg) in enumerate(zip(fit, logs)):
         if intervals:
@@ -422,37 +454,42 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
             side = " and ".join(s for s, o in zip(("below", "above"), opened) if o)
             where = f"within a factor {SPAN:g} of the start, {start[k]:g}" if lg else "within its range -0.99..0.5"
             warnings_.append(f"{k} is not bounded {side} by these data ({where})")
+    return params, warnings_
+
+
+def _correlation(fit, cov):
     with np.errstate(invalid="ignore", divide="ignore"):
         rho = cov / np.sqrt(np.outer(np.diag(cov), np.diag(cov)))
-    corr = {a: {b: float(rho[i, j]) for j, b in enumerate(fit)} for i, a in enumerate(fit)}
-    for i in range(p):
-        for j in range(i + 1, p):
+    return {a: {b: float(rho[i, j]) for j, b in enumerate(fit)} for i, a in enumerate(fit)}, rho
+
+
+def _degeneracy_warnings(fit, rho, params) -> list[str]:
+    out = []
+    for i in range(len(fit)):
+        for j in range(i + 1, len(fit)):
             r_ij = rho[i, j]
             if not np.isfinite(r_ij) or abs(r_ij) > DEGENERATE_RHO:
                 unbounded = (not np.isfinite(r_ij) or abs(r_ij) > 0.999
                              or any(params[fit[i]].interval_open) or any(params[fit[j]].interval_open))
                 inflation = 1.0 / math.sqrt(max(1.0 - r_ij**2, 1e-300)) if np.isfinite(r_ij) else math.inf
                 head = "are not separately identifiable from" if unbounded else "are nearly degenerate in"
-                warnings_.append(f"{fit[i]} and {fit[j]} {head} these data (correlation {r_ij:+.4f}: each error is"
-                                 f" {inflation:.3g}x what it would be with the other fixed); mainly a combination"
-                                 " of them is measured: add neck heights, whole profiles or a wider spread of"
-                                 " radii, or fix one")
-    if chi2 / max(obs.n - p, 1) > 3.0 and obs.n > p:
-        warnings_.append(f"chi^2/dof = {chi2 / (obs.n - p):.3g}: the model does not describe these data within their"
-                         " errors (a wrong fixed parameter, underestimated sigma, or the wrong model)")
+                out.append(f"{fit[i]} and {fit[j]} {head} these data (correlation {r_ij:+.4f}: each error is"
+                           f" {inflation:.3g}x what it would be with the other fixed); mainly a combination"
+                           " of them is measured: add neck heights, whole profiles or a wider spread of"
+                           " radii, or fix one")
+    return out
+
+
+def _validity_warnings(fw: Forward, th: dict, rungs: list, geometry) -> list[str]:
+    """Each sphere outside the validity of its rung at the estimate."""
     sc = fw.scales(th)
     hc = fw.table.heights(np.asarray([s.lam for s in sc]))[0]
+    out = []
     for j, s in enumerate(sc):
         _, why = registry.assess(rungs[j], s, hc[j], s.lam, geometry)
         if why:
-            warnings_.append(f"sphere {obs.label[j]} (R = {obs.R[j]:g} m): {why[0]}")
-    used: dict[str, int] = {}
-    for rg in rungs:
-        used[rg] = used.get(rg, 0) + 1
-    pred = fw.predict(th)
-    return Inference(params, corr, chi2, obs.n - p, converged, "; ".join(messages), used, fixed, defaults,
-                     warnings_, fw.nfev, fw.table.solves - fw._solves0 + fw.fem_solves, time.perf_counter() - t0,
-                     acc, pred, rungs, _curves(fw, th))
+            out.append(f"sphere {fw.obs.label[j]} (R = {fw.obs.R[j]:g} m): {why[0]}")
+    return out
 
 
 def _curves(fw: Forward, th: dict) -> dict:
@@ -556,6 +593,8 @@ def _profile_interval(resid, u_hat, j, se, chi2_min, lo, hi):
 def _failed(msg, fit, fixed, defaults, fw, acc, t0) -> Inference:
     nan = float("nan")
     params = {k: Parameter(k, nan, nan, (nan, nan), (True, True), k != "nu") for k in fit}
-    return Inference(params, {a: {b: nan for b in fit} for a in fit}, nan, fw.obs.n - len(fit), False, msg, {},
-                     fixed, defaults, [msg], fw.nfev, fw.table.solves - fw._solves0 + fw.fem_solves, time.perf_counter() - t0,
-                     acc, None, [], {})
+    return Inference(parameters=params, correlation={a: {b: nan for b in fit} for a in fit}, chi2=nan,
+                     dof=fw.obs.n - len(fit), converged=False, message=msg, model_used={}, fixed=fixed,
+                     defaults=defaults, warnings=[msg], nfev=fw.nfev,
+                     model_solves=fw.table.solves - fw._solves0 + fw.fem_solves,
+                     wall_time_s=time.perf_counter() - t0, accuracy=acc, predicted=None, rungs=[], curves={})
