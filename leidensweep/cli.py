@@ -122,7 +122,8 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
 @click.option("--scheduler", default=None,
               help="dask scheduler address (default: start a LocalCluster on loopback)")
 @click.option("--resume", is_flag=True,
-              help="continue an interrupted run (a plain re-run of the same config does too)")
+              help="continue an interrupted run, keeping its checkpoints (a plain re-run of the same"
+                   " config does too); refused with --overwrite")
 @click.option("--overwrite", is_flag=True, help="replace an output that belongs to another config")
 @click.option("--quiet", is_flag=True, help="no progress bar or log lines")
 @click.option("--max-points", type=int, default=None,
@@ -135,6 +136,9 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     130 interrupted by SIGINT, 143 by SIGTERM (finished chunks are kept: re-run to continue).
     """
     check_workers(workers)
+    if resume and overwrite:
+        raise ParameterError("resume", True, "not with --overwrite (--resume keeps the checkpoints that"
+                             " --overwrite discards)")
     if max_points is not None and max_points < 1:
         raise ParameterError("max-points", max_points, ">= 1")
     cfg = cfgmod.load(config_path, max_points=max_points or cfgmod.MAX_POINTS)

@@ -205,3 +205,11 @@ def test_fit_window_bound_inclusive(tmp_path, cli):
     p = cli("fit", str(tmp_path / "r.nc"), "-o", str(tmp_path / "res"), "--window", "lam>=1e3")
     assert p.returncode == 0, p.stderr
     assert "| 3 |" in p.stdout  # 1e3, 1e4, 1e5: the bound itself is inside
+
+
+def test_resume_with_overwrite_is_one_line(capsys):
+    from leidensweep.cli import main
+
+    assert main(["run", "configs/example.toml", "--resume", "--overwrite"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "resume" in err[0] and "overwrite" in err[0]
