@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy import stats
@@ -36,6 +36,7 @@ from . import regimes
 from .errors import ParameterError
 from .geometry import get as get_geometry
 from .laws import exponents
+from .api import solve
 from .models import registry
 
 #: Exponents of the non-dimensional laws (docs/physics.md), per quantity and regime.
@@ -333,8 +334,6 @@ def invalid_points(ds) -> int:
 def _other_preset(lams, geometry, preset: str) -> dict:
     """Non-dimensional quantities of the halfspace model at lams on another mesh preset (the
     mesh part of the asymptotic rows' systematic error), solved with continuation."""
-    from .api import solve  # the analysis layer calls the solver only for this check
-
     out = {k: [] for k in ("h_center", "h_neck", "neck_offset", "p_neck", "lam")}
     prev = None
     for lam in sorted(lams, reverse=True):
@@ -348,6 +347,54 @@ def _other_preset(lams, geometry, preset: str) -> dict:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
+@dataclass
+class _Sweep:
+    """A 1-D sweep prepared for fitting: sorted along its axis, with the chain-rule factors."""
+
+    ds: object
+    geometry: object
+    axis: str
+    x: np.ndarray
+    lam: np.ndarray
+    ok: np.ndarray            # converged (and valid, unless include_invalid)
+    qs: dict
+    dh: np.ndarray
+    dlam: float
+    ddel: float
+    window: str | None
+    override: object
+    settle: float
+    preset: str
+    other_preset: str
+    mesh_check: bool          # re-solve on another preset (halfspace-model data only)
+    other: dict = field(default_factory=dict)  # those re-solves, by (regime, lambdas)
+
+
+def _prepare(ds, window, settle, include_invalid, mesh_check) -> _Sweep:
+    geometry = get_geometry(ds.attrs.get("geometry", "sphere"))
+    dims = [d for d in ds.h_center.dims]
+    if len(dims) != 1:
+        raise ParameterError("dataset", f"dims {dims}", "a 1-D sweep (one grid axis) for fitting")
+    axis = dims[0]
+    dimensional = "delta_H" in ds
+    ds = ds.isel({axis: np.argsort(ds[axis].values)})
+    x = np.asarray(ds[axis].values, float)
+    ok = ds.converged.values.astype(bool)
+    if "valid" in ds and not include_invalid:
+        ok &= ds.valid.values.astype(bool)
+    preset = ds.attrs.get("preset", "default")
+    film_mesh = registry.get(ds.attrs.get("model", "halfspace")).film_mesh and preset in registry.MESH_PRESETS
+    return _Sweep(ds=ds, geometry=geometry, axis=axis, x=x,
+                  lam=np.asarray(ds.lam.values if "lam" in ds.variables else x, float), ok=ok,
+                  qs=quantities(ds, dimensional),
+                  dh=np.asarray(ds.delta_H.values, float) if dimensional else np.ones_like(x),
+                  dlam=chain_factor(ds, axis, "lam") if axis != "lam" else 1.0,
+                  ddel=chain_factor(ds, axis, "delta_H") if dimensional else 0.0,
+                  window=window, override=parse_window(window) if window else None, settle=settle,
+                  preset=preset, other_preset="default" if preset == "fine" else "fine",
+                  mesh_check=mesh_check and film_mesh)
+
+
 def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
                 include_invalid: bool = False, mesh_check: bool = True) -> list[FitRow]:
     """Every (quantity, regime) fit of a 1-D sweep dataset.  Points outside the validity of
@@ -356,124 +403,124 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
     mesh_check: the asymptotic rows' systematic error includes the change of the limit when
     the regime's lambdas are solved again on another mesh preset ("fast", or "default" for a
     fast sweep; halfspace-model sweeps only)."""
-
-    geometry = get_geometry(ds.attrs.get("geometry", "sphere"))
-    dims = [d for d in ds.h_center.dims]
-    if len(dims) != 1:
-        raise ParameterError("dataset", f"dims {dims}", "a 1-D sweep (one grid axis) for fitting")
-    axis = dims[0]
-    dimensional = "delta_H" in ds
-    order = np.argsort(ds[axis].values)
-    ds = ds.isel({axis: order})
-    x = np.asarray(ds[axis].values, float)
-    lam = np.asarray(ds.lam.values if "lam" in ds.variables else x, float)
-    ok = ds.converged.values.astype(bool)
-    if "valid" in ds and not include_invalid:
-        ok &= ds.valid.values.astype(bool)
-    qs = quantities(ds, dimensional)
-    dh = np.asarray(ds.delta_H.values, float) if dimensional else np.ones_like(x)
-    dlam = chain_factor(ds, axis, "lam") if axis != "lam" else 1.0
-    ddel = chain_factor(ds, axis, "delta_H") if dimensional else 0.0
-    override = parse_window(window) if window else None
-    preset = ds.attrs.get("preset", "default")
-    other_preset = "default" if preset == "fine" else "fine"
-    halfspace_data = registry.get(ds.attrs.get("model", "halfspace")).film_mesh and preset in registry.MESH_PRESETS
-    other: dict = {}
+    sw = _prepare(ds, window, settle, include_invalid, mesh_check)
     rows: list[FitRow] = []
     for regime, (lo, hi) in REGIMES.items():
-        in_reg = ok & (lam >= lo) & (lam <= hi)
+        in_reg = sw.ok & (sw.lam >= lo) & (sw.lam <= hi)
         for base in ("h_center", "h_neck", "neck_offset", "p_neck"):
             if (base, regime) not in THEORY_LAM:
                 continue
-            a_lam = THEORY_LAM[(base, regime)]
-            if regime == "rigid":
-                # the geometry's rigid law (the cylinder's is Lam^(2/5)); its Hertzian laws
-                # share the sphere's powers of lambda (docs/cylinder.md)
-                a_lam = geometry.rigid_exponent
-            names = [base]
-            if dimensional and base in HEIGHTS_M:
-                names.append(HEIGHTS_M[base])
             if base != "h_center" and regime == "rigid":
                 continue  # no neck in the rigid regime (the minimum is at the centre)
-            if base != "h_center" and not np.any(in_reg & (ds.r_neck.values > 0)):
+            if base != "h_center" and not np.any(in_reg & (sw.ds.r_neck.values > 0)):
                 continue  # no neck anywhere in this regime's points
+            names = [base] + ([HEIGHTS_M[base]] if "delta_H" in sw.ds and base in HEIGHTS_M else [])
             for name in names:
-                y = qs[name]
-                sel = in_reg & np.isfinite(y) & (y > 0)
-                if override:
-                    vname = override.name
-                    src = lam if vname == "lam" else (ds[vname].values if vname in ds.variables else None)
-                    if src is None:
-                        raise ParameterError("window", window, f"a variable of the dataset ({axis}, lam)")
-                    sel &= override.mask(np.asarray(src, float))
-                elif sel.sum() >= 3:
-                    idx = np.nonzero(sel)[0]
-                    # The asymptotic end: small lambda for Hertz, large for rigid.
-                    lam_sorted_low = lam[idx[0]] < lam[idx[-1]]
-                    start = "low" if (regime == "hertz") == lam_sorted_low else "high"
-                    sub = auto_window(x[idx], y[idx], start, settle)
-                    sel = np.zeros_like(sel)
-                    sel[idx[sub]] = True
-                if sel.sum() < 3:
-                    continue
-                theory = exponents.chain(a_lam, dlam, ddel if name.endswith("_m") else 0.0)
-                win = f"{x[sel].min():.3g}..{x[sel].max():.3g}"
-                lf = line_fit(x[sel], y[sel])
-                C = math.exp(lf.intercept)
-                rows.append(FitRow(name, axis, regime, "line", win, lf.n, lf.slope, lf.stderr, theory,
-                                   (lf.slope - theory) / lf.stderr if lf.stderr > 0 else float("inf"),
-                                   False, C, C * lf.intercept_stderr))
-                rows[-1].bias = lf.slope - theory
-                if base in CORRECTED and regime == "hertz":
-                    cf = corrected_fit(x[sel], y[sel], lam[sel], lf.slope)
-                    if cf is not None:
-                        a, se, w = cf
-                        rows.append(FitRow(name, axis, regime, "corrected", win, lf.n, a, se, theory,
-                                           (a - theory) / se if se > 0 else float("inf"),
-                                           False, correction_w=w, bias=a - theory))
-                # the lambda -> 0 (infinity) limit over the whole regime, in lambda, carried to
-                # the axis by the chain rule (exact power laws across the dataset)
-                full = in_reg & np.isfinite(y) & (y > 0)
-                if override:
-                    full &= sel
-                yl = y[full] / (dh[full] if name.endswith("_m") else 1.0)
-                asy = asymptotic_exponent(lam[full], yl, regime)
-                if mesh_check and np.isfinite(asy.exponent) and halfspace_data:
-                    key = (regime, tuple(lam[full]))
-                    if key not in other:
-                        other[key] = _other_preset(lam[full], geometry, other_preset)
-                    o = other[key]
-                    alt = asymptotic_exponent(o["lam"], o[base], regime) if o["lam"].size else None
-                    if alt is not None and np.isfinite(alt.exponent):
-                        d_mesh = abs(alt.exponent - asy.exponent)
-                        asy = replace(asy, sys_err=float(np.hypot(asy.sys_err, d_mesh)),
-                                      note=f"{asy.note}; mesh: {d_mesh:.1e} ({preset} vs {other_preset})")
-                    else:
-                        asy = replace(asy, note=f"{asy.note}; mesh part not estimated")
-                scale = 1.0 if axis == "lam" else abs(dlam)
-                a_x = exponents.chain(asy.exponent, dlam, ddel if name.endswith("_m") else 0.0)
-                win_a = f"{x[full].min():.3g}..{x[full].max():.3g}" if full.any() else ""
-                err = asy.stderr * scale
-                if np.isfinite(a_x) and err > 0 and abs(a_x - theory) > 3 * err:
-                    # say what the data show rather than leave a bare "-10 sigma"
-                    ends = _end_slopes(lam[full], yl, regime)
-                    asy = replace(asy, note=f"{asy.note}; off theory by {abs(a_x - theory) / err:.0f} sigma: the local"
-                                            f" exponent has settled at {exponents.chain(ends, dlam, ddel if name.endswith('_m') else 0.0):.4f}"
-                                            " over its last 3 slopes, the data do not reach the law in this window")
-                rows.append(FitRow(name, axis, regime, "asymptotic", win_a, int(full.sum()), a_x, err, theory,
-                                   (a_x - theory) / err if err > 0 else float("nan"), bool(np.isfinite(a_x)),
-                                   correction_w=asy.w, stat_err=asy.stat_err * scale,
-                                   sys_err=asy.sys_err * scale, bias=a_x - theory, note=asy.note))
+                rows += _rows(sw, base, name, regime, in_reg)
     if not rows:
-        n_ok = int(ok.sum())
-        if window:
-            raise ParameterError("window", window, "a window holding >= 3 converged points of a regime"
-                                 f" (lam <= {REGIMES['hertz'][1]:g} or lam >= {REGIMES['rigid'][0]:g})",
-                                 hint=f"{n_ok} of {ok.size} points converged")
-        raise ParameterError("DATA", f"{n_ok} converged of {ok.size} points",
-                             ">= 3 converged points inside a regime (Hertzian lam <= "
-                             f"{REGIMES['hertz'][1]:g}, rigid lam >= {REGIMES['rigid'][0]:g}) to fit")
+        raise _no_rows(sw)
     return rows
+
+
+def _theory_lam(sw: _Sweep, base: str, regime: str) -> float:
+    # the geometry's rigid law (the cylinder's is Lam^(2/5)); its Hertzian laws share the
+    # sphere's powers of lambda (docs/cylinder.md)
+    return sw.geometry.rigid_exponent if regime == "rigid" else THEORY_LAM[(base, regime)]
+
+
+def _window(sw: _Sweep, y, regime: str, in_reg) -> np.ndarray:
+    """The points a finite-window fit uses: the override, or the automatic window from the
+    asymptotic end (small lambda for Hertz, large for rigid)."""
+    sel = in_reg & np.isfinite(y) & (y > 0)
+    if sw.override:
+        vname = sw.override.name
+        src = sw.lam if vname == "lam" else (sw.ds[vname].values if vname in sw.ds.variables else None)
+        if src is None:
+            raise ParameterError("window", sw.window, f"a variable of the dataset ({sw.axis}, lam)")
+        return sel & sw.override.mask(np.asarray(src, float))
+    if sel.sum() >= 3:
+        idx = np.nonzero(sel)[0]
+        lam_sorted_low = sw.lam[idx[0]] < sw.lam[idx[-1]]
+        start = "low" if (regime == "hertz") == lam_sorted_low else "high"
+        sub = auto_window(sw.x[idx], y[idx], start, sw.settle)
+        sel = np.zeros_like(sel)
+        sel[idx[sub]] = True
+    return sel
+
+
+def _rows(sw: _Sweep, base: str, name: str, regime: str, in_reg) -> list[FitRow]:
+    """The line (and corrected) fit over the window and the asymptotic row of one quantity."""
+    y = sw.qs[name]
+    sel = _window(sw, y, regime, in_reg)
+    if sel.sum() < 3:
+        return []
+    metres = name.endswith("_m")
+    theory = exponents.chain(_theory_lam(sw, base, regime), sw.dlam, sw.ddel if metres else 0.0)
+    x = sw.x
+    win = f"{x[sel].min():.3g}..{x[sel].max():.3g}"
+    lf = line_fit(x[sel], y[sel])
+    C = math.exp(lf.intercept)
+    out = [FitRow(name, sw.axis, regime, "line", win, lf.n, lf.slope, lf.stderr, theory,
+                  (lf.slope - theory) / lf.stderr if lf.stderr > 0 else float("inf"),
+                  False, C, C * lf.intercept_stderr)]
+    out[-1].bias = lf.slope - theory
+    if base in CORRECTED and regime == "hertz":
+        cf = corrected_fit(x[sel], y[sel], sw.lam[sel], lf.slope)
+        if cf is not None:
+            a, se, w = cf
+            out.append(FitRow(name, sw.axis, regime, "corrected", win, lf.n, a, se, theory,
+                              (a - theory) / se if se > 0 else float("inf"),
+                              False, correction_w=w, bias=a - theory))
+    out.append(_asymptotic_row(sw, base, name, regime, in_reg & np.isfinite(y) & (y > 0)
+                               & (sel if sw.override else True), theory))
+    return out
+
+
+def _asymptotic_row(sw: _Sweep, base: str, name: str, regime: str, full, theory: float) -> FitRow:
+    """The lambda -> 0 (infinity) limit over the whole regime, in lambda, carried to the axis
+    by the chain rule (exact power laws across the dataset), with the mesh check."""
+    metres = name.endswith("_m")
+    lam = sw.lam
+    yl = sw.qs[name][full] / (sw.dh[full] if metres else 1.0)
+    asy = asymptotic_exponent(lam[full], yl, regime)
+    if sw.mesh_check and np.isfinite(asy.exponent):
+        key = (regime, tuple(lam[full]))
+        if key not in sw.other:
+            sw.other[key] = _other_preset(lam[full], sw.geometry, sw.other_preset)
+        o = sw.other[key]
+        alt = asymptotic_exponent(o["lam"], o[base], regime) if o["lam"].size else None
+        if alt is not None and np.isfinite(alt.exponent):
+            d_mesh = abs(alt.exponent - asy.exponent)
+            asy = replace(asy, sys_err=float(np.hypot(asy.sys_err, d_mesh)),
+                          note=f"{asy.note}; mesh: {d_mesh:.1e} ({sw.preset} vs {sw.other_preset})")
+        else:
+            asy = replace(asy, note=f"{asy.note}; mesh part not estimated")
+    scale = 1.0 if sw.axis == "lam" else abs(sw.dlam)
+    ddel = sw.ddel if metres else 0.0
+    a_x = exponents.chain(asy.exponent, sw.dlam, ddel)
+    win_a = f"{sw.x[full].min():.3g}..{sw.x[full].max():.3g}" if full.any() else ""
+    err = asy.stderr * scale
+    if np.isfinite(a_x) and err > 0 and abs(a_x - theory) > 3 * err:
+        # say what the data show rather than leave a bare "-10 sigma"
+        ends = _end_slopes(lam[full], yl, regime)
+        asy = replace(asy, note=f"{asy.note}; off theory by {abs(a_x - theory) / err:.0f} sigma: the local"
+                                f" exponent has settled at {exponents.chain(ends, sw.dlam, ddel):.4f}"
+                                " over its last 3 slopes, the data do not reach the law in this window")
+    return FitRow(name, sw.axis, regime, "asymptotic", win_a, int(full.sum()), a_x, err, theory,
+                  (a_x - theory) / err if err > 0 else float("nan"), bool(np.isfinite(a_x)),
+                  correction_w=asy.w, stat_err=asy.stat_err * scale,
+                  sys_err=asy.sys_err * scale, bias=a_x - theory, note=asy.note)
+
+
+def _no_rows(sw: _Sweep) -> ParameterError:
+    n_ok = int(sw.ok.sum())
+    if sw.window:
+        return ParameterError("window", sw.window, "a window holding >= 3 converged points of a regime"
+                              f" (lam <= {REGIMES['hertz'][1]:g} or lam >= {REGIMES['rigid'][0]:g})",
+                              hint=f"{n_ok} of {sw.ok.size} points converged")
+    return ParameterError("DATA", f"{n_ok} converged of {sw.ok.size} points",
+                          ">= 3 converged points inside a regime (Hertzian lam <= "
+                          f"{REGIMES['hertz'][1]:g}, rigid lam >= {REGIMES['rigid'][0]:g}) to fit")
 
 
 def table_markdown(rows: list[FitRow]) -> str:
