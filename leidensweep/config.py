@@ -248,6 +248,7 @@ def grid_size_problem(n: int, max_points: int, workers: int = 2) -> str | None:
 
 
 def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: int = MAX_POINTS) -> Config:
+    """Parse and validate a config; ConfigError lists every problem (one line each)."""
     problems: list[str] = []
     try:
         raw = tomllib.loads(text)
@@ -261,10 +262,19 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
         if sec in raw and not isinstance(raw[sec], dict):
             problems.append(f"{source}: {sec}: expected a table [{sec}]")
             raw[sec] = {}
+    scene = _read_scene(raw.get("scene", {}), source, problems)
+    material = _read_material(raw.get("material", {}), source, problems)
+    axes, mode = _read_grid(dict(raw.get("grid", {})), source, material, max_points, problems)
+    _check_combination(axes, mode, scene, material, source, max_points, problems)
+    if problems:
+        raise ConfigError(problems)
+    return Config(name=name, text=text, scene=scene, material=material, axes=axes, mode=mode,
+                  source=source)
 
-    # [scene]
+
+def _read_scene(table: dict, source: str, problems: list) -> "Scene | None":
     given = {}
-    for k, v in raw.get("scene", {}).items():
+    for k, v in table.items():
         where = f"{source}: [scene] {k}"
         if k not in SCENE_DEFAULTS:
             problems.append(f"{where}: unknown key{_near(k, SCENE_DEFAULTS)}")
@@ -275,16 +285,17 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
             problems.append(f"{where} = {v!r}: allowed {e.allowed}")
             continue
         given[k] = v
-    scene = None
     try:
-        scene = Scene(**{**SCENE_DEFAULTS, **given})
+        return Scene(**{**SCENE_DEFAULTS, **given})
     except ParameterError as e:
         if not any("[scene]" in p for p in problems):
             problems.append(f"{source}: [scene] {e.field} = {e.value!r}: allowed {e.allowed}")
+    return None
 
-    # [material]
+
+def _read_material(table: dict, source: str, problems: list) -> dict:
     material = {}
-    for k, v in raw.get("material", {}).items():
+    for k, v in table.items():
         where = f"{source}: [material] {k}"
         if k not in Material.names():
             problems.append(f"{where}: unknown key{_near(k, Material.names())}")
@@ -299,9 +310,10 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
             problems.append(f"{where}: {p}")
         else:
             material[k] = q
+    return material
 
-    # [grid]
-    grid = dict(raw.get("grid", {}))
+
+def _read_grid(grid: dict, source: str, material: dict, max_points: int, problems: list):
     mode = grid.pop("mode", "product")
     if mode not in ("product", "zip"):
         problems.append(f"{source}: [grid] mode = {mode!r}: allowed \"product\" or \"zip\"")
@@ -321,6 +333,10 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
             axes.append(Axis(k, vals))
     if not grid:
         problems.append(f"{source}: [grid]: empty grid: give at least one axis (lam, R, E, ...)")
+    return axes, mode
+
+
+def _check_combination(axes, mode, scene, material, source, max_points, problems) -> None:
     names = [a.name for a in axes]
     if "lam" in names and len(names) > 1:
         problems.append(f"{source}: [grid] lam: cannot be mixed with dimensional axes ({', '.join(n for n in names if n != 'lam')})")
@@ -338,10 +354,6 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
     if mode == "zip" and len({a.values.size for a in axes}) > 1:
         sizes = ", ".join(f"{a.name}: {a.values.size}" for a in axes)
         problems.append(f"{source}: [grid] mode = \"zip\": axes must have equal lengths ({sizes})")
-    if problems:
-        raise ConfigError(problems)
-    return Config(name=name, text=text, scene=scene, material=material, axes=axes, mode=mode,
-                  source=source)
 
 
 __all__ = ["Config", "ConfigError", "Axis", "load", "loads", "parse_quantity", "MAX_POINTS"]
