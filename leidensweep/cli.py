@@ -14,8 +14,10 @@ from pathlib import Path
 
 import click
 
-from . import __version__, sweep, threads
+from . import __version__, measurements, reports, store, sweep, threads
 from . import config as cfgmod
+from .config import parse_quantity
+from .infer import infer
 from .api import solve
 from .config import ConfigError
 from .errors import ParameterError
@@ -96,14 +98,9 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
     sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)
     if save:
-        from .models.fem import displacement_dataset
-        from .store import solution_to_dataset, write_atomic
-
-        write_atomic(solution_to_dataset(sol), save)
-        if getattr(sol, "field", None) is not None:  # the reference fem path keeps the FE field
-            disp = Path(save).with_suffix(".displacement.nc")
-            write_atomic(displacement_dataset(sol), disp)
-            click.echo(f"wrote {save} and {disp}")
+        paths = store.save_solution(sol, save)
+        if len(paths) > 1:
+            click.echo(f"wrote {' and '.join(map(str, paths))}")
     if fmt == "json":
         click.echo(json.dumps(sol.summary(), indent=2))
     else:
@@ -191,8 +188,6 @@ def _terminated(signum, frame):
                    " asymptotic rows' systematic error)")
 def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check):
     """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
-    from . import reports  # pandas and matplotlib (~1 s) only for the commands that need them
-
     stem = Path(data).stem
     md, note = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle,
                                   include_invalid=include_invalid, mesh_check=not no_mesh_check)
@@ -207,8 +202,6 @@ def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check):
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default="figures", show_default=True)
 def figures_cmd(datadir, outdir):
     """Draw every paper figure whose dataset exists in DATA (run the configs first)."""
-    from . import reports  # see fit_cmd
-
     for p in reports.draw_figures(datadir, outdir):
         click.echo(f"wrote {p}")
 
@@ -221,8 +214,6 @@ def figures_cmd(datadir, outdir):
 @click.option("--seed", type=int, default=0, show_default=True)
 def power_cmd(data, outdir, figdir, n_sims, seed):
     """Fig S2: Monte-Carlo power to tell the neck law R^(43/96) from the contact law R^(7/12)."""
-    from . import reports  # see fit_cmd
-
     lines = reports.power_report(reports.open_dataset(data), outdir, figdir, n_sims=n_sims, seed=seed)
     click.echo("\n".join(lines))
     click.echo(f"wrote {outdir}/power.csv, {outdir}/power.md, {figdir}/figS2.png")
@@ -230,8 +221,6 @@ def power_cmd(data, outdir, figdir, n_sims, seed):
 
 def _assignments(items, option: str) -> dict:
     """NAME=VALUE pairs (SI, or with a unit: R=7mm, E=30 kPa) into a dict of SI floats."""
-    from .config import parse_quantity
-
     out = {}
     for item in items:
         for part in item.split(","):
@@ -272,9 +261,6 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
     profiles (docs/infer.md).  Exit status: 0 fitted, 2 bad data or options, 3 the fit did
     not converge.
     """
-    from . import measurements
-    from .infer import infer
-
     names = [f.strip() for f in fit.split(",") if f.strip()]
     fixed_d, start_d = _assignments(fixed, "fixed"), _assignments(start, "start")
     if accuracy is not None:
@@ -288,20 +274,13 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
     obs = measurements.read(data, fixed_R=fixed_d.get("R"))
     res = infer(obs, names, fixed_d, model=model, accuracy=accuracy, start=start_d, preset=preset,
                 intervals=not no_intervals, workers=workers)
-    out = res.asdict()
-    if outdir is not None:
-        from . import figures
-
-        Path(outdir).mkdir(parents=True, exist_ok=True)
-        (Path(outdir) / "infer.json").write_text(json.dumps(out, indent=2))
-        if res.predicted is not None:
-            figures.infer_figure(obs, res, outdir)
+    written = reports.infer_report(obs, res, outdir) if outdir is not None else []
     if fmt == "json":
-        click.echo(json.dumps(out, indent=2))
+        click.echo(json.dumps(res.asdict(), indent=2))
     else:
         click.echo(_infer_text(obs, res, fixed_d))
-        if outdir is not None:
-            click.echo(f"wrote {outdir}/infer.json" + (f", {outdir}/infer.png" if res.predicted is not None else ""))
+        if written:
+            click.echo("wrote " + ", ".join(map(str, written)))
     if not res.converged:
         sys.exit(3)
 

@@ -14,8 +14,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib import colormaps
-from matplotlib.figure import Figure
 
 from . import regimes
 from .fit import chain_factor, quantities
@@ -26,8 +24,16 @@ C_CONTACT, C_NECK, C_RIGID = "#6a3d9a", "#ff7f00", "black"
 REGIME_EDGES = (regimes.HERTZIAN, regimes.RIGID)
 
 
+
+def _cmap(name: str):
+    from matplotlib import colormaps
+
+    return colormaps[name]
+
 def subplots(nrows=1, ncols=1, *, figsize, **kw):
     """(Figure, axes) like pyplot.subplots, without pyplot (see the module docstring)."""
+    from matplotlib.figure import Figure  # matplotlib (~1 s) only when a figure is drawn
+
     fig = Figure(figsize=figsize)
     return fig, fig.subplots(nrows, ncols, **kw)
 
@@ -194,7 +200,7 @@ def fig2a(ds3, outdir):
     """Underbelly gap profiles h~(r~) approaching the Hertzian limit, with the neck marked."""
     fig, ax = subplots(figsize=(5.2, 4))
     lams = ds3.lam.values
-    cmap = colormaps["viridis"]
+    cmap = _cmap("viridis")
     for i, lam in enumerate(lams):
         d = ds3.sel(lam=lam)
         if not int(d.converged):
@@ -223,7 +229,7 @@ def _fig3_curves(ds3, fem, ax, gamma_max=6.0):
     """Draw the fig3 profiles and collapses into the axes of `ax` (keys h, p: profiles;
     hc: contact collapse; hn, pn: neck collapses; pd: pressure deviation, each optional)."""
     lams = ds3.lam.values
-    cmap = colormaps["viridis"]
+    cmap = _cmap("viridis")
     for i, lam in enumerate(lams):
         d = ds3.sel(lam=lam)
         if not int(d.converged):
@@ -461,7 +467,7 @@ def figS4(ds4, ds3, outdir):
     three l_H/R against the halfspace solution (fig3 dataset, lambda = 1e-8) and the
     asymptotic contact solution."""
     fig, axs = subplots(1, 2, figsize=(11, 4))
-    cmap = colormaps["plasma"]
+    cmap = _cmap("plasma")
     n = ds4.sizes["point"]
     for i in range(n):
         d = ds4.isel(point=i)
@@ -602,7 +608,7 @@ def infer_figure(obs, inf, outdir, name="infer"):
         a.set(xscale="log", yscale="log", ylabel=r"gap [$\mu$m]")
         b.set(xscale="log", xlabel="R [mm]")
     else:
-        cmap = colormaps["viridis"]
+        cmap = _cmap("viridis")
         ns = obs.R.size
         for j in range(ns):
             m = obs.sphere == j

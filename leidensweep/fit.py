@@ -29,8 +29,6 @@ import warnings
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-from scipy import stats
-from scipy.optimize import OptimizeWarning, curve_fit
 
 from . import regimes
 from .errors import ParameterError
@@ -80,10 +78,29 @@ class LineFit:
     n: int
 
 
+def curve_fit(*args, **kw):
+    """scipy.optimize.curve_fit, imported on first use (scipy.optimize: ~0.3 s)."""
+    from scipy.optimize import curve_fit as fit
+
+    return fit(*args, **kw)
+
+
+def _optimize_warning():
+    from scipy.optimize import OptimizeWarning
+
+    return OptimizeWarning
+
+
+def _linregress(x, y):
+    from scipy.stats import linregress  # scipy.stats (~0.5 s to import) only when fitting
+
+    return linregress(x, y)
+
+
 def line_fit(x, y) -> LineFit:
     """OLS fit of ln y on ln x (scipy.stats.linregress)."""
     lx, ly = np.log(np.asarray(x, float)), np.log(np.asarray(y, float))
-    r = stats.linregress(lx, ly)
+    r = _linregress(lx, ly)
     return LineFit(r.slope, r.stderr, r.intercept, r.intercept_stderr, lx.size)
 
 
@@ -101,7 +118,7 @@ def corrected_fit(x, y, lam, a0):
     for w0 in (0.05, 0.1, 0.2, 0.4):
         try:
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore", OptimizeWarning)  # reported as a NaN error instead
+                warnings.simplefilter("ignore", _optimize_warning())  # reported as a NaN error instead
                 p, cov = curve_fit(model, np.vstack([lx, ll]), ly, p0=[lf.intercept, a0, 0.0, w0],
                                    bounds=([-np.inf, -5, -10, 0.01], [np.inf, 5, 10, 2.0]), maxfev=20000)
         except (RuntimeError, ValueError):
@@ -147,7 +164,7 @@ def _fit_local(t, s, terms: int = 1, w=None, p0=None):
             # a degenerate start (e.g. d = 0 exactly) can leave the covariance undefined:
             # that is reported as a NaN error, not as a warning
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore", OptimizeWarning)
+                warnings.simplefilter("ignore", _optimize_warning())
                 p, cov = _curve(model, t, s, start, w, terms)
         except (RuntimeError, ValueError, np.linalg.LinAlgError):
             continue
@@ -306,7 +323,7 @@ def chain_factor(ds, axis, name="lam"):
         return 1.0
     v = np.asarray(ds[name].values, float)
     x = np.asarray(ds[axis].values, float)
-    return float(stats.linregress(np.log(x), np.log(v)).slope)
+    return float(_linregress(np.log(x), np.log(v)).slope)
 
 
 def quantities(ds, dimensional: bool) -> dict:

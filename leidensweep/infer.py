@@ -36,8 +36,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.optimize import brentq, least_squares
 
 from .cache import Cache
 from .api import solve
@@ -60,6 +58,13 @@ PER_DECADE = 16
 #: Finite-size passes (each one fem solve per sphere that needs it) before giving up.
 MAX_FEM_PASSES = 4
 
+
+
+def _spline(x, y):
+    """A cubic spline (scipy.interpolate, ~0.4 s to import, loaded on first use)."""
+    from scipy.interpolate import CubicSpline
+
+    return CubicSpline(x, y)
 
 class ModelFailure(RuntimeError):
     """The solver did not converge at a lambda the fit needed."""
@@ -109,7 +114,7 @@ class LambdaTable:
                 prof = None
                 if self.profiles:
                     keep = sol.r <= R_GRID[-1] * 1.05
-                    prof = CubicSpline(sol.r[keep], np.log(sol.h[keep]))(R_GRID)
+                    prof = _spline(sol.r[keep], np.log(sol.h[keep]))(R_GRID)
                 self.nodes[k] = (math.log(sol.h_center), math.log(sol.h_neck), prof, sol)
                 guess = sol
 
@@ -138,7 +143,7 @@ class LambdaTable:
         """h~ at reduced radii rt (<= 20) at one lambda."""
         self._ensure(lam, lam)
         logh = self._hermite(lam, 2)
-        return np.exp(CubicSpline(R_GRID, logh)(np.clip(rt, 0.0, R_GRID[-1])))
+        return np.exp(_spline(R_GRID, logh)(np.clip(rt, 0.0, R_GRID[-1])))
 
 
 @dataclass
@@ -289,7 +294,7 @@ class Forward:
             if o.kind == "heights":
                 q = np.where(o.quantity[m] == "h_center", hc, hn)
             else:
-                q = np.exp(CubicSpline(r, np.log(h))(o.r[m] / l_H)) * dH
+                q = np.exp(_spline(r, np.log(h))(o.r[m] / l_H)) * dH
             self.ratio[m] = q / base[m]
 
 
@@ -363,6 +368,8 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
         except ParameterError:
             return np.full(obs.n, 1e6)  # outside the accepted scenes: a wall, not a crash
         return (obs.y - m) / obs.sigma
+
+    from scipy.optimize import least_squares  # scipy.optimize only when fitting
 
     def lsq(u):
         return least_squares(resid, u, bounds=(lo, hi), x_scale="jac", diff_step=1e-6,
@@ -539,6 +546,8 @@ def _stderr(J):
 
 def _profile_interval(resid, u_hat, j, se, chi2_min, lo, hi):
     """The Delta chi^2 = 1 interval of parameter j, minimising over the others at each value."""
+    from scipy.optimize import brentq, least_squares
+
     others = np.arange(u_hat.size) != j
     warm = {-1: u_hat[others].copy(), 1: u_hat[others].copy()}
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
+from .figures import save, subplots
 from .laws import exponents
 
 CONTACT = exponents.CONTACT_R
@@ -95,7 +96,6 @@ def power_grid(R_truth, h_truth, ns, sigmas, n_sims=20000, seed=0) -> PowerResul
 
 def figure(res: PowerResult, R_truth, h_truth, outdir, seed=1):
     """The three panels of Fig S2."""
-    from .figures import save, subplots  # matplotlib only when a figure is drawn
 
     rng = np.random.default_rng(seed)
     fig, axs = subplots(1, 3, figsize=(14, 4))

@@ -8,10 +8,10 @@ under which names.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from . import figures, power
 from .errors import ParameterError
@@ -21,6 +21,19 @@ from .store import open_result
 #: The experiment-design grid of Fig S2: dataset sizes and height noise [m].
 POWER_NS = np.arange(4, 61, 2)
 POWER_SIGMAS = np.round(np.geomspace(0.1e-6, 5e-6, 25), 12)
+
+
+def infer_report(obs, res, outdir) -> list[Path]:
+    """What `infer -o DIR` writes: infer.json (the JSON contract) and, when the fit has a
+    prediction, the data-vs-model figure infer.png/pdf."""
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "infer.json").write_text(json.dumps(res.asdict(), indent=2))
+    written = [out / "infer.json"]
+    if res.predicted is not None:
+        figures.infer_figure(obs, res, outdir)
+        written.append(out / "infer.png")
+    return written
 
 
 def open_dataset(path):
@@ -43,6 +56,8 @@ def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float =
                 + ("kept (--include-invalid)" if include_invalid else "left out (--include-invalid keeps them)"))
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
+    import pandas as pd  # pandas only for the tables
+
     df = pd.DataFrame([r.asdict() for r in rows])
     df.to_csv(out / f"{stem}_fit.csv", index=False)
     (out / f"{stem}_fit.json").write_text(df.to_json(orient="records", indent=2))
@@ -134,6 +149,8 @@ def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0) -> list
     rows = [{"n": int(n), "sigma_m": float(s), "Sigma": float(res.Sigma[i, j]), "mean_slope": float(res.mean[i, j]),
              "std_slope": float(res.std[i, j]), "dropped_fraction": float(res.dropped[i, j])}
             for i, n in enumerate(ns) for j, s in enumerate(sigmas)]
+    import pandas as pd
+
     pd.DataFrame(rows).to_csv(out / "power.csv", index=False)
     power.figure(res, R, h, figdir)
     lines = [f"ground-truth neck slope over R = 2-20 mm: {res.truth_slope:.4f} (43/96 = {43 / 96:.4f};"

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .models.fem import displacement_dataset
 from .scales import LONG_NAMES as MATERIAL_LONG_NAMES
 from .scales import UNITS as MATERIAL_UNITS
 
@@ -171,6 +172,15 @@ def solution_to_dataset(sol):
     return encode([record(sol)], scales=None if sol.scales is None else [sol.scales],
                   material=None if sol.material is None else sol.material.asdict(), attrs=attrs,
                   checks=[(sol.slenderness, list(sol.warnings))])
+
+
+def save_solution(sol, path) -> list[Path]:
+    """`solve --save`: the solution's dataset at `path`, and for a fem solution that kept its
+    FE field (the reference path) the displacement field beside it (`.displacement.nc`)."""
+    out = [write_atomic(solution_to_dataset(sol), path)]
+    if getattr(sol, "field", None) is not None:
+        out.append(write_atomic(displacement_dataset(sol), Path(path).with_suffix(".displacement.nc")))
+    return out
 
 
 def fsync_replace(tmp: Path, final: Path) -> None:
