@@ -173,13 +173,7 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
                 ms=3.5 if fem is not None else 4, label="contact $h(0)$" + suffix)
         ax.plot(x[marked], ds.h_neck_m.values[marked] * 1e6, "v" if fem is not None else "^", color=C_NECK,
                 ms=3.5 if fem is not None else 4, label="neck $h_{min}$" + suffix)
-    first = True
-    for xs, d, m in bad_sets:
-        if m.any():
-            for q, mk in (("h_center_m", "o"), ("h_neck_m", "^")):
-                ax.plot(xs[m], d[q].values[m] * 1e6, mk, mfc="none", mec="0.55", ms=4,
-                        label="outside the model's validity" if first else None)
-                first = False
+    _invalid_markers(ax, bad_sets)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)
@@ -194,6 +188,17 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
     else:
         ax.legend(fontsize=7, loc=legend_loc)
     return save(fig, outdir, name)
+
+
+def _invalid_markers(ax, bad_sets) -> None:
+    """Hollow grey markers for points outside their model's validity (one legend entry)."""
+    first = True
+    for xs, d, m in bad_sets:
+        if m.any():
+            for q, mk in (("h_center_m", "o"), ("h_neck_m", "^")):
+                ax.plot(xs[m], d[q].values[m] * 1e6, mk, mfc="none", mec="0.55", ms=4,
+                        label="outside the model's validity" if first else None)
+                first = False
 
 
 def fig2a(ds3, outdir):

@@ -339,15 +339,8 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     start: starting values of fitted parameters (default: Table S2).
     """
     t0 = time.perf_counter()
-    fixed = dict(fixed or {})
-    fixed.pop("R", None)
-    _check_names(fit, fixed)
-    Scene(model=model, geometry=geometry, preset=preset)  # validates the names
+    fixed, defaults = _checked_inputs(obs, fit, fixed, model, geometry, preset)
     p = len(fit)
-    if obs.n < p:
-        raise ParameterError("DATA", f"{obs.n} measured value(s)", f">= {p}, one per fitted parameter ({', '.join(fit)})")
-    Material(**fixed)  # ranges
-    defaults = {k: v for k, v in Material().asdict().items() if k not in fit and k not in fixed and k != "R"}
     acc = default_accuracy(obs) if accuracy is None else float(accuracy)
     fw = Forward(obs, {**defaults, **fixed}, model, acc, geometry, preset, workers)
     start = {**{k: getattr(Material(), k) for k in fit}, **(start or {})}
@@ -356,10 +349,7 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     def theta(u):
         return {k: (math.exp(v) if lg else float(v)) for k, v, lg in zip(fit, u, logs)}
 
-    try:
-        fw.predict(theta(u0))  # the start must be a valid scene: one clear error if not
-    except ParameterError as e:
-        raise ParameterError(e.field, e.value, e.allowed, hint="at the start of the fit: set --start") from None
+    _check_start(fw, theta(u0))
 
     def resid(u, mask=None, uf=None):
         full = u if mask is None else _merge(uf, mask, u)
@@ -391,15 +381,35 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
         warnings_.append(f"chi^2/dof = {chi2 / (obs.n - p):.3g}: the model does not describe these data within their"
                          " errors (a wrong fixed parameter, underestimated sigma, or the wrong model)")
     warnings_ += _validity_warnings(fw, th, rungs, geometry)
-    used: dict[str, int] = {}
-    for rg in rungs:
-        used[rg] = used.get(rg, 0) + 1
+    used = {rg: rungs.count(rg) for rg in dict.fromkeys(rungs)}
     pred = fw.predict(th)  # before nfev is read: it counts this evaluation too
     return Inference(parameters=params, correlation=corr, chi2=chi2, dof=obs.n - p, converged=converged,
                      message="; ".join(messages), model_used=used, fixed=fixed, defaults=defaults,
                      warnings=warnings_, nfev=fw.nfev, model_solves=fw.table.solves - fw._solves0 + fw.fem_solves,
                      wall_time_s=time.perf_counter() - t0, accuracy=acc, predicted=pred, rungs=rungs,
                      curves=_curves(fw, th))
+
+
+def _check_start(fw: Forward, theta0: dict) -> None:
+    """The start must be a valid scene: one clear error if not."""
+    try:
+        fw.predict(theta0)
+    except ParameterError as e:
+        raise ParameterError(e.field, e.value, e.allowed, hint="at the start of the fit: set --start") from None
+
+
+def _checked_inputs(obs, fit, fixed, model, geometry, preset):
+    """(fixed values, Table S2 defaults of the rest), refusing bad names, ranges or too few data."""
+    fixed = dict(fixed or {})
+    fixed.pop("R", None)
+    _check_names(fit, fixed)
+    Scene(model=model, geometry=geometry, preset=preset)  # validates the names
+    if obs.n < len(fit):
+        raise ParameterError("DATA", f"{obs.n} measured value(s)",
+                             f">= {len(fit)}, one per fitted parameter ({', '.join(fit)})")
+    Material(**fixed)  # ranges
+    defaults = {k: v for k, v in Material().asdict().items() if k not in fit and k not in fixed and k != "R"}
+    return fixed, defaults
 
 
 def _search_box(fit, start):

@@ -64,6 +64,17 @@ def solve_picard(lam, settings, r=None, callback=None, relax=None, max_inner=200
                              max_inner, geometry)
 
 
+def _start(prob, g, s, lam):
+    """(gap, offset) to start from: the rigid guess, or below lam = 1e-2 the baseline's best
+    start, the hertz rung's composite gap and pressure."""
+    start = g.hertz_guess(prob.r, lam) if lam < 1e-2 else None
+    if start is None:
+        return s.h.copy(), s.h0
+    P0 = prob.balanced(start[0])
+    h = start[1]
+    return h, float(h[0] - prob.G[0] @ P0)
+
+
 def _solve_picard(lam, settings, r, callback, relax, max_inner, geometry):
     t0 = time.perf_counter()
     st = settings
@@ -72,13 +83,7 @@ def _solve_picard(lam, settings, r, callback, relax, max_inner, geometry):
         r = make_mesh(lam, st.mesh, g)
     prob = FilmProblem.halfspace(r, g)
     s = prob.guess(lam)
-    h, h0 = s.h.copy(), s.h0
-    start = g.hertz_guess(prob.r, lam) if lam < 1e-2 else None
-    if start is not None:
-        # Give the baseline its best start: the hertz rung's composite gap and pressure.
-        P0 = prob.balanced(start[0])
-        h = start[1]
-        h0 = float(h[0] - prob.G[0] @ P0)
+    h, h0 = _start(prob, g, s, lam)
     tol = max(st.tol, 1e-12)
     it = 0
     ok, msg = False, ""
