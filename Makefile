@@ -25,12 +25,13 @@ install: $(STAMP)
 example: $(STAMP)
 	$(LS) solve --R 7e-3 --E 50e3
 
-## The unit tests (under 3 minutes on 2 cores); test-all adds the slow convergence studies.
+## The unit tests, on two processes (pytest-xdist: about 1.5 minutes on 2 cores); test-all
+## adds the slow convergence studies.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -m "slow or not slow"
+	$(BIN)/python -m pytest -q -n 2 -m "slow or not slow"
 
 data/%.nc: configs/%.toml $(PKG) $(STAMP)
 	$(LS) run $< -o $@ --overwrite
