@@ -477,17 +477,17 @@ def _rows(sw: _Sweep, base: str, name: str, regime: str, in_reg) -> list[FitRow]
     win = f"{x[sel].min():.3g}..{x[sel].max():.3g}"
     lf = line_fit(x[sel], y[sel])
     C = math.exp(lf.intercept)
-    out = [FitRow(name, sw.axis, regime, "line", win, lf.n, lf.slope, lf.stderr, theory,
-                  (lf.slope - theory) / lf.stderr if lf.stderr > 0 else float("inf"),
-                  False, C, C * lf.intercept_stderr)]
-    out[-1].bias = lf.slope - theory
+    row = dict(quantity=name, axis=sw.axis, regime=regime, window=win, n=lf.n, theory=theory, compare=False)
+    out = [FitRow(**row, fit="line", exponent=lf.slope, stderr=lf.stderr,
+                  deviation_sigma=(lf.slope - theory) / lf.stderr if lf.stderr > 0 else float("inf"),
+                  prefactor=C, prefactor_err=C * lf.intercept_stderr, bias=lf.slope - theory)]
     if base in CORRECTED and regime == "hertz":
         cf = corrected_fit(x[sel], y[sel], sw.lam[sel], lf.slope)
         if cf is not None:
             a, se, w = cf
-            out.append(FitRow(name, sw.axis, regime, "corrected", win, lf.n, a, se, theory,
-                              (a - theory) / se if se > 0 else float("inf"),
-                              False, correction_w=w, bias=a - theory))
+            out.append(FitRow(**row, fit="corrected", exponent=a, stderr=se,
+                              deviation_sigma=(a - theory) / se if se > 0 else float("inf"),
+                              correction_w=w, bias=a - theory))
     out.append(_asymptotic_row(sw, base, name, regime, in_reg & np.isfinite(y) & (y > 0)
                                & (sel if sw.override else True), theory))
     return out
@@ -523,8 +523,9 @@ def _asymptotic_row(sw: _Sweep, base: str, name: str, regime: str, full, theory:
         asy = replace(asy, note=f"{asy.note}; off theory by {abs(a_x - theory) / err:.0f} sigma: the local"
                                 f" exponent has settled at {exponents.chain(ends, sw.dlam, ddel):.4f}"
                                 " over its last 3 slopes, the data do not reach the law in this window")
-    return FitRow(name, sw.axis, regime, "asymptotic", win_a, int(full.sum()), a_x, err, theory,
-                  (a_x - theory) / err if err > 0 else float("nan"), bool(np.isfinite(a_x)),
+    return FitRow(quantity=name, axis=sw.axis, regime=regime, fit="asymptotic", window=win_a, n=int(full.sum()),
+                  exponent=a_x, stderr=err, theory=theory,
+                  deviation_sigma=(a_x - theory) / err if err > 0 else float("nan"), compare=bool(np.isfinite(a_x)),
                   correction_w=asy.w, stat_err=asy.stat_err * scale,
                   sys_err=asy.sys_err * scale, bias=a_x - theory, note=asy.note)
 

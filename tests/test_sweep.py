@@ -376,3 +376,26 @@ def test_lam_sweeps_stay_valid(tmp_path):
     ds = xr.open_dataset(tmp_path / "l.nc")
     assert (ds.valid == 1).all() and "lH_over_R" not in ds
     ds.close()
+
+
+def test_checkpoint_with_the_old_fixed_keys_is_resolved(tmp_path, capsys):
+    """A chunk of the fixed (lambda, l_H/R, nu) key format, with no key names in its
+    metadata (the format before named point keys), is solved again with a notice."""
+    import json as _json
+
+    import numpy as _np
+
+    out, files = _prepare_checkpoints(tmp_path)
+    for f in files:
+        with _np.load(f, allow_pickle=False) as z:
+            arrs = {k: z[k] for k in z.files}
+        meta = _json.loads(str(arrs["meta"][()]))
+        meta.pop("key_names")
+        n = arrs["keys"].shape[0]
+        arrs["keys"] = _np.column_stack([arrs["keys"][:, 0], _np.zeros(n), _np.zeros(n)])
+        arrs["meta"] = _np.array(_json.dumps(meta))
+        with open(f, "wb") as fh:
+            _np.savez(fh, **arrs)
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.n_solved == 9 and rep.n_from_checkpoint == 0
+    assert capsys.readouterr().err.count("keyed by (lam, l_H/R, nu), this run's by (lam)") == len(files)
