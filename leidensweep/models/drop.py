@@ -1,0 +1,522 @@
+"""`model = "drop"`: the sphere in time -- approach, squeeze film, touchdown or float,
+settling, support by a string or a constant force, and ablation of the underbelly
+(docs/dynamics.md).
+
+Dimensional model (lengths in m, time in s):
+
+* gap       h(r, t) = D(t) + r^2/(2R) + u(r, t) + a(r, t)   (D: height of the undeformed
+  lowest point, u: quasi-static elastic deflection from the current pressure through the
+  scene's compliance, a: ablated depth);
+* film      dh/dt = (1/(12 eta r)) d/dr (r h^3 dP/dr) + e kappa dT / (rho_v L h),  P = 0 at
+  the outer edge (e = 1 with evaporation; its steady form is the paper's Eq. 2);
+* sphere    M D'' = int 2 pi r P dr - M g + F_s(t),   M = (4/3) pi R^3 rho_s;
+* support   F_s = f W (a constant fraction), or a string lowered at speed S from the release
+  height with stiffness K: F_s = max(0, W + K (H - S t - D)) (it carries the weight at the
+  start and goes slack when the film takes it);
+* ablation  da/dt = kappa dT / (rho_s L h) (optional).
+
+In Hertzian units (r~ = r/l_H, h~ = h/delta_H, P~ = P/P_H) with the film time
+T = eta l_H^2 / (delta_H^2 P_H) the film equation reads
+
+    dh~/dt~ = (1/r~) d/dr~ (r~ h~^3/12 dP~/dr~) + e lam / h~,
+
+the force balance  h0~'' = Gamma (3 int r~ P~ dr~ - 1 + s),  Gamma = g T^2 / delta_H (inertia),
+and the ablation  a~' = eps lam / h~,  eps = rho_v / rho_s.  h0~ = D / delta_H is the
+steady solver's rigid-body offset (Eq. S12).
+
+Numerics: the same finite volumes and compliance as the steady film problem
+(:class:`leidensweep.film.FilmProblem`); the unknowns of a step are the nodal pressures,
+h0 and its rate V (the gap follows from the elastic relation h = h0 + base + G P + a).  Each
+implicit step is a Newton solve with the exact Jacobian of the steady problem plus the
+storage and inertia terms; variable-step BDF2 (BDF1 for the first step) with the local
+error estimated from the predictor, and the ablated depth lagged inside a step's Newton
+iteration (its coupling is of order eps = rho_v/rho_s).  Events: touchdown (min gap below the
+contact height), rebound apex (V from up to down), settled (force balance, velocity and
+gap rates below tolerances); a wall-time cap.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..film import FilmProblem
+from ..geometry import SPHERE
+from ..mesh import make_mesh
+from ..scales import Material, Scales
+from . import fem
+from ..solution import Solution, neck_of
+
+#: outcomes of a run
+OUTCOMES = ("touch", "float", "running", "failed")
+
+
+@dataclass(frozen=True)
+class DropSettings:
+    """Integrator settings (dimensionless unless stated)."""
+
+    rtol: float = 1e-4            # local error per step, relative (gap, velocity)
+    newton_tol: float = 1e-10     # max scaled residual of a step's Newton solve
+    max_newton: int = 25
+    max_steps: int = 200000
+    max_time_s: float = 300.0     # wall-time cap of one run [s]
+    settle_tol: float = 1e-5      # settled: |force balance|, |V|/(h omega) and gap rates below this
+    frames: int = 48              # h(r, t), P(r, t) stored at about this many times
+    start_force: float = 1e-3     # integration starts where the rigid squeeze force is this fraction of W
+    dt_first: float = 1e-3        # first step, in units of the film time T
+    stop_at: str = "settle"       # "settle": a float is decided when settled; "apex": at the first apex
+
+
+@dataclass(frozen=True)
+class DropScene:
+    """What the experiment does (SI units)."""
+
+    height: float = 1e-3              # release height of the lowest point [m]
+    velocity: float = 0.0             # downward velocity at release [m/s]
+    support_fraction: float = 0.0     # constant fraction of the weight carried by a support
+    string_speed: float | None = None     # string lowered at this speed [m/s] ...
+    string_stiffness: float | None = None  # ... with this stiffness [N/m]
+    ablation: bool = False
+    contact_height: float = 1e-6      # touchdown when the min gap falls below this [m]
+    t_end: float = 1.0                # [s]
+    inertia: bool = True              # False: quasi-static force balance (no sphere inertia)
+    evaporation: bool = True          # False: the squeeze film alone (drainage law)
+
+    @property
+    def string(self) -> bool:
+        return self.string_speed is not None
+
+
+@dataclass(frozen=True)
+class Units:
+    """The Hertzian units of a drop and its extra dimensionless groups."""
+
+    scales: Scales
+    material: Material
+    T: float          # film time eta l_H^2 / (delta_H^2 P_H) [s]
+    Gamma: float      # inertia g T^2 / delta_H
+    eps: float        # rho_v / rho_s
+
+    @classmethod
+    def of(cls, material: Material, scales: Scales) -> "Units":
+        T = material.eta * scales.l_H**2 / (scales.delta_H**2 * scales.P_H)
+        return cls(scales, material, T, material.g * T**2 / scales.delta_H, material.rho_vapor / material.rho_solid)
+
+    @property
+    def elastic_transit_s(self) -> float:
+        """R / sqrt(E / rho_s): the elastic wave transit time of the sphere [s]."""
+        m = self.material
+        return m.R / math.sqrt(m.E / m.rho_solid)
+
+
+@dataclass(frozen=True)
+class DropHistory:
+    """Time series of a run (dimensionless: Hertzian units, time in T; see Units)."""
+
+    t: np.ndarray
+    h0: np.ndarray
+    V: np.ndarray
+    force: np.ndarray          # film force / weight
+    support: np.ndarray        # support force / weight
+    h_center: np.ndarray
+    h_neck: np.ndarray
+    r_neck: np.ndarray
+    min_gap: np.ndarray
+    kinetic: np.ndarray        # energies in units of W delta_H
+    gravity: np.ndarray
+    film_work: np.ndarray      # work done on the sphere by the film (cumulative)
+    support_work: np.ndarray
+    mass_error: np.ndarray     # per step: |storage - production + outflow| / production
+    evaporated: np.ndarray     # cumulative vapour volume produced (Hertzian units: delta_H l_H^2)
+    ablated: np.ndarray        # cumulative ablated volume
+    frame_t: np.ndarray
+    frame_h: np.ndarray        # (frames, nodes)
+    frame_p: np.ndarray
+    frame_a: np.ndarray
+
+
+@dataclass(frozen=True)
+class DropResult:
+    """A run: its outcome, events, evidence and history."""
+
+    outcome: str
+    r: np.ndarray
+    history: DropHistory
+    units: Units | None
+    t_touch: float = math.nan       # [T]
+    t_settle: float = math.nan      # [T]
+    t_apex: tuple = ()              # [T]
+    t_start: float = 0.0            # free-fall time before the integration started [T]
+    steps: int = 0
+    rejected: int = 0
+    newton_iterations: int = 0
+    wall_time_s: float = 0.0
+    message: str = ""
+    lam: float = math.nan
+    settings: dict = field(default_factory=dict)
+
+
+class _Stepper:
+    """BDF1/BDF2 steps of the drop system on one film problem."""
+
+    def __init__(self, prob: FilmProblem, lam: float, Gamma: float, eps: float, scene_nd: dict,
+                 st: DropSettings):
+        self.prob, self.lam, self.Gamma, self.eps = prob, lam, Gamma, eps
+        self.nd, self.st = scene_nd, st
+        self.m = prob.m
+        self.area = prob.rey.area
+        self.e = 1.0 if scene_nd["evaporation"] else 0.0
+        self.inertia = scene_nd["inertia"]
+        self.ablation = scene_nd["ablation"]
+        self._lu = None  # (LU factors, c0): a chord Newton reuses them across iterations and steps
+        self.factorizations = 0
+
+    def support(self, t: float, h0: float) -> tuple[float, float]:
+        """(support force / W, its derivative in h0)."""
+        nd = self.nd
+        if nd["string_speed"] is None:
+            return nd["support_fraction"], 0.0
+        s = 1.0 + nd["string_stiffness"] * (nd["height"] - nd["string_speed"] * t - h0)
+        return (s, -nd["string_stiffness"]) if s > 0 else (0.0, 0.0)
+
+    def gap(self, P, h0, a):
+        return h0 + self.prob.base + self.prob.G @ P + a
+
+    def force(self, P) -> float:
+        return float(self.prob.w @ P) / self.prob.target
+
+    def residual(self, P, h0, V, a, t, c0, hist_h, hist_h0, hist_V):
+        """Scaled residual: Reynolds rows with storage, the kinematics and the force balance."""
+        prob, lam = self.prob, self.lam
+        h = self.gap(P, h0, a)
+        hdot = c0 * h + hist_h
+        R = np.empty(self.m + 2)
+        R[: self.m] = prob.rey.residual(h, P, lam) - (1.0 - self.e) - h[: self.m] * hdot[: self.m] / lam
+        R[self.m] = c0 * h0 + hist_h0 - V
+        s, _ = self.support(t, h0)
+        R[self.m + 1] = ((c0 * V + hist_V) / self.Gamma if self.inertia else 0.0) - (self.force(P) - 1.0 + s)
+        return R, h
+
+    def jacobian(self, P, h0, a, t, c0, hist_h):
+        prob, lam, m = self.prob, self.lam, self.m
+        h = self.gap(P, h0, a)
+        (pl, pd, pu), (hl, hd, hu) = prob.rey.derivatives(h, P, lam)
+        hd = hd - (2.0 * c0 * h[:m] + hist_h[:m]) / lam  # the storage term h dh/dt / lam
+        G = prob.G
+        J = np.zeros((m + 2, m + 2))
+        Gc = G[:, :m]
+        TG = J[:m, :m]
+        np.multiply(hd[:, None], Gc[:m], out=TG)
+        TG += hu[:, None] * Gc[1 : m + 1]
+        TG[1:] += hl[1:, None] * Gc[: m - 1]
+        idx = np.arange(m)
+        J[idx, idx] += pd
+        J[idx[1:], idx[:-1]] += pl[1:]
+        J[idx[:-1], idx[1:]] += pu[:-1]
+        col = hl + hd + hu
+        col[0] -= hl[0]
+        J[:m, m] = col                      # d/dh0: every gap moves with h0
+        J[m, m], J[m, m + 1] = c0, -1.0     # h0' = V
+        _, ds = self.support(t, h0)
+        J[m + 1, :m] = -prob.w[:m] / prob.target
+        J[m + 1, m] = -ds
+        J[m + 1, m + 1] = c0 / self.Gamma if self.inertia else 0.0
+        return J
+
+    def solve_step(self, y0, t, c0, hist, a_hist, a_c0):
+        """Newton for one step from the guess y0 = (P, h0, V); returns (P, h0, V, a, h, its, ok)."""
+        P, h0, V = y0
+        hist_h, hist_h0, hist_V = hist
+        st = self.st
+        a = a_hist["a"]
+        # Row scales of the Reynolds rows: far out the gap is large and its storage term
+        # h dh/dt / lam dwarfs the O(1) evaporation term, so the residual is measured
+        # against the size of its own terms (a fixed scale per step: Newton is unchanged).
+        h_g = self.gap(P, h0, a)
+        scale = np.ones(self.m + 2)
+        scale[: self.m] = 1.0 + h_g[: self.m] * (np.abs(V) + np.abs(c0 * h_g + hist_h)[: self.m]) / self.lam
+        step_rel = np.inf
+        rn_prev = None
+        for it in range(1, st.max_newton + 1):
+            if self.ablation:  # lagged: a's coupling to the step is O(eps)
+                h = self.gap(P, h0, a)
+                a = (self.eps * self.lam * self.e / np.maximum(h, 1e-300) - a_hist["hist"]) / a_c0
+            R, h = self.residual(P, h0, V, a, t, c0, hist_h, hist_h0, hist_V)
+            if not np.all(np.isfinite(R)) or np.any(h <= 0):
+                return None
+            rn = float(np.max(np.abs(R) / scale))
+            if rn < st.newton_tol or (step_rel < 1e-13 and rn < math.sqrt(st.newton_tol)):
+                return P, h0, V, a, h, it - 1, True
+            # chord Newton: the last factorisation while it converges fast and the step's c0 is
+            # close to the one it was made with; a fresh exact Jacobian otherwise
+            fresh = (self._lu is None or abs(self._lu[1] / c0 - 1.0) > 0.3
+                     or (rn_prev is not None and rn > 0.3 * rn_prev))
+            if fresh:
+                try:
+                    self._lu = (sla.lu_factor(self.jacobian(P, h0, a, t, c0, hist_h), check_finite=False), c0)
+                except (ValueError, sla.LinAlgError):
+                    return None
+                self.factorizations += 1
+            rn_prev = rn
+            dx = sla.lu_solve(self._lu[0], -R, check_finite=False)
+            dP = np.zeros_like(P)
+            dP[: self.m] = dx[: self.m]
+            dh = self.prob.G @ dP + dx[self.m]
+            alpha = 1.0
+            neg = dh < 0
+            if np.any(neg):  # positivity: a gap may shrink by at most half in one iteration
+                alpha = min(1.0, float(np.min(0.5 * h[neg] / -dh[neg])))
+            P, h0, V = P + alpha * dP, h0 + alpha * dx[self.m], V + alpha * dx[self.m + 1]
+            step_rel = alpha * float(np.max(np.abs(dh) / h))
+        R, h = self.residual(P, h0, V, a, t, c0, hist_h, hist_h0, hist_V)
+        ok = bool(np.all(np.isfinite(R)) and np.max(np.abs(R) / scale) < math.sqrt(st.newton_tol) and np.all(h > 0))
+        return (P, h0, V, a, h, st.max_newton, ok) if ok else None
+
+
+def _bdf(dt: float, dt_prev: float | None):
+    """Coefficients (c0, c1, c2) of y' ~ c0 y_{n+1} + c1 y_n + c2 y_{n-1} (BDF1 without dt_prev)."""
+    if dt_prev is None:
+        return 1.0 / dt, -1.0 / dt, 0.0
+    w = dt / dt_prev
+    c0 = (1.0 + 2.0 * w) / (dt * (1.0 + w))
+    c2 = w * w / (dt * (1.0 + w))
+    return c0, -(c0 + c2), c2
+
+
+def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict, y_start: dict,
+              st: DropSettings = DropSettings(), fixed_dt: float | None = None) -> DropResult:
+    """Integrate the drop system from y_start = {h0, V, t} (Hertzian units) to nd["t_end"].
+
+    nd holds the non-dimensional scene: height, string_speed, string_stiffness,
+    support_fraction, contact_height, t_end, inertia, evaporation, ablation.
+    fixed_dt: constant steps (no error control), for convergence studies.
+    """
+    t0w = time.perf_counter()
+    sp = _Stepper(prob, lam, Gamma, eps, nd, st)
+    n, m = prob.n, prob.m
+    P = np.zeros(n)
+    a = np.zeros(n)
+    h0, V, t = float(y_start["h0"]), float(y_start["V"]), float(y_start.get("t", 0.0))
+    h = sp.gap(P, h0, a)
+    hist = {k: [] for k in ("t", "h0", "V", "force", "support", "h_center", "h_neck", "r_neck", "min_gap",
+                            "kinetic", "gravity", "film_work", "support_work", "mass_error", "evaporated",
+                            "ablated")}
+    frames = {"t": [], "h": [], "p": [], "a": []}
+    t_end = nd["t_end"]
+    frame_times = np.geomspace(max(st.dt_first, t_end * 1e-6), t_end, st.frames) if t_end > 0 else np.array([])
+    next_frame = 0
+    W_film = W_sup = 0.0
+    evap = abl = 0.0
+    s0, _ = sp.support(t, h0)
+
+    outcome, msg = "running", ""
+    t_touch = t_settle = math.nan
+    apexes = []
+    steps = rejected = newton_its = 0
+    dt = fixed_dt if fixed_dt is not None else st.dt_first * min(1.0, max(h[0], 1e-6))
+    dt_prev = None
+    prev = None  # (t, h, h0, V) of the step before
+    f_prev, V_prev, s_prev = 0.0, V, s0
+    rate_prev = float(np.sum(sp.e * lam * sp.area[:m] / h[:m]))
+    err = 1.0
+    area = sp.area
+
+    def push(t, P, h0, V, h, a, f, s, merr):
+        hn, rn = neck_of(prob.r, h)
+        hist["t"].append(t)
+        hist["h0"].append(h0)
+        hist["V"].append(V)
+        hist["force"].append(f)
+        hist["support"].append(s)
+        hist["h_center"].append(float(h[0]))
+        hist["h_neck"].append(hn)
+        hist["r_neck"].append(rn)
+        hist["min_gap"].append(float(np.min(h)))
+        hist["kinetic"].append(V * V / (2.0 * Gamma) if nd["inertia"] else 0.0)
+        hist["gravity"].append(h0)
+        hist["film_work"].append(W_film)
+        hist["support_work"].append(W_sup)
+        hist["mass_error"].append(merr)
+        hist["evaporated"].append(evap)
+        hist["ablated"].append(abl)
+
+    push(t, P, h0, V, h, a, 0.0, s0, 0.0)
+    a_prev = a.copy()
+    while True:
+        if time.perf_counter() - t0w > st.max_time_s:
+            outcome, msg = "failed", f"time cap of {st.max_time_s} s reached at t = {t:.4g} T"
+            break
+        if steps >= st.max_steps:
+            outcome, msg = "failed", f"step cap of {st.max_steps} reached at t = {t:.4g} T"
+            break
+        if t >= t_end * (1 - 1e-12):
+            outcome, msg = "running", "t_end reached before touchdown or settling"
+            break
+        dt = min(dt, t_end - t)
+        c0, c1, c2 = _bdf(dt, dt_prev if prev is not None else None)
+        if prev is not None and dt_prev is not None:
+            hist_h = c1 * h + c2 * prev[1]
+            hist_h0 = c1 * h0 + c2 * prev[2]
+            hist_V = c1 * V + c2 * prev[3]
+            hist_a = c1 * a + c2 * a_prev
+            w = dt / dt_prev  # linear extrapolation as the Newton guess
+            y_guess = (P, h0 + w * (h0 - prev[2]), V + w * (V - prev[3]))
+        else:
+            hist_h, hist_h0, hist_V, hist_a = c1 * h, c1 * h0, c1 * V, c1 * a
+            y_guess = (P, h0 + dt * V, V)
+        res = sp.solve_step(y_guess, t + dt, c0, (hist_h, hist_h0, hist_V), {"a": a, "hist": hist_a}, c0)
+        if res is None:
+            if fixed_dt is not None or dt < 1e-14:
+                outcome, msg = "failed", f"a step's Newton solve failed at t = {t:.4g} T (dt = {dt:.3g})"
+                break
+            dt *= 0.25
+            rejected += 1
+            continue
+        Pn, h0n, Vn, an, hn, its, _ = res
+        newton_its += its
+        # local error: distance from the explicit (linear) predictor, for BDF2 ~ C |y - y_pred|
+        if fixed_dt is None:
+            if prev is not None and dt_prev is not None:
+                w = dt / dt_prev
+                hp, Vp, C = h + w * (h - prev[1]), V + w * (V - prev[3]), 0.2
+            else:  # BDF1: its error is about half the change over the step
+                hp, Vp, C = h, V, 0.5
+            vscale = max(abs(Vn), abs(V), nd["v_scale"])
+            err = C * max(float(np.max(np.abs(hn - hp) / (st.rtol * hn))), abs(Vn - Vp) / (st.rtol * vscale))
+            if err > 1.0 and dt > 1e-14:
+                dt *= max(0.2, 0.9 * err ** (-1.0 / 3.0))
+                rejected += 1
+                continue
+        # accepted
+        fn = sp.force(Pn)
+        sn, _ = sp.support(t + dt, h0n)
+        dh0 = h0n - h0
+        W_film += 0.5 * (fn + f_prev) * dh0
+        W_sup += 0.5 * (sn + s_prev) * dh0
+        hdot = c0 * hn + hist_h
+        src = sp.e * lam * area[:m] / hn[:m]
+        prod = float(np.sum(src))
+        stor = float(np.sum(area[:m] * hdot[:m]))
+        q_out = -float(prob.rey.fluxes(hn, Pn)[-1])
+        merr = abs(stor - prod + q_out) / max(prod, abs(stor), 1e-300)
+        evap += 0.5 * dt * (prod + rate_prev)  # the trapezoid rule of the production rate
+        rate_prev = prod
+        abl = float(np.sum(area[:m] * an[:m]))
+        prev = (t, h.copy(), h0, V)
+        a_prev = a
+        t, P, h0, V, h, a = t + dt, Pn, h0n, Vn, hn, an
+        steps += 1
+        push(t, P, h0, V, h, a, fn, sn, merr)
+        while next_frame < frame_times.size and t >= frame_times[next_frame] * (1 - 1e-12):
+            frames["t"].append(t)
+            frames["h"].append(h.copy())
+            frames["p"].append(P.copy())
+            frames["a"].append(a.copy())
+            next_frame += 1
+        # events
+        if float(np.min(h)) < nd["contact_height"]:
+            hp_min = hist["min_gap"][-2]
+            hm = float(np.min(h))
+            frac = (hp_min - nd["contact_height"]) / (hp_min - hm) if hp_min > hm else 1.0
+            t_touch = prev[0] + frac * dt
+            outcome, msg = "touch", "min gap below the contact height"
+            break
+        if nd["inertia"] and V_prev > 0.0 >= V:
+            apexes.append(prev[0] + dt * V_prev / (V_prev - V) if V_prev != V else t)
+            if st.stop_at == "apex":
+                outcome, msg = "float", "rebound apex reached without touching (stop_at = apex)"
+                break
+        settled = (abs(fn - 1.0 + sn) < st.settle_tol
+                   and abs(V) < st.settle_tol * h[0] * nd["omega"]
+                   and float(np.max(np.abs(hdot) / h)) < st.settle_tol * nd["omega"])
+        if settled:
+            t_settle = t
+            outcome, msg = "float", "settled on the film"
+            break
+        f_prev, V_prev, s_prev = fn, V, sn
+        dt_prev = dt
+        if fixed_dt is None:
+            dt = dt * min(2.0, max(0.5, 0.9 * max(err, 1e-10) ** (-1.0 / 3.0)))
+    # the last state as a frame
+    if not frames["t"] or frames["t"][-1] != t:
+        frames["t"].append(t)
+        frames["h"].append(h.copy())
+        frames["p"].append(P.copy())
+        frames["a"].append(a.copy())
+    H = {k: np.asarray(v, dtype=float) for k, v in hist.items()}
+    history = DropHistory(**H, frame_t=np.asarray(frames["t"]), frame_h=np.asarray(frames["h"]),
+                          frame_p=np.asarray(frames["p"]), frame_a=np.asarray(frames["a"]))
+    return DropResult(outcome=outcome, r=prob.r.copy(), history=history, units=None, t_touch=t_touch,
+                      t_settle=t_settle, t_apex=tuple(apexes), steps=steps, rejected=rejected,
+                      newton_iterations=newton_its, wall_time_s=time.perf_counter() - t0w, message=msg, lam=lam)
+
+
+
+def film_problem(compliance: str, lam: float, lH_over_R: float, nu: float, settings) -> FilmProblem:
+    """The film problem of a drop: the half-space kernel ("halfspace"), the finite sphere's
+    corrected compliance ("fem") or no deflection at all ("rigid"), on the steady mesh."""
+    if compliance == "fem":
+        return fem.corrected_problem(lam, lH_over_R, nu, settings)[0]
+    r = make_mesh(lam, settings.mesh, SPHERE)
+    if compliance == "rigid":
+        return FilmProblem(r, np.zeros((r.size, r.size)), SPHERE.base(r), SPHERE)
+    return FilmProblem.halfspace(r, SPHERE)
+
+
+#: the compliances a drop can use (the model's "compliance" parameter)
+COMPLIANCES = ("halfspace", "fem", "rigid")
+
+
+def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float, float, float]:
+    """(D, downward speed, free-fall time) where the integration starts, all SI.
+
+    Far from the plate the film force is negligible: the sphere falls freely from the release
+    height H (at V) until the rigid squeeze force 6 pi eta R^2 v / D reaches `start_force` of
+    its weight; the integration starts there, at the speed of the free fall.  A string-held
+    sphere starts at H at rest (the string carries it), as does a release below that point."""
+    m = units.material
+    W = units.scales.F
+    if scene.string:
+        return scene.height, 0.0, 0.0
+    c = 6.0 * math.pi * m.eta * m.R**2 / (st.start_force * W)
+    g_eff = m.g * (1.0 - scene.support_fraction)
+    D = scene.height
+    for _ in range(60):  # D = c v(D), v(D)^2 = V^2 + 2 g_eff (H - D): a contraction
+        v = math.sqrt(scene.velocity**2 + 2.0 * g_eff * max(scene.height - D, 0.0))
+        D_new = min(scene.height, max(c * v, 1e-12))
+        if abs(D_new - D) <= 1e-12 * scene.height:
+            break
+        D = D_new
+    v = math.sqrt(scene.velocity**2 + 2.0 * g_eff * max(scene.height - D, 0.0))
+    t_fall = (v - scene.velocity) / g_eff if g_eff > 0 and scene.height > D else 0.0
+    return D, v, t_fall
+
+
+def run(material: Material, scale: Scales, scene: DropScene, compliance: str = "halfspace",
+        settings=None, drop_settings: DropSettings = DropSettings(), fixed_dt: float | None = None) -> DropResult:
+    """One drop (dimensional scene; see the module docstring).  Returns a DropResult in
+    Hertzian units with its Units attached (times in T, lengths in delta_H and l_H)."""
+    from dataclasses import replace as _replace
+
+    from ..settings import SolverSettings
+
+    st = settings or SolverSettings()
+    u = Units.of(material, scale)
+    lam = scale.lam
+    prob = film_problem(compliance, lam, scale.lH_over_R, material.nu, st)
+    D, v, t_fall = start_state(u, scene, drop_settings)
+    dH, T = scale.delta_H, u.T
+    h_est = (6.0 * lam) ** 0.25 if lam < 1.0 else SPHERE.h0_rigid(lam)
+    omega = math.sqrt(4.0 * u.Gamma / h_est) if scene.inertia else 1.0 / 9.0
+    nd = {"height": scene.height / dH, "string_speed": None if not scene.string else scene.string_speed * T / dH,
+          "string_stiffness": None if not scene.string else scene.string_stiffness * dH / scale.F,
+          "support_fraction": scene.support_fraction, "contact_height": scene.contact_height / dH,
+          "t_end": max(scene.t_end / T - t_fall / T, 0.0), "inertia": scene.inertia,
+          "evaporation": scene.evaporation, "ablation": scene.ablation, "omega": omega,
+          "v_scale": max(v * T / dH, 1e-3 * h_est * omega)}
+    res = integrate(prob, lam, u.Gamma, u.eps, nd, {"h0": D / dH, "V": -v * T / dH}, drop_settings, fixed_dt)
+    return _replace(res, units=u, t_start=t_fall / T)
