@@ -22,7 +22,7 @@ import importlib
 
 __version__ = "0.1.0"
 
-_LAZY = {"solve": "api", "ParameterError": "errors", "Material": "scales", "Scales": "scales",
+_LAZY = {"solve": "api", "drop": "api", "ParameterError": "errors", "Material": "scales", "Scales": "scales",
          "scales": "scales", "Scene": "scene"}
 
 
@@ -32,4 +32,4 @@ def __getattr__(name):
     raise AttributeError(f"module 'leidensweep' has no attribute {name!r}")
 
 
-__all__ = ["solve", "ParameterError", "Material", "Scales", "scales", "Scene", "__version__"]
+__all__ = ["solve", "drop", "ParameterError", "Material", "Scales", "scales", "Scene", "__version__"]

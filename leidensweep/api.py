@@ -13,6 +13,11 @@ with its scales, rung and validity.
 
 from __future__ import annotations
 
+import numpy as np
+
+from . import validity
+from .errors import ParameterError
+from .models import drop as drop_model
 from .models import registry
 from .models.registry import Point
 from .scales import Material, scales
@@ -74,5 +79,52 @@ def solve(
     return registry.solve_point(scene.model_obj, pt, scene, st, guess)
 
 
-__all__ = ["solve", "scene_point", "MODELS", "GEOMETRIES", "PRESET_NAMES", "PRESETS", "Material", "scales",
+@pinned()
+def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float = 0.0,
+         string_speed: float | None = None, string_stiffness: float | None = None, ablation: bool = False,
+         t_end: float = 1.0, contact_height: float = 1e-6, compliance: str = "halfspace",
+         preset: str = "default", rtol: float = 1e-4, stop_at: str = "settle", inertia: bool = True,
+         evaporation: bool = True, max_time_s: float = 300.0, **material) -> "drop_model.DropRun":
+    """The sphere in time (docs/dynamics.md): released at `height` [m] (of its lowest point)
+    moving down at `velocity` [m/s], optionally carried in part by a constant support
+    (`support_fraction` of its weight) or lowered on a string (`string_speed` [m/s],
+    `string_stiffness` [N/m]), with or without `ablation` of its underbelly, until it
+    touches (min gap < `contact_height` [m]), settles on its film, or `t_end` [s].
+
+    compliance: "halfspace" (default), "fem" (the finite sphere's corrected compliance) or
+    "rigid" (no deflection); preset: the film mesh ("fast", "default", "fine"); rtol: the
+    local error per step; stop_at: "settle" or "apex" (a float is decided at the first
+    rebound apex: later compressions carry less energy).  **material: as :func:`solve`.
+    """
+    if compliance not in drop_model.COMPLIANCES:
+        raise ParameterError("compliance", compliance, " | ".join(drop_model.COMPLIANCES))
+    if stop_at not in ("settle", "apex"):
+        raise ParameterError("stop-at", stop_at, "settle | apex")
+    if not (0 < rtol < 0.1):
+        raise ParameterError("rtol", rtol, "local error per step, 0 < rtol < 0.1")
+    scene = drop_model.DropScene(height=height, velocity=velocity, support_fraction=support_fraction,
+                                 string_speed=string_speed, string_stiffness=string_stiffness, ablation=ablation,
+                                 t_end=t_end, contact_height=contact_height, inertia=inertia,
+                                 evaporation=evaporation)
+    sc_ = Scene(preset=preset)
+    pt = registry.HALFSPACE.point(material=material)
+    if compliance == "fem":
+        registry.LH_OVER_R.check(pt.scales.lH_over_R)
+    dset = drop_model.DropSettings(rtol=rtol, stop_at=stop_at, max_time_s=max_time_s)
+    res = drop_model.run(pt.material, pt.scales, scene, compliance, sc_.settings(), dset)
+    run = drop_model.DropRun(res, scene, compliance)
+    warns = []
+    if run.quasi_static_ratio < drop_model.MIN_QUASI_STATIC_RATIO:
+        warns.append(f"film time scale / elastic transit time = {run.quasi_static_ratio:.3g} <"
+                     f" {drop_model.MIN_QUASI_STATIC_RATIO:g}: the gap moves too fast for quasi-static"
+                     " elasticity (elastic inertia matters)")
+    model = registry.FEM if compliance == "fem" else registry.HALFSPACE
+    # the film is judged where it matters most: at the closest approach
+    k = int(np.argmin(res.history.min_gap))
+    slender = validity.slenderness(float(res.history.h_center[k]), pt.lam, pt.scales.lH_over_R)
+    warns += model.validity(pt.scales.lH_over_R, slender) if compliance != "rigid" else validity.film_warnings(slender)
+    return drop_model.DropRun(res, scene, compliance, tuple(warns))
+
+
+__all__ = ["solve", "drop", "scene_point", "MODELS", "GEOMETRIES", "PRESET_NAMES", "PRESETS", "Material", "scales",
            "Scene", "Point", "Solution", "SolverSettings"]

@@ -18,7 +18,7 @@ from . import __version__, measurements, reports, store, sweep, threads
 from . import config as cfgmod
 from .config import parse_quantity
 from .infer import infer
-from .api import solve
+from .api import drop, solve
 from .config import ConfigError
 from .errors import ParameterError
 from .executors import check_workers
@@ -107,6 +107,66 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
         click.echo(_text(sol))
     if not sol.converged:
         sys.exit(3)
+
+
+@cli.command("drop")
+@_material_options
+@click.option("--height", type=float, default=1e-3, show_default=True,
+              help="release height of the sphere's lowest point above the plate [m]")
+@click.option("--velocity", type=float, default=0.0, show_default=True, help="downward velocity at release [m/s]")
+@click.option("--support-fraction", type=float, default=0.0, show_default=True,
+              help="constant fraction of the weight carried by a support, 0 <= F < 1")
+@click.option("--string-speed", type=float, default=None, help="lower the sphere on a string at this speed [m/s]")
+@click.option("--string-stiffness", type=float, default=None, help="stiffness of that string [N/m]")
+@click.option("--ablation/--no-ablation", default=False, show_default=True,
+              help="the gel surface recedes at the local evaporative mass flux")
+@click.option("--t-end", type=float, default=1.0, show_default=True, help="end time [s]")
+@click.option("--contact-height", type=float, default=1e-6, show_default=True,
+              help="touchdown when the min gap falls below this [m] (a roughness scale)")
+@click.option("--compliance", type=click.Choice(("halfspace", "fem", "rigid")), default="halfspace",
+              show_default=True, help="elastic compliance of the underbelly")
+@click.option("--preset", type=click.Choice(registry.MESH_PRESETS), default="default", show_default=True,
+              help="film mesh preset")
+@click.option("--rtol", type=float, default=1e-4, show_default=True, help="local error per time step")
+@click.option("--stop-at", type=click.Choice(("settle", "apex")), default="settle", show_default=True,
+              help="decide a float when settled, or at the first rebound apex")
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
+@click.option("--save", type=click.Path(dir_okay=False), default=None,
+              help="write the time series and profiles (netCDF, SI units) here")
+def drop_cmd(height, velocity, support_fraction, string_speed, string_stiffness, ablation, t_end, contact_height,
+             compliance, preset, rtol, stop_at, fmt, save, **mat):
+    """The sphere in time: released (or lowered on a string) above the plate, until it
+    touches, settles on its film, or --t-end (docs/dynamics.md).  Exit status: 0 float or
+    touch, 2 bad input, 3 the integration failed or --t-end came first."""
+    material = {k: v for k, v in mat.items() if v is not None}
+    if save is not None:
+        check_writable(Path(save), "save")
+    run = drop(height=height, velocity=velocity, support_fraction=support_fraction, string_speed=string_speed,
+               string_stiffness=string_stiffness, ablation=ablation, t_end=t_end, contact_height=contact_height,
+               compliance=compliance, preset=preset, rtol=rtol, stop_at=stop_at, **material)
+    if save:
+        store.write_atomic(store.drop_dataset(run), save)
+    if fmt == "json":
+        click.echo(json.dumps(run.summary(), indent=2))
+    else:
+        click.echo(_drop_text(run))
+    if run.outcome not in ("float", "touch"):
+        sys.exit(3)
+
+
+def _drop_text(run) -> str:
+    d, f = run.summary(), run.final()
+    ms = lambda v: "n/a" if v is None else f"{v * 1e3:.4g} ms"  # noqa: E731
+    lines = [f"drop ({run.compliance} compliance), lambda = {d['lam']:.4g}: {run.outcome} [{d['message']};"
+             f" {d['steps']} steps, {d['rejected_steps']} rejected, {d['wall_time_s']:.2f} s]",
+             f"  touchdown {ms(d['t_touch'])}, settled {ms(d['t_settle'])}, apexes "
+             + (", ".join(ms(t) for t in d["t_apex"]) or "none") + f"; min gap {d['min_gap_m'] * 1e6:.3f} um",
+             f"  final: contact {f['h_center_m'] * 1e6:.3f} um, neck {f['h_neck_m'] * 1e6:.3f} um, the film carries"
+             f" {100 * f['supported_fraction']:.2f} % of the weight, the support {100 * f['support_fraction']:.2f} %",
+             f"  evidence: max vapour mass-balance error {d['mass_error_max']:.1e}, energy balance"
+             f" {d['energy_error']:.1e}, film time / elastic transit {d['quasi_static_ratio']:.3g}"]
+    lines += [f"  warning: {w}" for w in run.warnings]
+    return "\n".join(lines)
 
 
 @cli.command("run")

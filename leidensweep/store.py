@@ -174,6 +174,68 @@ def solution_to_dataset(sol):
                   checks=[(sol.slenderness, list(sol.warnings))])
 
 
+#: (units, long_name) of a drop's variables (dimensional, SI)
+DROP_VARIABLES = {
+    "time": ("s", "time since release"),
+    "D": ("m", "height of the undeformed lowest point above the plate"),
+    "V": ("m/s", "rate of change of D (negative: moving down)"),
+    "force": ("1", "film force / weight"),
+    "support": ("1", "support force / weight"),
+    "h_center": ("m", "gap at the centre"),
+    "h_neck": ("m", "minimum gap"),
+    "r_neck": ("m", "radius of the minimum gap (0: no neck)"),
+    "min_gap": ("m", "minimum gap over the film"),
+    "kinetic": ("J", "kinetic energy of the sphere"),
+    "gravity": ("J", "gravitational energy W D"),
+    "film_work": ("J", "work done on the sphere by the film since the start"),
+    "support_work": ("J", "work done on the sphere by the support since the start"),
+    "mass_error": ("1", "vapour mass balance of the step: |storage - production + outflow| / production"),
+    "evaporated": ("m^3", "vapour volume produced since the start"),
+    "ablated": ("m^3", "gel volume ablated since the start"),
+    "frame_time": ("s", "time of a stored profile"),
+    "r": ("m", "radius on the plate"),
+    "h": ("m", "gap h(r, t) at the stored frames"),
+    "p": ("Pa", "film pressure P(r, t) at the stored frames"),
+    "a": ("m", "ablated depth a(r, t) at the stored frames"),
+}
+
+
+def drop_dataset(run):
+    """A drop (:class:`leidensweep.models.drop.DropRun`) as a Dataset over `time` (every
+    step) and `frame` x `node` (stored profiles), SI units, with its outcome, events and
+    evidence as attributes."""
+    import xarray as xr
+
+    res, u = run.result, run.units
+    sc, H = u.scales, res.history
+    W, dH, lH = sc.F, sc.delta_H, sc.l_H
+    t = run.time_s
+    series = {"D": H.h0 * dH, "V": H.V * dH / u.T, "force": H.force, "support": H.support,
+              "h_center": H.h_center * dH, "h_neck": H.h_neck * dH, "r_neck": H.r_neck * lH,
+              "min_gap": H.min_gap * dH, "kinetic": H.kinetic * W * dH, "gravity": H.gravity * W * dH,
+              "film_work": H.film_work * W * dH, "support_work": H.support_work * W * dH,
+              "mass_error": H.mass_error, "evaporated": H.evaporated * dH * lH**2,
+              "ablated": H.ablated * dH * lH**2}
+    data = {k: ("time", v) for k, v in series.items()}
+    data["frame_time"] = ("frame", (H.frame_t + res.t_start) * u.T)
+    data["h"] = (("frame", "node"), H.frame_h * dH)
+    data["p"] = (("frame", "node"), H.frame_p * sc.P_H)
+    data["a"] = (("frame", "node"), H.frame_a * dH)
+    data["r_m"] = ("node", res.r * lH)
+    summ = run.summary()
+    attrs = {**provenance("drop", {"compliance": run.compliance, **res.settings}),
+             "outcome": res.outcome, "message": res.message, "steps": res.steps,
+             "lam": res.lam, "valid": int(run.valid), "warnings": "; ".join(run.warnings),
+             "scene": json.dumps(run.scene.__dict__, default=str),
+             "material": json.dumps(u.material.asdict()), "summary": json.dumps(summ)}
+    ds = xr.Dataset(data, coords={"time": t}, attrs=attrs)
+    for k, (unit, ln) in DROP_VARIABLES.items():
+        name = "r_m" if k == "r" else k
+        if name in ds.variables:
+            ds[name].attrs.update(units=unit, long_name=ln)
+    return ds
+
+
 def save_solution(sol, path) -> list[Path]:
     """`solve --save`: the solution's dataset at `path`, and for a fem solution that kept its
     FE field (the reference path) the displacement field beside it (`.displacement.nc`)."""

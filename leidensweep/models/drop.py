@@ -39,20 +39,24 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
 
+from ..errors import ParameterError
 from ..film import FilmProblem
 from ..geometry import SPHERE
 from ..mesh import make_mesh
 from ..scales import Material, Scales
+from ..settings import SolverSettings
 from . import fem
 from ..solution import Solution, neck_of
 
 #: outcomes of a run
 OUTCOMES = ("touch", "float", "running", "failed")
+#: the quasi-static elasticity needs the film's time scale >= this many elastic transit times
+MIN_QUASI_STATIC_RATIO = 10.0
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,34 @@ class DropScene:
     t_end: float = 1.0                # [s]
     inertia: bool = True              # False: quasi-static force balance (no sphere inertia)
     evaporation: bool = True          # False: the squeeze film alone (drainage law)
+
+    def __post_init__(self):
+        def bad(name, value, allowed):
+            raise ParameterError(name, value, allowed)
+
+        if not (math.isfinite(self.height) and self.height > 0):
+            bad("height", self.height, "release height of the lowest point [m], > 0")
+        if not (math.isfinite(self.velocity) and self.velocity >= 0):
+            bad("velocity", self.velocity, "downward approach velocity [m/s], >= 0")
+        if not (math.isfinite(self.support_fraction) and 0 <= self.support_fraction < 1):
+            bad("support-fraction", self.support_fraction, "0 <= F < 1 (F >= 1 leaves nothing to hold the"
+                " sphere down)")
+        if not (math.isfinite(self.contact_height) and 0 < self.contact_height < self.height):
+            bad("contact-height", self.contact_height, f"0 < HC < the release height {self.height:g} m")
+        if not (math.isfinite(self.t_end) and self.t_end > 0):
+            bad("t-end", self.t_end, "end time [s], > 0")
+        if (self.string_speed is None) != (self.string_stiffness is None):
+            bad("string-speed" if self.string_speed is None else "string-stiffness",
+                None, "both --string-speed and --string-stiffness, or neither")
+        if self.string_speed is not None:
+            if not (math.isfinite(self.string_speed) and self.string_speed > 0):
+                bad("string-speed", self.string_speed, "lowering speed [m/s], > 0")
+            if not (math.isfinite(self.string_stiffness) and self.string_stiffness > 0):
+                bad("string-stiffness", self.string_stiffness, "string stiffness [N/m], > 0")
+            if self.support_fraction:
+                bad("support-fraction", self.support_fraction, "0 with a string (the string is the support)")
+            if self.velocity:
+                bad("velocity", self.velocity, "0 with a string (the string sets the approach)")
 
     @property
     def string(self) -> bool:
@@ -500,10 +532,6 @@ def run(material: Material, scale: Scales, scene: DropScene, compliance: str = "
         settings=None, drop_settings: DropSettings = DropSettings(), fixed_dt: float | None = None) -> DropResult:
     """One drop (dimensional scene; see the module docstring).  Returns a DropResult in
     Hertzian units with its Units attached (times in T, lengths in delta_H and l_H)."""
-    from dataclasses import replace as _replace
-
-    from ..settings import SolverSettings
-
     st = settings or SolverSettings()
     u = Units.of(material, scale)
     lam = scale.lam
@@ -519,4 +547,98 @@ def run(material: Material, scale: Scales, scene: DropScene, compliance: str = "
           "evaporation": scene.evaporation, "ablation": scene.ablation, "omega": omega,
           "v_scale": max(v * T / dH, 1e-3 * h_est * omega)}
     res = integrate(prob, lam, u.Gamma, u.eps, nd, {"h0": D / dH, "V": -v * T / dH}, drop_settings, fixed_dt)
-    return _replace(res, units=u, t_start=t_fall / T)
+    return replace(res, units=u, t_start=t_fall / T)
+
+
+@dataclass(frozen=True)
+class DropRun:
+    """A drop in SI units: the outcome, its times, the final state, validity and evidence
+    (what `leidensweep drop` prints and saves; the run itself in `result`)."""
+
+    result: DropResult
+    scene: DropScene
+    compliance: str
+    warnings: tuple = ()
+
+    @property
+    def units(self) -> Units:
+        return self.result.units
+
+    def _s(self, t_nd: float) -> float:
+        """Time since release [s] of a time in film units of the integration."""
+        return (t_nd + self.result.t_start) * self.units.T if math.isfinite(t_nd) else math.nan
+
+    @property
+    def outcome(self) -> str:
+        return self.result.outcome
+
+    @property
+    def t_touch(self) -> float:
+        return self._s(self.result.t_touch)
+
+    @property
+    def t_settle(self) -> float:
+        return self._s(self.result.t_settle)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return (self.result.history.t + self.result.t_start) * self.units.T
+
+    @property
+    def min_gap_m(self) -> float:
+        return float(np.min(self.result.history.min_gap)) * self.units.scales.delta_H
+
+    @property
+    def quasi_static_ratio(self) -> float:
+        """Shortest time scale of the gap motion, min h(0)/|dh(0)/dt| over the run, against the
+        elastic wave transit time R/sqrt(E/rho_s); the quasi-static elasticity needs >= 10."""
+        H = self.result.history
+        if H.t.size < 2:
+            return math.inf
+        rate = np.abs(np.diff(H.h_center) / np.diff(H.t))
+        hc = 0.5 * (H.h_center[1:] + H.h_center[:-1])
+        with np.errstate(divide="ignore"):
+            t_film = float(np.min(np.where(rate > 0, hc / rate, np.inf))) * self.units.T
+        return t_film / self.units.elastic_transit_s
+
+    @property
+    def energy_error(self) -> float:
+        """|kinetic + gravitational - film work - support work| change over the run, in units
+        of the largest of those terms (the trapezoid rule of the works: O(dt^2))."""
+        H = self.result.history
+        total = H.kinetic + H.gravity - H.film_work - H.support_work
+        big = max(float(np.max(np.abs(H.kinetic))), float(np.ptp(H.gravity)), 1e-300)
+        return float(np.max(np.abs(total - total[0]))) / big
+
+    @property
+    def valid(self) -> bool:
+        return not self.warnings
+
+    def final(self) -> dict:
+        H, sc = self.result.history, self.units.scales
+        return {"h_center_m": float(H.h_center[-1]) * sc.delta_H, "h_neck_m": float(H.h_neck[-1]) * sc.delta_H,
+                "r_neck_m": float(H.r_neck[-1]) * sc.l_H, "D_m": float(H.h0[-1]) * sc.delta_H,
+                "supported_fraction": float(H.force[-1]), "support_fraction": float(H.support[-1])}
+
+    def summary(self) -> dict:
+        """The JSON contract of `leidensweep drop --format json` (docs/datasets.md)."""
+        r = self.result
+        out = {"outcome": r.outcome, "t_touch": self.t_touch, "t_settle": self.t_settle,
+               "t_apex": [self._s(t) for t in r.t_apex], "min_gap_m": self.min_gap_m, "steps": r.steps,
+               "rejected_steps": r.rejected, "newton_iterations": r.newton_iterations,
+               "wall_time_s": r.wall_time_s, "final": self.final(), "lam": r.lam, "compliance": self.compliance,
+               "quasi_static_ratio": self.quasi_static_ratio, "energy_error": self.energy_error,
+               "mass_error_max": float(np.max(r.history.mass_error)), "valid": self.valid,
+               "warnings": list(self.warnings), "message": r.message,
+               "film_time_s": self.units.T, "elastic_transit_s": self.units.elastic_transit_s}
+        return _finite(out)
+
+
+def _finite(v):
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_finite(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
