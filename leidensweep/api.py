@@ -83,7 +83,7 @@ def solve(
 def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float = 0.0,
          string_speed: float | None = None, string_stiffness: float | None = None, ablation: bool = False,
          t_end: float = 1.0, contact_height: float = 1e-6, compliance: str = "halfspace",
-         preset: str = "default", rtol: float = 1e-4, stop_at: str = "settle", inertia: bool = True,
+         preset: str = "default", rtol: float = 1e-4, stop_at: str = "settle", inertia: bool | None = None,
          evaporation: bool = True, max_time_s: float = 300.0, **material) -> "drop_model.DropRun":
     """The sphere in time (docs/dynamics.md): released at `height` [m] (of its lowest point)
     moving down at `velocity` [m/s], optionally carried in part by a constant support
@@ -94,7 +94,8 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
     compliance: "halfspace" (default), "fem" (the finite sphere's corrected compliance) or
     "rigid" (no deflection); preset: the film mesh ("fast", "default", "fine"); rtol: the
     local error per step; stop_at: "settle" or "apex" (a float is decided at the first
-    rebound apex: later compressions carry less energy).  **material: as :func:`solve`.
+    rebound apex: later compressions carry less energy); inertia: the sphere's inertia (None:
+    on for a free drop, off on a string, docs/dynamics.md).  **material: as :func:`solve`.
     """
     if compliance not in drop_model.COMPLIANCES:
         raise ParameterError("compliance", compliance, " | ".join(drop_model.COMPLIANCES))

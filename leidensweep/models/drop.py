@@ -87,7 +87,7 @@ class DropScene:
     ablation: bool = False
     contact_height: float = 1e-6      # touchdown when the min gap falls below this [m]
     t_end: float = 1.0                # [s]
-    inertia: bool = True              # False: quasi-static force balance (no sphere inertia)
+    inertia: bool | None = None       # None: on for a free drop, off (force balance) on a string
     evaporation: bool = True          # False: the squeeze film alone (drainage law)
 
     def __post_init__(self):
@@ -121,6 +121,14 @@ class DropScene:
     @property
     def string(self) -> bool:
         return self.string_speed is not None
+
+    @property
+    def with_inertia(self) -> bool:
+        """The sphere's inertia is kept for a free drop (it bounces or floats) and left out on a
+        string, where the sphere is in force balance at every instant: the film's squeeze
+        damping is weak (a float rings for seconds, nothing else here dissipates), and a slow
+        lowering excites no ringing to speak of."""
+        return (not self.string) if self.inertia is None else bool(self.inertia)
 
 
 @dataclass(frozen=True)
@@ -196,8 +204,15 @@ class _Stepper:
     """BDF1/BDF2 steps of the drop system on one film problem."""
 
     def __init__(self, prob: FilmProblem, lam: float, Gamma: float, eps: float, scene_nd: dict,
-                 st: DropSettings):
+                 st: DropSettings, sag: np.ndarray | None = None):
         self.prob, self.lam, self.Gamma, self.eps = prob, lam, Gamma, eps
+        # The finite sphere's gravity sag (pinned top pole).  A support (a constant force or
+        # the string) lifts the sphere as a whole, like a reduced weight, so the elastic load
+        # is the film's pressure and the share f of the weight it carries: the sag enters as
+        # sag f, a rank-one part of the compliance, and the pole carries no load at any
+        # instant (zero for the half-space and rigid compliances, which carry no body load)
+        self.sag = np.zeros(prob.n) if sag is None else np.asarray(sag, float)
+        self.G = prob.G + np.outer(self.sag, prob.w / prob.target)
         self.nd, self.st = scene_nd, st
         self.m = prob.m
         self.area = prob.rey.area
@@ -215,30 +230,36 @@ class _Stepper:
         s = 1.0 + nd["string_stiffness"] * (nd["height"] - nd["string_speed"] * t - h0)
         return (s, -nd["string_stiffness"]) if s > 0 else (0.0, 0.0)
 
-    def gap(self, P, h0, a):
-        return h0 + self.prob.base + self.prob.G @ P + a
+    def gap(self, P, h0, a, t):
+        return h0 + self.prob.base + self.G @ P + a
 
     def force(self, P) -> float:
         return float(self.prob.w @ P) / self.prob.target
 
-    def residual(self, P, h0, V, a, t, c0, hist_h, hist_h0, hist_V):
+    def rates(self, P, h0, V, a, t, k: "_History"):
+        """(dh/dt, dh0/dt, dV/dt) by the step's BDF formula, from the increments over the step
+        (h - h_n = (h0 - h0_n) + G (P - P_n) + (a - a_n)): far out the gap is ~1e4 and
+        differencing gaps would lose the increments to round-off."""
+        dh = (h0 - k.h0) + self.G @ (P - k.P) + (a - k.a)
+        return (k.c0 * dh - k.c2 * k.dh, k.c0 * (h0 - k.h0) - k.c2 * k.dh0, k.c0 * (V - k.V) - k.c2 * k.dV)
+
+    def residual(self, P, h0, V, a, t, k: "_History"):
         """Scaled residual: Reynolds rows with storage, the kinematics and the force balance."""
         prob, lam = self.prob, self.lam
-        h = self.gap(P, h0, a)
-        hdot = c0 * h + hist_h
+        h = self.gap(P, h0, a, t)
+        hdot, h0dot, Vdot = self.rates(P, h0, V, a, t, k)
         R = np.empty(self.m + 2)
         R[: self.m] = prob.rey.residual(h, P, lam) - (1.0 - self.e) - h[: self.m] * hdot[: self.m] / lam
-        R[self.m] = c0 * h0 + hist_h0 - V
+        R[self.m] = h0dot - V
         s, _ = self.support(t, h0)
-        R[self.m + 1] = ((c0 * V + hist_V) / self.Gamma if self.inertia else 0.0) - (self.force(P) - 1.0 + s)
-        return R, h
+        R[self.m + 1] = (Vdot / self.Gamma if self.inertia else 0.0) - (self.force(P) - 1.0 + s)
+        return R, h, hdot
 
-    def jacobian(self, P, h0, a, t, c0, hist_h):
-        prob, lam, m = self.prob, self.lam, self.m
-        h = self.gap(P, h0, a)
+    def jacobian(self, P, h0, a, t, k: "_History", h, hdot):
+        prob, lam, m, c0 = self.prob, self.lam, self.m, k.c0
         (pl, pd, pu), (hl, hd, hu) = prob.rey.derivatives(h, P, lam)
-        hd = hd - (2.0 * c0 * h[:m] + hist_h[:m]) / lam  # the storage term h dh/dt / lam
-        G = prob.G
+        hd = hd - (c0 * h[:m] + hdot[:m]) / lam  # the storage term h dh/dt / lam
+        G = self.G
         J = np.zeros((m + 2, m + 2))
         Gc = G[:, :m]
         TG = J[:m, :m]
@@ -249,47 +270,53 @@ class _Stepper:
         J[idx, idx] += pd
         J[idx[1:], idx[:-1]] += pl[1:]
         J[idx[:-1], idx[1:]] += pu[:-1]
+        _, ds = self.support(t, h0)
         col = hl + hd + hu
         col[0] -= hl[0]
         J[:m, m] = col                      # d/dh0: every gap moves with h0
         J[m, m], J[m, m + 1] = c0, -1.0     # h0' = V
-        _, ds = self.support(t, h0)
         J[m + 1, :m] = -prob.w[:m] / prob.target
         J[m + 1, m] = -ds
         J[m + 1, m + 1] = c0 / self.Gamma if self.inertia else 0.0
         return J
 
-    def solve_step(self, y0, t, c0, hist, a_hist, a_c0):
-        """Newton for one step from the guess y0 = (P, h0, V); returns (P, h0, V, a, h, its, ok)."""
+    def row_scale(self, h, P, hdot) -> np.ndarray:
+        """The size of each row's own terms: far out the gap is large and its flux and storage
+        terms dwarf the O(1) evaporation term, so a residual is judged against them (row
+        scaling changes no Newton step, only when a step counts as converged)."""
+        m, lam = self.m, self.lam
+        q = np.abs(self.prob.rey.fluxes(h, P))
+        flux = np.concatenate(([0.0], q))[:m] + q[:m]
+        out = np.ones(m + 2)
+        out[:m] = 1.0 + h[:m] * (flux / self.area[:m] + np.abs(hdot[:m])) / lam
+        return out
+
+    def solve_step(self, y0, t, k: "_History"):
+        """Newton for one step from the guess y0 = (P, h0, V); returns (P, h0, V, a, h, hdot,
+        iterations) or None when it fails."""
         P, h0, V = y0
-        hist_h, hist_h0, hist_V = hist
         st = self.st
-        a = a_hist["a"]
-        # Row scales of the Reynolds rows: far out the gap is large and its storage term
-        # h dh/dt / lam dwarfs the O(1) evaporation term, so the residual is measured
-        # against the size of its own terms (a fixed scale per step: Newton is unchanged).
-        h_g = self.gap(P, h0, a)
-        scale = np.ones(self.m + 2)
-        scale[: self.m] = 1.0 + h_g[: self.m] * (np.abs(V) + np.abs(c0 * h_g + hist_h)[: self.m]) / self.lam
+        a = k.a
         step_rel = np.inf
         rn_prev = None
         for it in range(1, st.max_newton + 1):
             if self.ablation:  # lagged: a's coupling to the step is O(eps)
-                h = self.gap(P, h0, a)
-                a = (self.eps * self.lam * self.e / np.maximum(h, 1e-300) - a_hist["hist"]) / a_c0
-            R, h = self.residual(P, h0, V, a, t, c0, hist_h, hist_h0, hist_V)
+                h = self.gap(P, h0, a, t)
+                a = k.a + (self.eps * self.lam * self.e / np.maximum(h, 1e-300) + k.c2 * k.da) / k.c0
+            R, h, hdot = self.residual(P, h0, V, a, t, k)
             if not np.all(np.isfinite(R)) or np.any(h <= 0):
                 return None
-            rn = float(np.max(np.abs(R) / scale))
+            rn = float(np.max(np.abs(R) / self.row_scale(h, P, hdot)))
             if rn < st.newton_tol or (step_rel < 1e-13 and rn < math.sqrt(st.newton_tol)):
-                return P, h0, V, a, h, it - 1, True
+                return P, h0, V, a, h, hdot, it - 1
             # chord Newton: the last factorisation while it converges fast and the step's c0 is
             # close to the one it was made with; a fresh exact Jacobian otherwise
-            fresh = (self._lu is None or abs(self._lu[1] / c0 - 1.0) > 0.3
+            fresh = (self._lu is None or abs(self._lu[1] / k.c0 - 1.0) > 0.3
                      or (rn_prev is not None and rn > 0.3 * rn_prev))
             if fresh:
                 try:
-                    self._lu = (sla.lu_factor(self.jacobian(P, h0, a, t, c0, hist_h), check_finite=False), c0)
+                    J = self.jacobian(P, h0, a, t, k, h, hdot)
+                    self._lu = (sla.lu_factor(J, check_finite=False), k.c0)
                 except (ValueError, sla.LinAlgError):
                     return None
                 self.factorizations += 1
@@ -297,16 +324,34 @@ class _Stepper:
             dx = sla.lu_solve(self._lu[0], -R, check_finite=False)
             dP = np.zeros_like(P)
             dP[: self.m] = dx[: self.m]
-            dh = self.prob.G @ dP + dx[self.m]
+            dh = self.G @ dP + dx[self.m]
             alpha = 1.0
             neg = dh < 0
             if np.any(neg):  # positivity: a gap may shrink by at most half in one iteration
                 alpha = min(1.0, float(np.min(0.5 * h[neg] / -dh[neg])))
             P, h0, V = P + alpha * dP, h0 + alpha * dx[self.m], V + alpha * dx[self.m + 1]
             step_rel = alpha * float(np.max(np.abs(dh) / h))
-        R, h = self.residual(P, h0, V, a, t, c0, hist_h, hist_h0, hist_V)
-        ok = bool(np.all(np.isfinite(R)) and np.max(np.abs(R) / scale) < math.sqrt(st.newton_tol) and np.all(h > 0))
-        return (P, h0, V, a, h, st.max_newton, ok) if ok else None
+        R, h, hdot = self.residual(P, h0, V, a, t, k)
+        ok = bool(np.all(np.isfinite(R)) and np.all(h > 0)
+                  and np.max(np.abs(R) / self.row_scale(h, P, hdot)) < math.sqrt(st.newton_tol))
+        return (P, h0, V, a, h, hdot, st.max_newton) if ok else None
+
+
+@dataclass(frozen=True)
+class _History:
+    """What a BDF step needs of the past: the last state and the increments of the step
+    before it, with the step's coefficients y' ~ c0 (y - y_n) - c2 (y_n - y_{n-1})."""
+
+    c0: float
+    c2: float
+    P: np.ndarray
+    h0: float
+    V: float
+    a: np.ndarray
+    dh: np.ndarray
+    dh0: float
+    dV: float
+    da: np.ndarray
 
 
 def _bdf(dt: float, dt_prev: float | None):
@@ -320,7 +365,8 @@ def _bdf(dt: float, dt_prev: float | None):
 
 
 def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict, y_start: dict,
-              st: DropSettings = DropSettings(), fixed_dt: float | None = None) -> DropResult:
+              st: DropSettings = DropSettings(), fixed_dt: float | None = None,
+              sag: np.ndarray | None = None) -> DropResult:
     """Integrate the drop system from y_start = {h0, V, t} (Hertzian units) to nd["t_end"].
 
     nd holds the non-dimensional scene: height, string_speed, string_stiffness,
@@ -328,12 +374,12 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
     fixed_dt: constant steps (no error control), for convergence studies.
     """
     t0w = time.perf_counter()
-    sp = _Stepper(prob, lam, Gamma, eps, nd, st)
+    sp = _Stepper(prob, lam, Gamma, eps, nd, st, sag)
     n, m = prob.n, prob.m
     P = np.zeros(n)
     a = np.zeros(n)
     h0, V, t = float(y_start["h0"]), float(y_start["V"]), float(y_start.get("t", 0.0))
-    h = sp.gap(P, h0, a)
+    h = sp.gap(P, h0, a, t)
     hist = {k: [] for k in ("t", "h0", "V", "force", "support", "h_center", "h_neck", "r_neck", "min_gap",
                             "kinetic", "gravity", "film_work", "support_work", "mass_error", "evaporated",
                             "ablated")}
@@ -377,7 +423,7 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
         hist["ablated"].append(abl)
 
     push(t, P, h0, V, h, a, 0.0, s0, 0.0)
-    a_prev = a.copy()
+    inc = (np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n))  # the last step's increments
     while True:
         if time.perf_counter() - t0w > st.max_time_s:
             outcome, msg = "failed", f"time cap of {st.max_time_s} s reached at t = {t:.4g} T"
@@ -389,18 +435,13 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
             outcome, msg = "running", "t_end reached before touchdown or settling"
             break
         dt = min(dt, t_end - t)
-        c0, c1, c2 = _bdf(dt, dt_prev if prev is not None else None)
-        if prev is not None and dt_prev is not None:
-            hist_h = c1 * h + c2 * prev[1]
-            hist_h0 = c1 * h0 + c2 * prev[2]
-            hist_V = c1 * V + c2 * prev[3]
-            hist_a = c1 * a + c2 * a_prev
-            w = dt / dt_prev  # linear extrapolation as the Newton guess
-            y_guess = (P, h0 + w * (h0 - prev[2]), V + w * (V - prev[3]))
-        else:
-            hist_h, hist_h0, hist_V, hist_a = c1 * h, c1 * h0, c1 * V, c1 * a
-            y_guess = (P, h0 + dt * V, V)
-        res = sp.solve_step(y_guess, t + dt, c0, (hist_h, hist_h0, hist_V), {"a": a, "hist": hist_a}, c0)
+        two = prev is not None and dt_prev is not None  # BDF2 (else BDF1, the first step)
+        c0, _, c2 = _bdf(dt, dt_prev if two else None)
+        k = _History(c0, c2, P, h0, V, a, inc[0], inc[1], inc[2], inc[3])
+        w = dt / dt_prev if two else 0.0
+        # Newton's guess: the linear extrapolation (the first step: the velocity)
+        y_guess = (P + w * inc[4], h0 + (w * inc[1] if two else dt * V), V + w * inc[2])
+        res = sp.solve_step(y_guess, t + dt, k)
         if res is None:
             if fixed_dt is not None or dt < 1e-14:
                 outcome, msg = "failed", f"a step's Newton solve failed at t = {t:.4g} T (dt = {dt:.3g})"
@@ -408,17 +449,18 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
             dt *= 0.25
             rejected += 1
             continue
-        Pn, h0n, Vn, an, hn, its, _ = res
+        Pn, h0n, Vn, an, hn, hdot, its = res
         newton_its += its
-        # local error: distance from the explicit (linear) predictor, for BDF2 ~ C |y - y_pred|
+        # the increment, without cancellation
+        dh_new = (h0n - h0) + sp.G @ (Pn - P) + (an - a)
+        # local error: distance from the explicit (linear) predictor, for BDF2 ~ C |y - y_pred|;
+        # BDF1: about half the change over the step
+        C = 0.2 if two else 0.5
         if fixed_dt is None:
-            if prev is not None and dt_prev is not None:
-                w = dt / dt_prev
-                hp, Vp, C = h + w * (h - prev[1]), V + w * (V - prev[3]), 0.2
-            else:  # BDF1: its error is about half the change over the step
-                hp, Vp, C = h, V, 0.5
             vscale = max(abs(Vn), abs(V), nd["v_scale"])
-            err = C * max(float(np.max(np.abs(hn - hp) / (st.rtol * hn))), abs(Vn - Vp) / (st.rtol * vscale))
+            err = C * float(np.max(np.abs(dh_new - w * inc[0]) / (st.rtol * hn)))
+            if nd["inertia"]:  # V is a state; without inertia it follows the force balance
+                err = max(err, C * abs((Vn - V) - w * inc[2]) / (st.rtol * vscale))
             if err > 1.0 and dt > 1e-14:
                 dt *= max(0.2, 0.9 * err ** (-1.0 / 3.0))
                 rejected += 1
@@ -429,7 +471,6 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
         dh0 = h0n - h0
         W_film += 0.5 * (fn + f_prev) * dh0
         W_sup += 0.5 * (sn + s_prev) * dh0
-        hdot = c0 * hn + hist_h
         src = sp.e * lam * area[:m] / hn[:m]
         prod = float(np.sum(src))
         stor = float(np.sum(area[:m] * hdot[:m]))
@@ -438,8 +479,8 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
         evap += 0.5 * dt * (prod + rate_prev)  # the trapezoid rule of the production rate
         rate_prev = prod
         abl = float(np.sum(area[:m] * an[:m]))
-        prev = (t, h.copy(), h0, V)
-        a_prev = a
+        prev = (t, h0, V)
+        inc = (dh_new, h0n - h0, Vn - V, an - a, Pn - P)
         t, P, h0, V, h, a = t + dt, Pn, h0n, Vn, hn, an
         steps += 1
         push(t, P, h0, V, h, a, fn, sn, merr)
@@ -462,9 +503,14 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
             if st.stop_at == "apex":
                 outcome, msg = "float", "rebound apex reached without touching (stop_at = apex)"
                 break
-        settled = (abs(fn - 1.0 + sn) < st.settle_tol
-                   and abs(V) < st.settle_tol * h[0] * nd["omega"]
-                   and float(np.max(np.abs(hdot) / h)) < st.settle_tol * nd["omega"])
+        # settled: the support steady (constant, or the string slack), the forces balanced and
+        # the motion slow against the float's own rate (its oscillation, or without inertia
+        # the squeeze-film relaxation of the flattened underbelly, (16/9) h~(0)^2 per T)
+        omega = math.sqrt(4.0 * Gamma / h[0]) if nd["inertia"] else 16.0 / 9.0 * h[0] ** 2
+        settled = ((nd["string_speed"] is None or sn == 0.0)
+                   and abs(fn - 1.0 + sn) < st.settle_tol
+                   and abs(V) < st.settle_tol * h[0] * omega
+                   and float(np.max(np.abs(hdot) / h)) < st.settle_tol * omega)
         if settled:
             t_settle = t
             outcome, msg = "float", "settled on the film"
@@ -488,15 +534,20 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
 
 
 
-def film_problem(compliance: str, lam: float, lH_over_R: float, nu: float, settings) -> FilmProblem:
-    """The film problem of a drop: the half-space kernel ("halfspace"), the finite sphere's
-    corrected compliance ("fem") or no deflection at all ("rigid"), on the steady mesh."""
+def film_problem(compliance: str, lam: float, lH_over_R: float, nu: float, settings):
+    """(film problem, gravity sag) of a drop: the half-space kernel ("halfspace"), the finite
+    sphere's corrected compliance ("fem", whose steady base is the exact sphere plus the sag
+    under the whole weight; here the sag is returned apart, see _Stepper) or no deflection
+    at all ("rigid"), on the steady mesh."""
     if compliance == "fem":
-        return fem.corrected_problem(lam, lH_over_R, nu, settings)[0]
+        full = fem.corrected_problem(lam, lH_over_R, nu, settings)[0]
+        rho = full.r * lH_over_R
+        sphere = (1.0 - np.sqrt(1.0 - rho**2)) / lH_over_R**2
+        return FilmProblem(full.r, full.G, sphere, SPHERE), full.base - sphere
     r = make_mesh(lam, settings.mesh, SPHERE)
     if compliance == "rigid":
-        return FilmProblem(r, np.zeros((r.size, r.size)), SPHERE.base(r), SPHERE)
-    return FilmProblem.halfspace(r, SPHERE)
+        return FilmProblem(r, np.zeros((r.size, r.size)), SPHERE.base(r), SPHERE), None
+    return FilmProblem.halfspace(r, SPHERE), None
 
 
 #: the compliances a drop can use (the model's "compliance" parameter)
@@ -512,7 +563,7 @@ def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float
     sphere starts at H at rest (the string carries it), as does a release below that point."""
     m = units.material
     W = units.scales.F
-    if scene.string:
+    if scene.string or not scene.with_inertia:  # held, or in force balance (no free fall)
         return scene.height, 0.0, 0.0
     c = 6.0 * math.pi * m.eta * m.R**2 / (st.start_force * W)
     g_eff = m.g * (1.0 - scene.support_fraction)
@@ -535,18 +586,19 @@ def run(material: Material, scale: Scales, scene: DropScene, compliance: str = "
     st = settings or SolverSettings()
     u = Units.of(material, scale)
     lam = scale.lam
-    prob = film_problem(compliance, lam, scale.lH_over_R, material.nu, st)
+    prob, sag = film_problem(compliance, lam, scale.lH_over_R, material.nu, st)
     D, v, t_fall = start_state(u, scene, drop_settings)
     dH, T = scale.delta_H, u.T
     h_est = (6.0 * lam) ** 0.25 if lam < 1.0 else SPHERE.h0_rigid(lam)
-    omega = math.sqrt(4.0 * u.Gamma / h_est) if scene.inertia else 1.0 / 9.0
+    omega = math.sqrt(4.0 * u.Gamma / h_est) if scene.with_inertia else 1.0 / 9.0
     nd = {"height": scene.height / dH, "string_speed": None if not scene.string else scene.string_speed * T / dH,
           "string_stiffness": None if not scene.string else scene.string_stiffness * dH / scale.F,
           "support_fraction": scene.support_fraction, "contact_height": scene.contact_height / dH,
-          "t_end": max(scene.t_end / T - t_fall / T, 0.0), "inertia": scene.inertia,
+          "t_end": max(scene.t_end / T - t_fall / T, 0.0), "inertia": scene.with_inertia,
           "evaporation": scene.evaporation, "ablation": scene.ablation, "omega": omega,
           "v_scale": max(v * T / dH, 1e-3 * h_est * omega)}
-    res = integrate(prob, lam, u.Gamma, u.eps, nd, {"h0": D / dH, "V": -v * T / dH}, drop_settings, fixed_dt)
+    res = integrate(prob, lam, u.Gamma, u.eps, nd, {"h0": D / dH, "V": -v * T / dH}, drop_settings, fixed_dt,
+                    sag)
     return replace(res, units=u, t_start=t_fall / T)
 
 
