@@ -30,7 +30,7 @@ from .threads import pinned
 def scene_point(lam, scene: Scene, params: dict | None = None, material: dict | None = None) -> Point:
     """Validate lambda (with the model's point parameters) or the dimensional parameters of a
     scene: the model's one rule (:meth:`leidensweep.models.registry.Model.point`)."""
-    return scene.model_obj.point(lam, params, material, scene.geo)
+    return scene.model_obj.point(lam, params, material, scene.geo, scene.support_fraction)
 
 
 @pinned()  # BLAS on one thread per process during a solve (leidensweep.threads)
@@ -46,6 +46,7 @@ def solve(
     accuracy: float = 1e-3,
     lH_over_R: float | None = None,
     scene: Scene | None = None,
+    support_fraction: float = 0.0,
     **material,
 ) -> Solution:
     """Steady floating state for one scene.
@@ -67,12 +68,15 @@ def solve(
     settings : explicit :class:`SolverSettings` (overrides preset and method).
     guess : an earlier solution to continue from (sweeps).
     scene : a validated :class:`~leidensweep.scene.Scene` (instead of model ... accuracy).
+    support_fraction : a support carries this share F of the weight (0 <= F < 1, dimensional
+        calls): the steady state under the weight (1 - F) W.
     **material : R [m], E [Pa], nu, rho_solid [kg/m^3], g [m/s^2], eta [Pa s],
         kappa [W/m/K], latent_heat [J/kg], rho_vapor [kg/m^3], delta_T [K]; unspecified
         ones take the Table S2 defaults (:class:`leidensweep.scales.Material`).
     """
     if scene is None:
-        scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy)
+        scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy,
+                      support_fraction=support_fraction)
     params = {"lH_over_R": lH_over_R} if lH_over_R is not None else {}
     pt = scene_point(lam, scene, params, material)
     st = settings if settings is not None else scene.settings()

@@ -83,17 +83,20 @@ def _material_options(f):
                    " 0.05 reaches 1e-4)")
 @click.option("--lH-over-R", "lh_over_r", type=float, default=None,
               help="finite-size parameter l_H/R for a non-dimensional --model fem solve")
+@click.option("--support-fraction", "support_fraction", type=float, default=0.0, show_default=True,
+              help="a support carries this fraction of the weight (0 <= F < 1): the steady float under (1 - F) W")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write r, h, p (with units) to this netCDF file")
-def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax, lh_over_r, fmt, save, **mat):
+def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax, lh_over_r, support_fraction, fmt,
+              save, **mat):
     """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
     material = {k: v for k, v in mat.items() if v is not None}
     if save is not None:
         check_writable(Path(save), "save")
     scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy,
-                  refine=refine, tol=tol, relax=relax)
+                  refine=refine, tol=tol, relax=relax, support_fraction=support_fraction)
     if lam is None and not material:
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
     sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)

@@ -42,6 +42,8 @@ CHECKS = {
     "refine": (lambda v: v is None or (_real(v) and 0.25 <= v <= 16),
                "uniform mesh refinement factor, 0.25 <= refine <= 16"),
     "relax": (lambda v: v is None or (_real(v) and 0 < v <= 1), "Picard under-relaxation, 0 < relax <= 1"),
+    "support_fraction": (lambda v: _real(v) and 0 <= v < 1,
+                         "fraction of the weight carried by a support, 0 <= F < 1 (dimensional scenes)"),
 }
 
 
@@ -70,6 +72,7 @@ class Scene:
     max_time_s: float | None = None
     refine: float | None = None
     relax: float | None = None
+    support_fraction: float = 0.0  # a support carries this share of the weight (steady: weight x (1 - F))
 
     def __post_init__(self):
         for f in fields(self):

@@ -97,7 +97,8 @@ def plan(cfg: Config) -> Plan:
     pts = cfg.points()
     model, g = cfg.scene.model_obj, cfg.scene.geo
     if cfg.dimensional:
-        points = [model.point(material={**cfg.material, **p}, geometry=g) for p in pts]
+        points = [model.point(material={**cfg.material, **p}, geometry=g,
+                              support_fraction=cfg.scene.support_fraction) for p in pts]
     else:
         points = [model.point(p["lam"], geometry=g) for p in pts]
     sc = [q.scales for q in points] if cfg.dimensional else None

@@ -133,10 +133,14 @@ class Model:
         return any(p.name == name for p in self.params(get_geometry(geometry)))
 
     def point(self, lam=None, params: dict | None = None, material: dict | None = None,
-              geometry="sphere") -> Point:
+              geometry="sphere", support_fraction: float = 0.0) -> Point:
         """Validate a scene point: lambda (with this model's point parameters) or the
         dimensional parameters (from which the point parameters follow).  One rule for the
-        API, the CLI and configs; ParameterError naming the field on bad input."""
+        API, the CLI and configs; ParameterError naming the field on bad input.
+
+        support_fraction F: a support carries F of the weight, so the film carries (1 - F) W:
+        the scales (and lambda) are those of the weight (1 - F) W, i.e. of g (1 - F), the
+        only way the weight enters (Table S1)."""
         g = get_geometry(geometry)
         params = {k: v for k, v in (params or {}).items() if v is not None}
         material = dict(material or {})
@@ -157,6 +161,9 @@ class Model:
                     params.setdefault(k, material.pop(k))
             if material:
                 raise ParameterError("lambda", lam, "either lambda or dimensional parameters, not both")
+            if support_fraction:
+                raise ParameterError("support_fraction", support_fraction, "0 with lambda (lambda already"
+                                     " fixes the load; give the material instead)")
             # every parameter of the model has an entry (None: not given, no default)
             vals = tuple((p.name, p.check(params[p.name]) if p.name in params else p.default)
                          for p in mine.values())
@@ -165,7 +172,7 @@ class Model:
             k = sorted(params)[0]
             raise ParameterError(k, params[k], "only with --lambda (a dimensional scene fixes it)")
         mat = Material(**material)
-        sc = g.checked_scales(mat)
+        sc = g.checked_scales(replace(mat, g=mat.g * (1.0 - support_fraction)) if support_fraction else mat)
         derived = {"lH_over_R": sc.lH_over_R, "nu": mat.nu}
         return Point(sc.lam, tuple((p.name, derived[p.name]) for p in mine.values()), mat, sc)
 
