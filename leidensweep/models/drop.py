@@ -170,7 +170,8 @@ class DropHistory:
     gravity: np.ndarray
     film_work: np.ndarray      # work done on the sphere by the film (cumulative)
     support_work: np.ndarray
-    mass_error: np.ndarray     # per step: |storage - production + outflow| / production
+    mass_error: np.ndarray     # per step: |storage - production + outflow| / (sum of their sizes)
+    residual: np.ndarray       # per step: the accepted Newton residual (each row against its own terms)
     evaporated: np.ndarray     # cumulative vapour volume produced (Hertzian units: delta_H l_H^2)
     ablated: np.ndarray        # cumulative ablated volume
     frame_t: np.ndarray
@@ -221,6 +222,7 @@ class _Stepper:
         self.ablation = scene_nd["ablation"]
         self._lu = None  # (LU factors, c0): a chord Newton reuses them across iterations and steps
         self.factorizations = 0
+        self.last_residual = 0.0
 
     def support(self, t: float, h0: float) -> tuple[float, float]:
         """(support force / W, its derivative in h0)."""
@@ -308,6 +310,7 @@ class _Stepper:
                 return None
             rn = float(np.max(np.abs(R) / self.row_scale(h, P, hdot)))
             if rn < st.newton_tol or (step_rel < 1e-13 and rn < math.sqrt(st.newton_tol)):
+                self.last_residual = rn
                 return P, h0, V, a, h, hdot, it - 1
             # chord Newton: the last factorisation while it converges fast and the step's c0 is
             # close to the one it was made with; a fresh exact Jacobian otherwise
@@ -332,8 +335,8 @@ class _Stepper:
             P, h0, V = P + alpha * dP, h0 + alpha * dx[self.m], V + alpha * dx[self.m + 1]
             step_rel = alpha * float(np.max(np.abs(dh) / h))
         R, h, hdot = self.residual(P, h0, V, a, t, k)
-        ok = bool(np.all(np.isfinite(R)) and np.all(h > 0)
-                  and np.max(np.abs(R) / self.row_scale(h, P, hdot)) < math.sqrt(st.newton_tol))
+        self.last_residual = float(np.max(np.abs(R) / self.row_scale(h, P, hdot))) if np.all(h > 0) else math.inf
+        ok = bool(np.all(np.isfinite(R)) and np.all(h > 0) and self.last_residual < math.sqrt(st.newton_tol))
         return (P, h0, V, a, h, hdot, st.max_newton) if ok else None
 
 
@@ -381,8 +384,8 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
     h0, V, t = float(y_start["h0"]), float(y_start["V"]), float(y_start.get("t", 0.0))
     h = sp.gap(P, h0, a, t)
     hist = {k: [] for k in ("t", "h0", "V", "force", "support", "h_center", "h_neck", "r_neck", "min_gap",
-                            "kinetic", "gravity", "film_work", "support_work", "mass_error", "evaporated",
-                            "ablated")}
+                            "kinetic", "gravity", "film_work", "support_work", "mass_error", "residual",
+                            "evaporated", "ablated")}
     frames = {"t": [], "h": [], "p": [], "a": []}
     t_end = nd["t_end"]
     frame_times = np.geomspace(max(st.dt_first, t_end * 1e-6), t_end, st.frames) if t_end > 0 else np.array([])
@@ -419,6 +422,7 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
         hist["film_work"].append(W_film)
         hist["support_work"].append(W_sup)
         hist["mass_error"].append(merr)
+        hist["residual"].append(sp.last_residual)
         hist["evaporated"].append(evap)
         hist["ablated"].append(abl)
 
@@ -475,7 +479,8 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
         prod = float(np.sum(src))
         stor = float(np.sum(area[:m] * hdot[:m]))
         q_out = -float(prob.rey.fluxes(hn, Pn)[-1])
-        merr = abs(stor - prod + q_out) / max(prod, abs(stor), 1e-300)
+        # relative to the size of the terms balanced (a Newton tolerance per row)
+        merr = abs(stor - prod + q_out) / max(prod + float(np.sum(area[:m] * np.abs(hdot[:m]))) + abs(q_out), 1e-300)
         evap += 0.5 * dt * (prod + rate_prev)  # the trapezoid rule of the production rate
         rate_prev = prod
         abl = float(np.sum(area[:m] * an[:m]))

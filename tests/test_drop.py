@@ -1,0 +1,154 @@
+"""The sphere in time (leidensweep.models.drop) against exact limits: the Reynolds drainage
+law, the steady solve, the linearised oscillation about the float; conservation of vapour
+and of evaporated mass; the measured convergence orders; and one-line errors."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from leidensweep import drop, solve
+from leidensweep.cli import main
+from leidensweep.models import drop as dm
+from leidensweep.scales import Material, scales
+from leidensweep.settings import settings_for
+
+M = Material()
+SC = scales(M)
+U = dm.Units.of(M, SC)
+
+
+def _drainage_end(refine: float, steps: int) -> float:
+    """D(t_end)/D0 of a rigid sphere under its weight without evaporation, fixed steps."""
+    tau = 6 * math.pi * M.eta * M.R**2 / SC.F
+    scene = dm.DropScene(height=10e-6, contact_height=1e-9, t_end=2 * tau, inertia=False, evaporation=False)
+    st = settings_for("default")
+    st = replace(st, mesh=replace(st.mesh, refine=refine))
+    r = dm.run(M, SC, scene, "rigid", st, dm.DropSettings(), fixed_dt=2 * tau / U.T / steps)
+    return r.history.h0[-1] * SC.delta_H / 10e-6
+
+
+def test_squeeze_film_drainage_law_and_convergence_orders():
+    """W = 6 pi eta R^2 (-dD/dt) / D, so D(t) = D0 exp(-W t / (6 pi eta R^2)): the time steps
+    converge at second order (BDF2), the film mesh at second order, and the extrapolated
+    limit meets the law to 1e-3 (measured: 4.4e-3 on the default mesh, 1.1e-3 on refine 2,
+    5e-5 extrapolated)."""
+    exact = math.exp(-2.0)
+    t = {k: _drainage_end(1.0, k) for k in (20, 40, 80)}
+    e1, e2 = abs(t[20] - t[40]), abs(t[40] - t[80])
+    assert 1.7 < math.log2(e1 / e2) < 2.8  # time order
+    s1 = _drainage_end(1.0, 80) / exact - 1
+    s2 = _drainage_end(2.0, 80) / exact - 1
+    assert 1.7 < math.log2(abs(s1) / abs(s2)) < 2.5  # mesh order
+    assert abs((4 * s2 - s1) / 3) < 1e-3 and abs(s2) < 2e-3
+
+
+def test_adaptive_steps_follow_the_drainage_law():
+    tau = 6 * math.pi * M.eta * M.R**2 / SC.F
+    r = drop(R=M.R, E=M.E, height=10e-6, compliance="rigid", evaporation=False, inertia=False,
+             contact_height=1e-9, t_end=2 * tau, rtol=1e-5)
+    D = r.result.history.h0 * SC.delta_H
+    t = r.time_s
+    law = D[0] * np.exp(-(t - t[0]) / tau)
+    assert r.outcome == "running" and np.max(np.abs(D / law - 1)) < 6e-3  # the default mesh's 4.4e-3
+
+
+@pytest.mark.parametrize("compliance", ["halfspace", "fem"])
+def test_slow_lowering_settles_on_the_steady_solve(compliance):
+    """A string lowered at 1 mm/s hands the weight to the film; the settled float is the
+    steady solve of the same scene (measured: ~1e-6 in h_center and h_neck)."""
+    run = drop(R=7e-3, E=50e3, height=50e-6, t_end=1.5, string_speed=1e-3, string_stiffness=50.0,
+               compliance=compliance)
+    ref = solve(R=7e-3, E=50e3, model="fem" if compliance == "fem" else "halfspace")
+    f = run.final()
+    assert run.outcome == "float" and f["support_fraction"] == 0.0
+    assert f["h_center_m"] / ref.h_center_m == pytest.approx(1.0, abs=1e-4)
+    assert f["h_neck_m"] / ref.h_neck_m == pytest.approx(1.0, abs=1e-4)
+    assert f["supported_fraction"] == pytest.approx(1.0, abs=1e-4)
+    H = run.result.history  # vapour mass per step to the solver's tolerance (its accepted residual)
+    assert np.all(H.mass_error <= 10 * H.residual + 1e-9)
+
+
+def test_constant_support_equals_the_steady_solve_with_a_lighter_weight():
+    run = drop(R=7e-3, E=50e3, height=30e-6, t_end=0.5, support_fraction=0.3, inertia=False)
+    ref = solve(R=7e-3, E=50e3, support_fraction=0.3)
+    f = run.final()
+    assert run.outcome == "float"
+    assert f["h_center_m"] / ref.h_center_m == pytest.approx(1.0, abs=1e-4)
+    assert f["supported_fraction"] == pytest.approx(0.7, abs=1e-4)
+    # and the steady scene with a support is the scene with the weight scaled by (1 - F)
+    assert ref.h_center_m == pytest.approx(solve(R=7e-3, E=50e3, g=M.g * 0.7).h_center_m, rel=1e-12)
+
+
+def test_small_oscillation_matches_the_linearised_float():
+    """A small kick from the steady float: frequency and damping of the integration against
+    the sphere mode of the linearised problem (the film as spring and dashpot, from the
+    steady Jacobian); the numerical damping of BDF2 falls at third order in the step."""
+    st = settings_for("fast")
+    steady = solve(R=7e-3, E=50e3, preset="fast")
+    prob, sag = dm.film_problem("halfspace", SC.lam, SC.lH_over_R, 0.5, st)
+    mu = dm.sphere_mode(prob, SC.lam, U.Gamma, steady.p, steady.h0)
+    w, g = abs(mu.imag), -mu.real
+    assert g > 0  # the worked sphere's float is stable (weakly damped: Q ~ 2700)
+    period = 2 * np.pi / w
+    errs = []
+    for per in (200, 400):
+        nd = {"height": 1.0, "string_speed": None, "string_stiffness": None, "support_fraction": 0.0,
+              "contact_height": 1e-3, "t_end": 3 * period, "inertia": True, "evaporation": True,
+              "ablation": False, "v_scale": 1e-9}
+        r = dm.integrate(prob, SC.lam, U.Gamma, U.eps, nd,
+                         {"P": steady.p, "h0": steady.h0, "V": 1e-4 * steady.h_center * w},
+                         dm.DropSettings(frames=2, settle_tol=0.0), fixed_dt=period / per)
+        V, t = r.history.V, r.history.t
+        down = [t[i] + (t[i + 1] - t[i]) * V[i] / (V[i] - V[i + 1]) for i in range(V.size - 1) if V[i] > 0 >= V[i + 1]]
+        peaks = [i for i in range(1, V.size - 1) if V[i] > V[i - 1] and V[i] >= V[i + 1]]
+        gam = -np.polyfit(t[peaks], np.log(V[peaks]), 1)[0]
+        errs.append((np.mean(np.diff(down)) / period - 1, gam / g - 1))
+    assert abs(errs[1][0]) < 1e-2 and abs(errs[1][1]) < 1e-2
+    assert abs(errs[0][1]) / abs(errs[1][1]) > 5  # ~2^3
+
+
+def test_vapour_and_evaporated_mass_are_conserved_with_ablation():
+    run = drop(R=7e-3, E=50e3, height=50e-6, t_end=0.3, string_speed=1e-3, string_stiffness=50.0, ablation=True,
+               preset="fast")
+    H = run.result.history
+    # storage = production - outflow, every step, to the step's accepted Newton residual
+    assert np.all(H.mass_error <= 10 * H.residual + 1e-9) and np.median(H.mass_error) < 1e-9
+    # the ablated gel volume is rho_v / rho_s times the vapour volume produced
+    assert H.ablated[-1] > 0
+    assert H.ablated[-1] == pytest.approx(U.eps * H.evaporated[-1], rel=2e-3)
+
+
+def test_ablation_removes_the_neck():
+    """Diaz-Melian et al.: curvature inversion just after deposition, gone as evaporation
+    reshapes the underbelly (the neck closes where the gap, and so the loss, is smallest)."""
+    kw = dict(R=7e-3, E=50e3, height=50e-6, t_end=1.0, string_speed=1e-3, string_stiffness=50.0, preset="fast")
+    plain, abl = drop(**kw), drop(**kw, ablation=True)
+    assert plain.final()["r_neck_m"] > 0  # the steady float has a neck
+    H = abl.result.history
+    assert np.any(H.r_neck > 0) and H.r_neck[-1] == 0.0
+
+
+def test_a_fast_drop_touches_and_a_slow_one_floats():
+    slow = drop(R=7e-3, E=50e3, height=1e-3, velocity=0.05, stop_at="apex", preset="fast", rtol=1e-3)
+    assert slow.outcome == "float" and slow.min_gap_m > 1e-6 and slow.summary()["t_apex"]
+    assert slow.energy_error < 1e-3
+    assert not slow.valid and "elastic inertia" in slow.warnings[0]  # 5 cm/s is too fast for quasi-static elasticity
+    fast = drop(R=7e-3, E=50e3, height=1e-3, velocity=3.0, delta_T=20.0, stop_at="apex", preset="fast", rtol=1e-3)
+    assert fast.outcome == "touch" and fast.t_touch > 0
+
+
+@pytest.mark.parametrize("args,field", [
+    (["--velocity", "-1"], "velocity"),
+    (["--height", "0"], "height"),
+    (["--height", "1e-3", "--contact-height", "2e-3"], "contact-height"),
+    (["--support-fraction", "1.0"], "support-fraction"),
+    (["--string-speed", "1e-3"], "string-stiffness"),
+    (["--string-speed", "1e-3", "--string-stiffness", "10", "--velocity", "1"], "velocity"),
+    (["--t-end", "-1"], "t-end"),
+])
+def test_bad_drop_input_is_one_line(args, field, capsys):
+    assert main(["drop", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0], err
