@@ -13,9 +13,6 @@ with its scales, rung and validity.
 
 from __future__ import annotations
 
-import numpy as np
-
-from . import validity
 from .errors import ParameterError
 from .models import drop as drop_model
 from .models import registry
@@ -111,24 +108,11 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
                                  string_speed=string_speed, string_stiffness=string_stiffness, ablation=ablation,
                                  t_end=t_end, contact_height=contact_height, inertia=inertia,
                                  evaporation=evaporation)
-    sc_ = Scene(preset=preset)
     pt = registry.HALFSPACE.point(material=material)
     if compliance == "fem":
         registry.LH_OVER_R.check(pt.scales.lH_over_R)
     dset = drop_model.DropSettings(rtol=rtol, stop_at=stop_at, max_time_s=max_time_s)
-    res = drop_model.run(pt.material, pt.scales, scene, compliance, sc_.settings(), dset)
-    run = drop_model.DropRun(res, scene, compliance)
-    warns = []
-    if run.quasi_static_ratio < drop_model.MIN_QUASI_STATIC_RATIO:
-        warns.append(f"film time scale / elastic transit time = {run.quasi_static_ratio:.3g} <"
-                     f" {drop_model.MIN_QUASI_STATIC_RATIO:g}: the gap moves too fast for quasi-static"
-                     " elasticity (elastic inertia matters)")
-    model = registry.FEM if compliance == "fem" else registry.HALFSPACE
-    # the film is judged where it matters most: at the closest approach
-    k = int(np.argmin(res.history.min_gap))
-    slender = validity.slenderness(float(res.history.h_center[k]), pt.lam, pt.scales.lH_over_R)
-    warns += model.validity(pt.scales.lH_over_R, slender) if compliance != "rigid" else validity.film_warnings(slender)
-    return drop_model.DropRun(res, scene, compliance, tuple(warns))
+    return drop_model.run_scene(pt.material, pt.scales, scene, compliance, Scene(preset=preset).settings(), dset)
 
 
 __all__ = ["solve", "drop", "scene_point", "MODELS", "GEOMETRIES", "PRESET_NAMES", "PRESETS", "Material", "scales",

@@ -21,7 +21,7 @@ import json
 import math
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -85,6 +85,7 @@ class Config:
     axes: list[Axis]
     mode: str = "product"
     source: str = "<string>"
+    point: dict = field(default_factory=dict)  # fixed point parameters of the model ([point])
 
     @property
     def dimensional(self) -> bool:
@@ -114,6 +115,7 @@ class Config:
         return {
             "scene": self.scene.asdict(),
             "material": self.material,
+            "point": self.point,
             "mode": self.mode,
             "axes": {a.name: [float(v) for v in a.values] for a in self.axes},
         }
@@ -149,10 +151,13 @@ def _near(key: str, valid) -> str:
     return f" (did you mean {m[0]!r}?)" if m else ""
 
 
-def _range_problem(name: str, v: float) -> str | None:
-    """Check one value against the single source of truth (Material / check_lambda)."""
+def _range_problem(name: str, v: float, free: dict | None = None) -> str | None:
+    """Check one value against the single source of truth (Material / check_lambda / the
+    model's point parameter)."""
     try:
-        if name == "lam":
+        if free and name in free:
+            free[name].check(v)
+        elif name == "lam":
             check_lambda(v)
         else:
             Material(**{name: v})
@@ -161,7 +166,7 @@ def _range_problem(name: str, v: float) -> str | None:
     return None
 
 
-def _axis_values(name, spec, where, problems, max_points=MAX_POINTS):
+def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
     try:
         if isinstance(spec, list):
             if not spec:
@@ -207,7 +212,7 @@ def _axis_values(name, spec, where, problems, max_points=MAX_POINTS):
     except ValueError as e:
         problems.append(f"{where}: {e}")
         return None
-    bad = [(v, p) for v in vals if (p := _range_problem(name, v))]
+    bad = [(v, p) for v in vals if (p := _range_problem(name, v, free))]
     if bad:
         problems.append(f"{where}: {bad[0][1]}" + (f" ({len(bad)} values out of range)" if len(bad) > 1 else ""))
         return None
@@ -255,21 +260,45 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
     except tomllib.TOMLDecodeError as e:
         raise ConfigError([f"{source}: not valid TOML: {e}"]) from None
     for k in raw:
-        if k not in ("scene", "material", "grid"):
-            problems.append(f"{source}: [{k}]: unknown section{_near(k, ['scene', 'material', 'grid'])};"
-                            " sections are [scene], [material], [grid]")
-    for sec in ("scene", "material", "grid"):
+        if k not in ("scene", "material", "point", "grid"):
+            problems.append(f"{source}: [{k}]: unknown section{_near(k, ['scene', 'material', 'point', 'grid'])};"
+                            " sections are [scene], [material], [point], [grid]")
+    for sec in ("scene", "material", "point", "grid"):
         if sec in raw and not isinstance(raw[sec], dict):
             problems.append(f"{source}: {sec}: expected a table [{sec}]")
             raw[sec] = {}
     scene = _read_scene(raw.get("scene", {}), source, problems)
     material = _read_material(raw.get("material", {}), source, problems)
-    axes, mode = _read_grid(dict(raw.get("grid", {})), source, material, max_points, problems)
+    free = _free_params(scene)
+    point = _read_point(raw.get("point", {}), free, source, problems)
+    axes, mode = _read_grid(dict(raw.get("grid", {})), source, {**material, **point}, max_points, problems, free)
     _check_combination(axes, mode, scene, material, source, max_points, problems)
     if problems:
         raise ConfigError(problems)
     return Config(name=name, text=text, scene=scene, material=material, axes=axes, mode=mode,
-                  source=source)
+                  source=source, point=point)
+
+
+def _free_params(scene) -> dict:
+    """The scene model's free point parameters (a drop's velocity, height, ...) by name."""
+    if scene is None:
+        return {}
+    return {p.name: p for p in scene.model_obj.params(scene.geo) if p.free}
+
+
+def _read_point(table: dict, free: dict, source: str, problems: list) -> dict:
+    point = {}
+    for k, v in table.items():
+        where = f"{source}: [point] {k}"
+        if k not in free:
+            problems.append(f"{where}: unknown key{_near(k, free)}; the model's point parameters are "
+                            + (", ".join(free) or "none"))
+            continue
+        try:
+            point[k] = free[k].check(parse_quantity(v, k) if isinstance(v, str) else v)
+        except (ParameterError, ValueError) as e:
+            problems.append(f"{where} = {v!r}: allowed {getattr(e, 'allowed', e)}")
+    return point
 
 
 def _read_scene(table: dict, source: str, problems: list) -> "Scene | None":
@@ -313,7 +342,7 @@ def _read_material(table: dict, source: str, problems: list) -> dict:
     return material
 
 
-def _read_grid(grid: dict, source: str, material: dict, max_points: int, problems: list):
+def _read_grid(grid: dict, source: str, material: dict, max_points: int, problems: list, free: dict):
     mode = grid.pop("mode", "product")
     if mode not in ("product", "zip"):
         problems.append(f"{source}: [grid] mode = {mode!r}: allowed \"product\" or \"zip\"")
@@ -321,14 +350,14 @@ def _read_grid(grid: dict, source: str, material: dict, max_points: int, problem
     axes = []
     for k, spec in grid.items():
         where = f"{source}: [grid] {k}"
-        if k not in AXES:
-            problems.append(f"{where}: unknown axis{_near(k, AXES)}; axes are lam or one of "
-                            + ", ".join(Material.names()))
+        if k not in AXES and k not in free:
+            problems.append(f"{where}: unknown axis{_near(k, AXES + tuple(free))}; axes are lam or one of "
+                            + ", ".join(Material.names() + tuple(free)))
             continue
         if k in material:
             problems.append(f"{where}: also fixed in [material]; give it in one place")
             continue
-        vals = _axis_values(k, spec, where, problems, max_points)
+        vals = _axis_values(k, spec, where, problems, max_points, free)
         if vals is not None:
             axes.append(Axis(k, vals))
     if not grid:

@@ -53,6 +53,7 @@ class Solution:
     valid: bool = True  # inside the assumptions of its model (leidensweep.validity)
     rung: str = ""      # the rung that solved it, as datasets name it (`halfspace:default`)
     slenderness: float = float("nan")  # gap / lateral film scale (dimensional calls)
+    extras: dict = field(default_factory=dict)  # a model's own per-point results (drop: outcome, times)
 
     def __post_init__(self):
         for k in ("r", "h", "p"):

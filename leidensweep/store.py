@@ -51,6 +51,14 @@ VARIABLES = {
     "slenderness": ("1", "film slenderness: gap / lateral film scale, h(0) / (a l_H)"),
     "valid": ("1", "1: the scene is inside the assumptions of the model used; 0: not (see warning)"),
     "warning": ("1", "why the point is not valid for its model (empty when valid)"),
+    "outcome": ("1", "drop: touch, float (no touch), running (t_end first) or failed"),
+    "t_touch": ("s", "drop: time of touchdown since release (NaN: none)"),
+    "t_settle": ("s", "drop: time the float settled since release (NaN: not settled)"),
+    "min_gap_m": ("m", "drop: smallest gap of the run"),
+    "steps": ("1", "drop: accepted time steps"),
+    "supported_fraction": ("1", "drop: share of the weight the film carries at the end"),
+    "quasi_static_ratio": ("1", "drop: film time scale / elastic transit time (quasi-static elasticity needs >= 10)"),
+    "energy_error": ("1", "drop: energy balance error of the run"),
 }
 for _k, _u in MATERIAL_UNITS.items():
     VARIABLES[_k] = (_u, MATERIAL_LONG_NAMES[_k])
@@ -102,8 +110,15 @@ def record(sol) -> dict:
     """The plain-data record of one solve (what checkpoints hold and :func:`encode` reads)."""
     rec = {k: float(getattr(sol, k)) for k in SCALARS}
     rec.update(converged=bool(sol.converged), message=sol.message, model_used=sol.rung, r=sol.r, h=sol.h,
-               p=sol.p)
+               p=sol.p, warnings=list(sol.warnings), slenderness=float(sol.slenderness))
+    for k, v in sol.extras.items():
+        rec[f"x_{k}"] = v
     return rec
+
+
+def extra_names(records: list[dict]) -> list[str]:
+    """The model's extra results present in these records (`x_<name>` keys), in order."""
+    return list(dict.fromkeys(k for r in records for k in r if k.startswith("x_")))
 
 
 def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: dict | None = None,
@@ -156,6 +171,13 @@ def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: 
             valid[i], warning[i] = not w, "; ".join(w)
     var["valid"] = (dims, valid.reshape(shape))
     var["warning"] = (dims, np.array(warning, dtype=str).reshape(shape))
+    for k in extra_names(records):  # a model's own per-point results (drop: outcome, event times)
+        vals = [r.get(k) for r in records]
+        name = k[2:]
+        if any(isinstance(v, str) for v in vals):
+            var[name] = (dims, np.array([str(v or "") for v in vals], dtype=str).reshape(shape))
+        else:
+            var[name] = (dims, np.array([np.nan if v is None else float(v) for v in vals]).reshape(shape))
     for k, v in (material or {}).items():
         if k not in coords:
             var[k] = ((), float(v))

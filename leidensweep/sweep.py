@@ -51,7 +51,7 @@ from .errors import ParameterError
 from .executors import check_workers, default_workers, executor
 from .models import registry
 from .scales import Material
-from .store import PROFILES, SCALARS, encode, fsync_replace, provenance, record, write_atomic
+from .store import PROFILES, SCALARS, encode, extra_names, fsync_replace, provenance, record, write_atomic
 from .threads import pinned
 
 
@@ -97,8 +97,10 @@ def plan(cfg: Config) -> Plan:
     pts = cfg.points()
     model, g = cfg.scene.model_obj, cfg.scene.geo
     if cfg.dimensional:
-        points = [model.point(material={**cfg.material, **p}, geometry=g,
-                              support_fraction=cfg.scene.support_fraction) for p in pts]
+        free = {q.name for q in model.params(g) if q.free}
+        points = [model.point(params={**cfg.point, **{k: v for k, v in p.items() if k in free}},
+                              material={**cfg.material, **{k: v for k, v in p.items() if k not in free}},
+                              geometry=g, support_fraction=cfg.scene.support_fraction) for p in pts]
     else:
         points = [model.point(p["lam"], geometry=g) for p in pts]
     sc = [q.scales for q in points] if cfg.dimensional else None
@@ -169,6 +171,14 @@ def _encode_chunk(records: list[dict], meta: dict) -> dict:
     arrs["converged"] = np.array([bool(r["converged"]) for r in records])
     arrs["message"] = np.array([str(r.get("message", "")) for r in records], dtype=str)
     arrs["model_used"] = np.array([str(r.get("model_used", "")) for r in records], dtype=str)
+    arrs["warnings"] = np.array([json.dumps(r.get("warnings", [])) for r in records], dtype=str)
+    arrs["slenderness"] = np.array([float(r.get("slenderness", np.nan)) for r in records])
+    for k in extra_names(records):
+        vals = [r.get(k) for r in records]
+        if any(isinstance(v, str) for v in vals):
+            arrs[f"xs{k}"] = np.array([str(v or "") for v in vals], dtype=str)
+        else:
+            arrs[f"xf{k}"] = np.array([np.nan if v is None else float(v) for v in vals])
     sizes = np.array([r["r"].size if "r" in r else 0 for r in records], dtype=np.int64)
     arrs["sizes"] = sizes
     for k in PROFILES:
@@ -183,7 +193,11 @@ def _decode_chunk(z) -> list[dict]:
     for i, key in enumerate(z["keys"]):
         rec = {k: float(z[k][i]) for k in SCALARS}
         rec.update(key=[None if np.isnan(v) else float(v) for v in key], converged=bool(z["converged"][i]),
-                   message=str(z["message"][i]), model_used=str(z["model_used"][i]))
+                   message=str(z["message"][i]), model_used=str(z["model_used"][i]),
+                   warnings=json.loads(str(z["warnings"][i])), slenderness=float(z["slenderness"][i]))
+        for name in z.files:
+            if name.startswith(("xsx_", "xfx_")):
+                rec[name[2:]] = str(z[name][i]) if name.startswith("xs") else float(z[name][i])
         if z["sizes"][i] > 0:
             for k in PROFILES:
                 rec[k] = np.array(z[k][offs[i] : offs[i + 1]])
@@ -499,7 +513,9 @@ def assemble(cfg: Config, pl: Plan, results: dict, settings, digest: str, rdiges
         coords = {a.name: ("point", a.values) for a in cfg.axes}
     records = [{**results[k], "lam": float(k[0])} for k in pl.keys]
     checks = None
-    if pl.scales is not None:  # validity per grid point: points sharing a solve differ in l_H/R
+    if pl.scales is not None and cfg.scene.model_obj.judges_itself:  # one solve per point, judged by it
+        checks = [(rec.get("slenderness", np.nan), list(rec.get("warnings", []))) for rec in records]
+    elif pl.scales is not None:  # validity per grid point: points sharing a solve differ in l_H/R
         checks = [registry.assess(rec.get("model_used") or cfg.scene.model, sc,
                                   rec.get("h_center", np.nan) if rec["converged"] else np.nan,
                                   rec["lam"], cfg.scene.geo)

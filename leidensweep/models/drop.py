@@ -44,6 +44,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.linalg as sla
 
+from .. import validity
 from ..errors import ParameterError
 from ..film import FilmProblem
 from ..geometry import SPHERE
@@ -671,6 +672,20 @@ class DropRun:
     def valid(self) -> bool:
         return not self.warnings
 
+    def solution(self) -> Solution:
+        """The run as a steady-contract result: the final profiles (Hertzian units) and the
+        outcome, event times [s], min gap [m] and evidence as extras; its validity its own."""
+        r, H = self.result, self.result.history
+        extras = {"outcome": r.outcome, "t_touch": self.t_touch, "t_settle": self.t_settle,
+                  "min_gap_m": self.min_gap_m, "steps": float(r.steps),
+                  "supported_fraction": float(H.force[-1]), "quasi_static_ratio": self.quasi_static_ratio,
+                  "energy_error": self.energy_error}
+        return Solution(lam=r.lam, r=r.r, h=H.frame_h[-1], p=H.frame_p[-1], h0=float(H.h0[-1]), model="drop",
+                        converged=r.outcome in ("touch", "float", "running"), iterations=r.newton_iterations,
+                        residual=float(np.max(H.residual)), mass_error=float(np.max(H.mass_error)),
+                        wall_time_s=r.wall_time_s, message=r.message, settings={"compliance": self.compliance},
+                        warnings=self.warnings, valid=not self.warnings, extras=extras)
+
     def final(self) -> dict:
         H, sc = self.result.history, self.units.scales
         return {"h_center_m": float(H.h_center[-1]) * sc.delta_H, "h_neck_m": float(H.h_neck[-1]) * sc.delta_H,
@@ -748,3 +763,26 @@ def sphere_mode(prob: FilmProblem, lam: float, Gamma: float, P: np.ndarray, h0: 
         if abs(mu1 - mu0) <= 1e-13 * abs(mu1):
             break
     return complex(mu1)
+
+
+def run_scene(material: Material, scale: Scales, scene: DropScene, compliance: str = "halfspace",
+              settings: SolverSettings | None = None, drop_settings: DropSettings = DropSettings()) -> DropRun:
+    """One drop, judged: the run with the warnings of its assumptions -- quasi-static
+    elasticity (the film time scale against the elastic transit time, >= 10), the
+    compliance's l_H/R range, and a thin film at the closest approach."""
+    res = run(material, scale, scene, compliance, settings, drop_settings)
+    out = DropRun(res, scene, compliance)
+    warns = []
+    if out.quasi_static_ratio < MIN_QUASI_STATIC_RATIO:
+        warns.append(f"film time scale / elastic transit time = {out.quasi_static_ratio:.3g} <"
+                     f" {MIN_QUASI_STATIC_RATIO:g}: the gap moves too fast for quasi-static"
+                     " elasticity (elastic inertia matters)")
+    lr = scale.lH_over_R
+    k = int(np.argmin(res.history.min_gap))  # the film is judged where it matters most
+    slender = validity.slenderness(float(res.history.h_center[k]), scale.lam, lr)
+    if compliance == "fem":
+        warns += validity.fem_warnings(lr)
+    elif compliance == "halfspace":
+        warns += validity.halfspace_warnings(lr)
+    warns += validity.film_warnings(slender)
+    return replace(out, warnings=tuple(warns))

@@ -34,6 +34,7 @@ from ..scales import Material, Scales, check_lambda
 from ..settings import PRESETS, SolverSettings
 from ..solution import Solution
 from . import auto as ladder
+from . import drop as drop_model
 from . import fem as fem_model
 from .halfspace import solve_halfspace
 
@@ -53,6 +54,7 @@ class Param:
     high_open: bool = True
     default: float | None = None   # None: not given unless the scene says (a dimensional call derives it)
     required: bool = False          # the model cannot solve without it
+    free: bool = False              # set by the scene, not derived from the material (a drop's velocity)
 
     def check(self, value) -> float:
         try:
@@ -116,6 +118,7 @@ class Model:
     geometries: tuple[str, ...] = ("sphere", "cylinder")
     presets: tuple[str, ...] = MESH_PRESETS
     continues: bool = False        # starts from an earlier solution when given one
+    judges_itself: bool = False    # its results carry their own validity (else: validity(l_H/R, slenderness))
     film_mesh: bool = False         # its results depend on the half-space film mesh preset (a
                                     # second preset estimates their mesh error: fit's mesh check)
     reports_evidence: bool = False  # a numerical solve: residual and balances are worth printing
@@ -144,6 +147,9 @@ class Model:
         g = get_geometry(geometry)
         params = {k: v for k, v in (params or {}).items() if v is not None}
         material = dict(material or {})
+        mine = {p.name: p for p in self.params(g)}
+        for k in [k for k in material if k in mine and mine[k].free]:  # keywords of the scene, not the material
+            params.setdefault(k, material.pop(k))
         unknown = set(material) - set(Material.names())
         if unknown:
             name = sorted(unknown)[0]
@@ -168,13 +174,15 @@ class Model:
             vals = tuple((p.name, p.check(params[p.name]) if p.name in params else p.default)
                          for p in mine.values())
             return Point(check_lambda(lam), vals)
-        if params:
-            k = sorted(params)[0]
-            raise ParameterError(k, params[k], "only with --lambda (a dimensional scene fixes it)")
+        fixed = [k for k in params if not mine[k].free]
+        if fixed:
+            raise ParameterError(fixed[0], params[fixed[0]], "only with --lambda (a dimensional scene fixes it)")
         mat = Material(**material)
         sc = g.checked_scales(replace(mat, g=mat.g * (1.0 - support_fraction)) if support_fraction else mat)
         derived = {"lH_over_R": sc.lH_over_R, "nu": mat.nu}
-        return Point(sc.lam, tuple((p.name, derived[p.name]) for p in mine.values()), mat, sc)
+        vals = tuple((p.name, p.check(params[p.name]) if p.name in params else
+                      (p.default if p.free else derived[p.name])) for p in mine.values())
+        return Point(sc.lam, vals, mat, sc)
 
     def key_names(self, geometry: Geometry) -> tuple[str, ...]:
         """Names of a sweep key's entries: lambda and the point parameters."""
@@ -317,9 +325,70 @@ class Auto(Model):
         return res.model.solve(point, scene, res.settings, guess if res.model.continues else None)
 
 
-RIGID, HERTZ, HALFSPACE, FEM, AUTO = Rigid(), Hertz(), Halfspace(), Fem(), Auto()
+def _free(name, allowed, low=0.0, high=math.inf, default=None, low_open=True, high_open=True):
+    return Param(name, allowed, low, high, low_open, high_open, default, free=True)
+
+
+class Drop(Model):
+    """The sphere in time (:mod:`leidensweep.models.drop`): released, or lowered on a string,
+    until it touches or settles; its result is the final state, with the outcome and event
+    times as extras.  A drop depends on the whole material (its inertia and time scales),
+    not on lambda alone, so its sweep key carries every material parameter."""
+
+    name = "drop"
+    geometries = ("sphere",)
+    judges_itself = True  # validity from the run (quasi-static ratio, closest approach)
+    PARAMS = (
+        _free("velocity", "downward approach velocity [m/s], >= 0", 0.0, default=0.0, low_open=False),
+        _free("height", "release height of the lowest point [m], > 0", default=1e-3),
+        _free("contact_height", "touchdown gap [m], 0 < HC < height", default=1e-6),
+        _free("t_end", "end time [s], > 0", default=1.0),
+        _free("string_speed", "string lowering speed [m/s], > 0"),
+        _free("string_stiffness", "string stiffness [N/m], > 0"),
+        _free("ablation", "0 (off) or 1 (on)", 0.0, 1.0, 0.0, low_open=False, high_open=False),
+        _free("stop_at_apex", "0 (decide a float when settled) or 1 (at the first apex)", 0.0, 1.0, 0.0,
+              low_open=False, high_open=False),
+    )
+
+    def params(self, geometry):
+        return self.PARAMS
+
+    def point(self, lam=None, params=None, material=None, geometry="sphere", support_fraction: float = 0.0):
+        if lam is not None:
+            raise ParameterError("lambda", lam, "a dimensional scene for model drop (its inertia and time"
+                                 " scales need the material)")
+        return super().point(None, params, material, geometry, support_fraction)
+
+    def key_names(self, geometry):
+        return super().key_names(geometry) + Material.names()
+
+    def key(self, point):
+        return super().key(point) + tuple(float(v) for v in point.material.asdict().values())
+
+    def point_of_key(self, key, geometry):
+        n = len(self.PARAMS)
+        mat = Material(**dict(zip(Material.names(), key[1 + n:])))
+        return self.point(params={k: v for k, v in zip(self.key_names(geometry)[1:1 + n], key[1:1 + n])
+                                  if v is not None}, material=mat.asdict(), geometry=geometry)
+
+    def solve(self, point, scene, settings, guess):
+        p = dict(point.params)
+        ds = drop_model.DropScene(height=p["height"], velocity=p["velocity"], string_speed=p["string_speed"],
+                                  string_stiffness=p["string_stiffness"], ablation=bool(p["ablation"]),
+                                  contact_height=p["contact_height"], t_end=p["t_end"],
+                                  support_fraction=scene.support_fraction)
+        dset = drop_model.DropSettings(stop_at="apex" if p["stop_at_apex"] else "settle",
+                                       rtol=scene.tol if scene.tol is not None else 1e-3)
+        return drop_model.run_scene(point.material, point.scales, ds, "halfspace", settings, dset).solution()
+
+    def finish(self, raw, point, rung, note=""):
+        return replace(raw, material=point.material, scales=point.scales, rung=rung, valid=not raw.warnings,
+                       message=f"{note}; {raw.message}" if note else raw.message)
+
+
+RIGID, HERTZ, HALFSPACE, FEM, AUTO, DROP = Rigid(), Hertz(), Halfspace(), Fem(), Auto(), Drop()
 #: every model, cheapest first (the order the CLI lists them)
-REGISTRY: dict[str, Model] = {m.name: m for m in (RIGID, HERTZ, HALFSPACE, AUTO, FEM)}
+REGISTRY: dict[str, Model] = {m.name: m for m in (RIGID, HERTZ, HALFSPACE, AUTO, FEM, DROP)}
 NAMES = tuple(REGISTRY)
 
 
