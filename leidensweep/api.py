@@ -98,8 +98,7 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
     rebound apex: later compressions carry less energy); inertia: the sphere's inertia (None:
     on for a free drop, off on a string, docs/dynamics.md).  **material: as :func:`solve`.
     """
-    if compliance not in drop_model.COMPLIANCES:
-        raise ParameterError("compliance", compliance, " | ".join(drop_model.COMPLIANCES))
+    comp = drop_model.compliance_of(compliance)
     if stop_at not in ("settle", "apex"):
         raise ParameterError("stop-at", stop_at, "settle | apex")
     if not (0 < rtol < 0.1):
@@ -109,7 +108,7 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
                                  t_end=t_end, contact_height=contact_height, inertia=inertia,
                                  evaporation=evaporation)
     pt = registry.HALFSPACE.point(material=material)
-    if compliance == "fem":
+    if comp is drop_model.FEM_COMPLIANCE:  # the finite sphere's range
         registry.LH_OVER_R.check(pt.scales.lH_over_R)
     dset = drop_model.DropSettings(rtol=rtol, stop_at=stop_at, max_time_s=max_time_s)
     return drop_model.run_scene(pt.material, pt.scales, scene, compliance, Scene(preset=preset).settings(), dset)

@@ -22,6 +22,7 @@ from .api import drop, solve
 from .config import ConfigError
 from .errors import ParameterError
 from .executors import check_workers
+from .models import drop as drop_model
 from .models import registry
 from .scales import Material
 from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, Scene, check_field
@@ -126,7 +127,7 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
 @click.option("--t-end", type=float, default=1.0, show_default=True, help="end time [s]")
 @click.option("--contact-height", type=float, default=1e-6, show_default=True,
               help="touchdown when the min gap falls below this [m] (a roughness scale)")
-@click.option("--compliance", type=click.Choice(("halfspace", "fem", "rigid")), default="halfspace",
+@click.option("--compliance", type=click.Choice(tuple(drop_model.COMPLIANCES)), default="halfspace",
               show_default=True, help="elastic compliance of the underbelly")
 @click.option("--preset", type=click.Choice(registry.MESH_PRESETS), default="default", show_default=True,
               help="film mesh preset")

@@ -171,13 +171,7 @@ def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: 
             valid[i], warning[i] = not w, "; ".join(w)
     var["valid"] = (dims, valid.reshape(shape))
     var["warning"] = (dims, np.array(warning, dtype=str).reshape(shape))
-    for k in extra_names(records):  # a model's own per-point results (drop: outcome, event times)
-        vals = [r.get(k) for r in records]
-        name = k[2:]
-        if any(isinstance(v, str) for v in vals):
-            var[name] = (dims, np.array([str(v or "") for v in vals], dtype=str).reshape(shape))
-        else:
-            var[name] = (dims, np.array([np.nan if v is None else float(v) for v in vals]).reshape(shape))
+    var.update(_extra_variables(records, dims, shape))
     for k, v in (material or {}).items():
         if k not in coords:
             var[k] = ((), float(v))
@@ -186,6 +180,18 @@ def encode(records: list[dict], *, dims: tuple = (), shape: tuple = (), coords: 
         ds[k].encoding["_FillValue"] = np.nan
     ds.attrs.update(attrs or {})
     return annotate(ds)
+
+
+def _extra_variables(records, dims, shape) -> dict:
+    """A model's own per-point results (drop: outcome, event times), one variable each."""
+    out = {}
+    for k in extra_names(records):
+        vals = [r.get(k) for r in records]
+        if any(isinstance(v, str) for v in vals):
+            out[k[2:]] = (dims, np.array([str(v or "") for v in vals], dtype=str).reshape(shape))
+        else:
+            out[k[2:]] = (dims, np.array([np.nan if v is None else float(v) for v in vals]).reshape(shape))
+    return out
 
 
 def solution_to_dataset(sol):

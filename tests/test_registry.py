@@ -17,7 +17,10 @@ from leidensweep.models import registry
 
 #: a scene point inside each model's domain (lambda, point parameters)
 INSIDE = {"rigid": (1e3, {}), "hertz": (1e-10, {}), "halfspace": (1e-3, {}), "auto": (1e-4, {}),
-          "fem": (1e-4, {"lH_over_R": 0.1})}
+          "fem": (1e-4, {"lH_over_R": 0.1}),
+          # a time-dependent scene: dimensional; its result is the final state of a run
+          "drop": (None, {"R": 7e-3, "E": 50e3, "height": 50e-6, "string_speed": 1e-3, "string_stiffness": 50.0,
+                          "t_end": 1.0})}
 CASES = [(m, g) for m, model in registry.REGISTRY.items() for g in model.geometries]
 
 
@@ -30,6 +33,8 @@ def test_result_is_frozen_complete_and_balanced(name, geometry):
     lam, params = INSIDE[name]
     sol = solve(lam, model=name, geometry=geometry, preset="fast", **params)
     assert sol.converged and np.all(sol.h > 0)
+    if name == "drop":
+        assert sol.extras["outcome"] == "float"  # the lowered sphere settled: its film carries it
     with pytest.raises(dataclasses.FrozenInstanceError):
         sol.h0 = 0.0
     assert not sol.h.flags.writeable and not sol.p.flags.writeable

@@ -368,196 +368,246 @@ def _bdf(dt: float, dt_prev: float | None):
     return c0, -(c0 + c2), c2
 
 
+@dataclass
+class _State:
+    """The integrator's current state and the increments of the step that led to it."""
+
+    t: float
+    P: np.ndarray
+    h0: float
+    V: float
+    a: np.ndarray
+    h: np.ndarray
+    inc: tuple          # (dh, dh0, dV, da, dP) of the last step (zeros at the start)
+    f: float = 0.0      # film force / W
+    s: float = 0.0      # support force / W
+
+
+class _Integrator:
+    """The time loop of :func:`integrate`: steps with error control, bookkeeping, events."""
+
+    SERIES = ("t", "h0", "V", "force", "support", "h_center", "h_neck", "r_neck", "min_gap", "kinetic",
+              "gravity", "film_work", "support_work", "mass_error", "residual", "evaporated", "ablated")
+
+    def __init__(self, sp: _Stepper, nd: dict, st: DropSettings, fixed_dt):
+        self.sp, self.nd, self.st, self.fixed_dt = sp, nd, st, fixed_dt
+        self.hist = {k: [] for k in self.SERIES}
+        self.frames = {"t": [], "h": [], "p": [], "a": []}
+        t_end = nd["t_end"]
+        self.frame_times = np.geomspace(max(st.dt_first, t_end * 1e-6), t_end, st.frames) if t_end > 0 else []
+        self.next_frame = 0
+        self.W_film = self.W_sup = self.evap = self.abl = 0.0
+        self.steps = self.rejected = self.newton_its = 0
+        self.apexes: list = []
+        self.t_touch = self.t_settle = math.nan
+        self.dt_prev = None
+        self.err = 1.0
+
+    def record(self, x: _State, merr: float) -> None:
+        sp, H = self.sp, self.hist
+        hn, rn = neck_of(sp.prob.r, x.h)
+        vals = (x.t, x.h0, x.V, x.f, x.s, float(x.h[0]), hn, rn, float(np.min(x.h)),
+                x.V * x.V / (2.0 * sp.Gamma) if self.nd["inertia"] else 0.0, x.h0, self.W_film, self.W_sup, merr,
+                sp.last_residual, self.evap, self.abl)
+        for k, v in zip(self.SERIES, vals):
+            H[k].append(v)
+
+    def frame(self, x: _State) -> None:
+        for k, v in (("t", x.t), ("h", x.h.copy()), ("p", x.P.copy()), ("a", x.a.copy())):
+            self.frames[k].append(v)
+
+    def try_step(self, x: _State, dt: float):
+        """(new state, hdot, rejected-step factor): the step's state, or None and the factor
+        to shrink dt by when Newton failed or the local error was too large."""
+        sp, st, nd = self.sp, self.st, self.nd
+        two = self.dt_prev is not None  # BDF2 (else BDF1, the first step)
+        c0, _, c2 = _bdf(dt, self.dt_prev)
+        inc = x.inc
+        k = _History(c0, c2, x.P, x.h0, x.V, x.a, inc[0], inc[1], inc[2], inc[3])
+        w = dt / self.dt_prev if two else 0.0
+        # Newton's guess: the linear extrapolation (the first step: the velocity)
+        guess = (x.P + w * inc[4], x.h0 + (w * inc[1] if two else dt * x.V), x.V + w * inc[2])
+        res = sp.solve_step(guess, x.t + dt, k)
+        if res is None:
+            return None, None, 0.25
+        P, h0, V, a, h, hdot, its = res
+        self.newton_its += its
+        dh = (h0 - x.h0) + sp.G @ (P - x.P) + (a - x.a)  # the increment, without cancellation
+        if self.fixed_dt is None:
+            # local error: distance from the explicit (linear) predictor, for BDF2 ~ C |y - y_pred|;
+            # BDF1: about half the change over the step
+            C = 0.2 if two else 0.5
+            err = C * float(np.max(np.abs(dh - w * inc[0]) / (st.rtol * h)))
+            if nd["inertia"]:  # V is a state; without inertia it follows the force balance
+                vscale = max(abs(V), abs(x.V), nd["v_scale"])
+                err = max(err, C * abs((V - x.V) - w * inc[2]) / (st.rtol * vscale))
+            if err > 1.0 and dt > 1e-14:
+                return None, None, max(0.2, 0.9 * err ** (-1.0 / 3.0))
+            self.err = err
+        new = _State(x.t + dt, P, h0, V, a, h, (dh, h0 - x.h0, V - x.V, a - x.a, P - x.P), sp.force(P),
+                     sp.support(x.t + dt, h0)[0])
+        return new, hdot, None
+
+    def accept(self, x: _State, new: _State, hdot, dt: float) -> None:
+        """Works, the vapour balance of the step, evaporated and ablated volumes, the record."""
+        sp, m, area = self.sp, self.sp.m, self.sp.area
+        dh0 = new.h0 - x.h0
+        self.W_film += 0.5 * (new.f + x.f) * dh0
+        self.W_sup += 0.5 * (new.s + x.s) * dh0
+        prod = float(np.sum(sp.e * sp.lam * area[:m] / new.h[:m]))
+        stor = float(np.sum(area[:m] * hdot[:m]))
+        q_out = -float(sp.prob.rey.fluxes(new.h, new.P)[-1])
+        # relative to the size of the terms balanced (a Newton tolerance per row)
+        merr = abs(stor - prod + q_out) / max(prod + float(np.sum(area[:m] * np.abs(hdot[:m]))) + abs(q_out),
+                                              1e-300)
+        self.evap += 0.5 * dt * (prod + self.rate_prev)  # the trapezoid rule of the production rate
+        self.rate_prev = prod
+        self.abl = float(np.sum(area[:m] * new.a[:m]))
+        self.steps += 1
+        self.record(new, merr)
+        while self.next_frame < len(self.frame_times) and new.t >= self.frame_times[self.next_frame] * (1 - 1e-12):
+            self.frame(new)
+            self.next_frame += 1
+
+    def event(self, x: _State, new: _State, hdot, dt: float):
+        """(outcome, message) when the run ends at this step, else None."""
+        nd, st = self.nd, self.st
+        hm = float(np.min(new.h))
+        if hm < nd["contact_height"]:
+            hp = float(np.min(x.h))
+            frac = (hp - nd["contact_height"]) / (hp - hm) if hp > hm else 1.0
+            self.t_touch = x.t + frac * dt
+            return "touch", "min gap below the contact height"
+        if nd["inertia"] and x.V > 0.0 >= new.V:
+            self.apexes.append(x.t + dt * x.V / (x.V - new.V) if x.V != new.V else new.t)
+            if st.stop_at == "apex":
+                return "float", "rebound apex reached without touching (stop_at = apex)"
+        # settled: the support steady (constant, or the string slack), the forces balanced and
+        # the motion slow against the float's own rate (its oscillation, or without inertia
+        # the squeeze-film relaxation of the flattened underbelly, (16/9) h~(0)^2 per T)
+        h = new.h
+        omega = math.sqrt(4.0 * self.sp.Gamma / h[0]) if nd["inertia"] else 16.0 / 9.0 * h[0] ** 2
+        if ((nd["string_speed"] is None or new.s == 0.0) and abs(new.f - 1.0 + new.s) < st.settle_tol
+                and abs(new.V) < st.settle_tol * h[0] * omega
+                and float(np.max(np.abs(hdot) / h)) < st.settle_tol * omega):
+            self.t_settle = new.t
+            return "float", "settled on the film"
+        return None
+
+    def run(self, x: _State, t0w: float):
+        st, t_end = self.st, self.nd["t_end"]
+        self.rate_prev = float(np.sum(self.sp.e * self.sp.lam * self.sp.area[: self.sp.m] / x.h[: self.sp.m]))
+        self.record(x, 0.0)
+        dt = self.fixed_dt if self.fixed_dt is not None else st.dt_first * min(1.0, max(x.h[0], 1e-6))
+        while True:
+            if time.perf_counter() - t0w > st.max_time_s:
+                return x, "failed", f"time cap of {st.max_time_s} s reached at t = {x.t:.4g} T"
+            if self.steps >= st.max_steps:
+                return x, "failed", f"step cap of {st.max_steps} reached at t = {x.t:.4g} T"
+            if x.t >= t_end * (1 - 1e-12):
+                return x, "running", "t_end reached before touchdown or settling"
+            dt = min(dt, t_end - x.t)
+            new, hdot, shrink = self.try_step(x, dt)
+            if new is None:
+                if (self.fixed_dt is not None and shrink == 0.25) or dt < 1e-14:
+                    return x, "failed", f"a step's Newton solve failed at t = {x.t:.4g} T (dt = {dt:.3g})"
+                dt *= shrink
+                self.rejected += 1
+                continue
+            self.accept(x, new, hdot, dt)
+            ended = self.event(x, new, hdot, dt)
+            x = new
+            if ended:
+                return x, *ended
+            self.dt_prev = dt
+            if self.fixed_dt is None:
+                dt *= min(2.0, max(0.5, 0.9 * max(self.err, 1e-10) ** (-1.0 / 3.0)))
+
+
 def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict, y_start: dict,
               st: DropSettings = DropSettings(), fixed_dt: float | None = None,
               sag: np.ndarray | None = None) -> DropResult:
-    """Integrate the drop system from y_start = {h0, V, t} (Hertzian units) to nd["t_end"].
+    """Integrate the drop system from y_start = {h0, V, t, optionally P} (Hertzian units) to
+    nd["t_end"].
 
     nd holds the non-dimensional scene: height, string_speed, string_stiffness,
-    support_fraction, contact_height, t_end, inertia, evaporation, ablation.
+    support_fraction, contact_height, t_end, inertia, evaporation, ablation, v_scale.
     fixed_dt: constant steps (no error control), for convergence studies.
     """
     t0w = time.perf_counter()
     sp = _Stepper(prob, lam, Gamma, eps, nd, st, sag)
-    n, m = prob.n, prob.m
+    n = prob.n
     P = np.array(y_start["P"], float) if "P" in y_start else np.zeros(n)  # default: no load yet
     a = np.zeros(n)
     h0, V, t = float(y_start["h0"]), float(y_start["V"]), float(y_start.get("t", 0.0))
-    h = sp.gap(P, h0, a, t)
-    hist = {k: [] for k in ("t", "h0", "V", "force", "support", "h_center", "h_neck", "r_neck", "min_gap",
-                            "kinetic", "gravity", "film_work", "support_work", "mass_error", "residual",
-                            "evaporated", "ablated")}
-    frames = {"t": [], "h": [], "p": [], "a": []}
-    t_end = nd["t_end"]
-    frame_times = np.geomspace(max(st.dt_first, t_end * 1e-6), t_end, st.frames) if t_end > 0 else np.array([])
-    next_frame = 0
-    W_film = W_sup = 0.0
-    evap = abl = 0.0
-    s0, _ = sp.support(t, h0)
-
-    outcome, msg = "running", ""
-    t_touch = t_settle = math.nan
-    apexes = []
-    steps = rejected = newton_its = 0
-    dt = fixed_dt if fixed_dt is not None else st.dt_first * min(1.0, max(h[0], 1e-6))
-    dt_prev = None
-    prev = None  # (t, h, h0, V) of the step before
-    f_prev, V_prev, s_prev = 0.0, V, s0
-    rate_prev = float(np.sum(sp.e * lam * sp.area[:m] / h[:m]))
-    err = 1.0
-    area = sp.area
-
-    def push(t, P, h0, V, h, a, f, s, merr):
-        hn, rn = neck_of(prob.r, h)
-        hist["t"].append(t)
-        hist["h0"].append(h0)
-        hist["V"].append(V)
-        hist["force"].append(f)
-        hist["support"].append(s)
-        hist["h_center"].append(float(h[0]))
-        hist["h_neck"].append(hn)
-        hist["r_neck"].append(rn)
-        hist["min_gap"].append(float(np.min(h)))
-        hist["kinetic"].append(V * V / (2.0 * Gamma) if nd["inertia"] else 0.0)
-        hist["gravity"].append(h0)
-        hist["film_work"].append(W_film)
-        hist["support_work"].append(W_sup)
-        hist["mass_error"].append(merr)
-        hist["residual"].append(sp.last_residual)
-        hist["evaporated"].append(evap)
-        hist["ablated"].append(abl)
-
-    push(t, P, h0, V, h, a, 0.0, s0, 0.0)
-    inc = (np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n))  # the last step's increments
-    while True:
-        if time.perf_counter() - t0w > st.max_time_s:
-            outcome, msg = "failed", f"time cap of {st.max_time_s} s reached at t = {t:.4g} T"
-            break
-        if steps >= st.max_steps:
-            outcome, msg = "failed", f"step cap of {st.max_steps} reached at t = {t:.4g} T"
-            break
-        if t >= t_end * (1 - 1e-12):
-            outcome, msg = "running", "t_end reached before touchdown or settling"
-            break
-        dt = min(dt, t_end - t)
-        two = prev is not None and dt_prev is not None  # BDF2 (else BDF1, the first step)
-        c0, _, c2 = _bdf(dt, dt_prev if two else None)
-        k = _History(c0, c2, P, h0, V, a, inc[0], inc[1], inc[2], inc[3])
-        w = dt / dt_prev if two else 0.0
-        # Newton's guess: the linear extrapolation (the first step: the velocity)
-        y_guess = (P + w * inc[4], h0 + (w * inc[1] if two else dt * V), V + w * inc[2])
-        res = sp.solve_step(y_guess, t + dt, k)
-        if res is None:
-            if fixed_dt is not None or dt < 1e-14:
-                outcome, msg = "failed", f"a step's Newton solve failed at t = {t:.4g} T (dt = {dt:.3g})"
-                break
-            dt *= 0.25
-            rejected += 1
-            continue
-        Pn, h0n, Vn, an, hn, hdot, its = res
-        newton_its += its
-        # the increment, without cancellation
-        dh_new = (h0n - h0) + sp.G @ (Pn - P) + (an - a)
-        # local error: distance from the explicit (linear) predictor, for BDF2 ~ C |y - y_pred|;
-        # BDF1: about half the change over the step
-        C = 0.2 if two else 0.5
-        if fixed_dt is None:
-            vscale = max(abs(Vn), abs(V), nd["v_scale"])
-            err = C * float(np.max(np.abs(dh_new - w * inc[0]) / (st.rtol * hn)))
-            if nd["inertia"]:  # V is a state; without inertia it follows the force balance
-                err = max(err, C * abs((Vn - V) - w * inc[2]) / (st.rtol * vscale))
-            if err > 1.0 and dt > 1e-14:
-                dt *= max(0.2, 0.9 * err ** (-1.0 / 3.0))
-                rejected += 1
-                continue
-        # accepted
-        fn = sp.force(Pn)
-        sn, _ = sp.support(t + dt, h0n)
-        dh0 = h0n - h0
-        W_film += 0.5 * (fn + f_prev) * dh0
-        W_sup += 0.5 * (sn + s_prev) * dh0
-        src = sp.e * lam * area[:m] / hn[:m]
-        prod = float(np.sum(src))
-        stor = float(np.sum(area[:m] * hdot[:m]))
-        q_out = -float(prob.rey.fluxes(hn, Pn)[-1])
-        # relative to the size of the terms balanced (a Newton tolerance per row)
-        merr = abs(stor - prod + q_out) / max(prod + float(np.sum(area[:m] * np.abs(hdot[:m]))) + abs(q_out), 1e-300)
-        evap += 0.5 * dt * (prod + rate_prev)  # the trapezoid rule of the production rate
-        rate_prev = prod
-        abl = float(np.sum(area[:m] * an[:m]))
-        prev = (t, h0, V)
-        inc = (dh_new, h0n - h0, Vn - V, an - a, Pn - P)
-        t, P, h0, V, h, a = t + dt, Pn, h0n, Vn, hn, an
-        steps += 1
-        push(t, P, h0, V, h, a, fn, sn, merr)
-        while next_frame < frame_times.size and t >= frame_times[next_frame] * (1 - 1e-12):
-            frames["t"].append(t)
-            frames["h"].append(h.copy())
-            frames["p"].append(P.copy())
-            frames["a"].append(a.copy())
-            next_frame += 1
-        # events
-        if float(np.min(h)) < nd["contact_height"]:
-            hp_min = hist["min_gap"][-2]
-            hm = float(np.min(h))
-            frac = (hp_min - nd["contact_height"]) / (hp_min - hm) if hp_min > hm else 1.0
-            t_touch = prev[0] + frac * dt
-            outcome, msg = "touch", "min gap below the contact height"
-            break
-        if nd["inertia"] and V_prev > 0.0 >= V:
-            apexes.append(prev[0] + dt * V_prev / (V_prev - V) if V_prev != V else t)
-            if st.stop_at == "apex":
-                outcome, msg = "float", "rebound apex reached without touching (stop_at = apex)"
-                break
-        # settled: the support steady (constant, or the string slack), the forces balanced and
-        # the motion slow against the float's own rate (its oscillation, or without inertia
-        # the squeeze-film relaxation of the flattened underbelly, (16/9) h~(0)^2 per T)
-        omega = math.sqrt(4.0 * Gamma / h[0]) if nd["inertia"] else 16.0 / 9.0 * h[0] ** 2
-        settled = ((nd["string_speed"] is None or sn == 0.0)
-                   and abs(fn - 1.0 + sn) < st.settle_tol
-                   and abs(V) < st.settle_tol * h[0] * omega
-                   and float(np.max(np.abs(hdot) / h)) < st.settle_tol * omega)
-        if settled:
-            t_settle = t
-            outcome, msg = "float", "settled on the film"
-            break
-        f_prev, V_prev, s_prev = fn, V, sn
-        dt_prev = dt
-        if fixed_dt is None:
-            dt = dt * min(2.0, max(0.5, 0.9 * max(err, 1e-10) ** (-1.0 / 3.0)))
-    # the last state as a frame
-    if not frames["t"] or frames["t"][-1] != t:
-        frames["t"].append(t)
-        frames["h"].append(h.copy())
-        frames["p"].append(P.copy())
-        frames["a"].append(a.copy())
-    H = {k: np.asarray(v, dtype=float) for k, v in hist.items()}
-    history = DropHistory(**H, frame_t=np.asarray(frames["t"]), frame_h=np.asarray(frames["h"]),
-                          frame_p=np.asarray(frames["p"]), frame_a=np.asarray(frames["a"]))
-    return DropResult(outcome=outcome, r=prob.r.copy(), history=history, units=None, t_touch=t_touch,
-                      t_settle=t_settle, t_apex=tuple(apexes), steps=steps, rejected=rejected,
-                      newton_iterations=newton_its, wall_time_s=time.perf_counter() - t0w, message=msg, lam=lam)
+    x = _State(t, P, h0, V, a, sp.gap(P, h0, a, t), (np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n)),
+               sp.force(P), sp.support(t, h0)[0])
+    it = _Integrator(sp, nd, st, fixed_dt)
+    x, outcome, msg = it.run(x, t0w)
+    if not it.frames["t"] or it.frames["t"][-1] != x.t:  # the last state as a frame
+        it.frame(x)
+    H = {k: np.asarray(v, dtype=float) for k, v in it.hist.items()}
+    fr = it.frames
+    history = DropHistory(**H, frame_t=np.asarray(fr["t"]), frame_h=np.asarray(fr["h"]),
+                          frame_p=np.asarray(fr["p"]), frame_a=np.asarray(fr["a"]))
+    return DropResult(outcome=outcome, r=prob.r.copy(), history=history, units=None, t_touch=it.t_touch,
+                      t_settle=it.t_settle, t_apex=tuple(it.apexes), steps=it.steps, rejected=it.rejected,
+                      newton_iterations=it.newton_its, wall_time_s=time.perf_counter() - t0w, message=msg, lam=lam)
 
 
+@dataclass(frozen=True)
+class Compliance:
+    """How the underbelly deflects under the film pressure during a drop: its film problem
+    on the steady mesh (and the finite sphere's gravity sag, see _Stepper) and the l_H/R
+    limit of its validity."""
 
-def film_problem(compliance: str, lam: float, lH_over_R: float, nu: float, settings):
-    """(film problem, gravity sag) of a drop: the half-space kernel ("halfspace"), the finite
-    sphere's corrected compliance ("fem", whose steady base is the exact sphere plus the sag
-    under the whole weight; here the sag is returned apart, see _Stepper) or no deflection
-    at all ("rigid"), on the steady mesh."""
-    if compliance == "fem":
-        full = fem.corrected_problem(lam, lH_over_R, nu, settings)[0]
-        rho = full.r * lH_over_R
-        sphere = (1.0 - np.sqrt(1.0 - rho**2)) / lH_over_R**2
-        return FilmProblem(full.r, full.G, sphere, SPHERE), full.base - sphere
+    name: str
+    build: object          # (lam, l_H/R, nu, settings) -> (FilmProblem, sag or None)
+    warnings: object       # l_H/R -> list of validity warnings
+
+    def problem(self, lam, lH_over_R, nu, settings):
+        return self.build(lam, lH_over_R, nu, settings)
+
+
+def _halfspace_problem(lam, lH_over_R, nu, settings):
     r = make_mesh(lam, settings.mesh, SPHERE)
-    if compliance == "rigid":
-        return FilmProblem(r, np.zeros((r.size, r.size)), SPHERE.base(r), SPHERE), None
     return FilmProblem.halfspace(r, SPHERE), None
 
 
-#: the compliances a drop can use (the model's "compliance" parameter)
-COMPLIANCES = ("halfspace", "fem", "rigid")
+def _rigid_problem(lam, lH_over_R, nu, settings):
+    r = make_mesh(lam, settings.mesh, SPHERE)
+    return FilmProblem(r, np.zeros((r.size, r.size)), SPHERE.base(r), SPHERE), None
+
+
+def _fem_problem(lam, lH_over_R, nu, settings):
+    # the steady base is the exact sphere plus the sag under the whole weight: the sag apart
+    full = fem.corrected_problem(lam, lH_over_R, nu, settings)[0]
+    rho = full.r * lH_over_R
+    sphere = (1.0 - np.sqrt(1.0 - rho**2)) / lH_over_R**2
+    return FilmProblem(full.r, full.G, sphere, SPHERE), full.base - sphere
+
+
+HALFSPACE_COMPLIANCE = Compliance("halfspace", _halfspace_problem, validity.halfspace_warnings)
+FEM_COMPLIANCE = Compliance("fem", _fem_problem, validity.fem_warnings)
+RIGID_COMPLIANCE = Compliance("rigid", _rigid_problem, lambda lr: [])
+
+
+def film_problem(compliance: str, lam: float, lH_over_R: float, nu: float, settings):
+    """(film problem, gravity sag) of a drop with the named compliance: the half-space kernel
+    ("halfspace"), the finite sphere's corrected compliance ("fem") or none ("rigid")."""
+    return compliance_of(compliance).problem(lam, lH_over_R, nu, settings)
+
+
+#: the compliances a drop can use, by name
+COMPLIANCES = {c.name: c for c in (HALFSPACE_COMPLIANCE, FEM_COMPLIANCE, RIGID_COMPLIANCE)}
+
+
+def compliance_of(name: str) -> Compliance:
+    """The compliance of a name; unknown names are refused here."""
+    try:
+        return COMPLIANCES[name]
+    except (KeyError, TypeError):
+        raise ParameterError("compliance", name, " | ".join(COMPLIANCES)) from None
 
 
 def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float, float, float]:
@@ -780,9 +830,5 @@ def run_scene(material: Material, scale: Scales, scene: DropScene, compliance: s
     lr = scale.lH_over_R
     k = int(np.argmin(res.history.min_gap))  # the film is judged where it matters most
     slender = validity.slenderness(float(res.history.h_center[k]), scale.lam, lr)
-    if compliance == "fem":
-        warns += validity.fem_warnings(lr)
-    elif compliance == "halfspace":
-        warns += validity.halfspace_warnings(lr)
-    warns += validity.film_warnings(slender)
+    warns += compliance_of(compliance).warnings(lr) + validity.film_warnings(slender)
     return replace(out, warnings=tuple(warns))
