@@ -8,6 +8,9 @@ LS := $(BIN)/leidensweep
 # A dataset is recomputed when its config or the package changed.
 PKG := $(wildcard leidensweep/*.py leidensweep/*/*.py)
 FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder figS4
+DROP_DATA := data/drop_phase.nc data/deposition.nc data/deposition_ablation.nc
+## The slow deposition of the worked sphere on a string (from 0.3 mm at 1 mm/s, 50 N/m), run to 1.5 s.
+DEPOSITION := drop --height 300e-6 --string-speed 1e-3 --string-stiffness 50 --t-end 1.5 --settle-tol 0
 FEM_DATA := data/fig2b_fem.nc data/fig2c_fem.nc data/fig3_fem.nc
 DATA := $(FIGS:%=data/%.nc)
 
@@ -43,7 +46,13 @@ results/%_fit.md: data/%.nc
 	$(LS) fit $< -o results > /dev/null
 
 ## Every figure of the paper into figures/, exponent tables and experiment design into results/.
-figures: $(STAMP) $(DATA) $(FEM_DATA) $(FIGS:%=results/%_fit.md) results/power.md
+data/deposition.nc: $(PKG) $(STAMP)
+	$(LS) $(DEPOSITION) --save $@ > /dev/null
+
+data/deposition_ablation.nc: $(PKG) $(STAMP)
+	$(LS) $(DEPOSITION) --ablation --save $@ > /dev/null
+
+figures: $(STAMP) $(DATA) $(FEM_DATA) $(DROP_DATA) $(FIGS:%=results/%_fit.md) results/power.md
 	$(LS) figures --data data -o figures
 	@echo "figures/ and results/ are up to date"
 

@@ -85,7 +85,8 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
          string_speed: float | None = None, string_stiffness: float | None = None, ablation: bool = False,
          t_end: float = 1.0, contact_height: float = 1e-6, compliance: str = "halfspace",
          preset: str = "default", rtol: float = 1e-4, stop_at: str = "settle", inertia: bool | None = None,
-         evaporation: bool = True, max_time_s: float = 300.0, **material) -> "drop_model.DropRun":
+         evaporation: bool = True, max_time_s: float = 300.0, settle_tol: float = 1e-5,
+         **material) -> "drop_model.DropRun":
     """The sphere in time (docs/dynamics.md): released at `height` [m] (of its lowest point)
     moving down at `velocity` [m/s], optionally carried in part by a constant support
     (`support_fraction` of its weight) or lowered on a string (`string_speed` [m/s],
@@ -103,6 +104,8 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
         raise ParameterError("stop-at", stop_at, "settle | apex")
     if not (0 < rtol < 0.1):
         raise ParameterError("rtol", rtol, "local error per step, 0 < rtol < 0.1")
+    if not (0 <= settle_tol < 1):
+        raise ParameterError("settle-tol", settle_tol, "0 <= tol < 1 (0: run to t_end)")
     scene = drop_model.DropScene(height=height, velocity=velocity, support_fraction=support_fraction,
                                  string_speed=string_speed, string_stiffness=string_stiffness, ablation=ablation,
                                  t_end=t_end, contact_height=contact_height, inertia=inertia,
@@ -110,7 +113,7 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
     pt = registry.HALFSPACE.point(material=material)
     if comp is drop_model.FEM_COMPLIANCE:  # the finite sphere's range
         registry.LH_OVER_R.check(pt.scales.lH_over_R)
-    dset = drop_model.DropSettings(rtol=rtol, stop_at=stop_at, max_time_s=max_time_s)
+    dset = drop_model.DropSettings(rtol=rtol, stop_at=stop_at, max_time_s=max_time_s, settle_tol=settle_tol)
     return drop_model.run_scene(pt.material, pt.scales, scene, compliance, Scene(preset=preset).settings(), dset)
 
 

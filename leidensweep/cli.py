@@ -134,27 +134,30 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
 @click.option("--rtol", type=float, default=1e-4, show_default=True, help="local error per time step")
 @click.option("--stop-at", type=click.Choice(("settle", "apex")), default="settle", show_default=True,
               help="decide a float when settled, or at the first rebound apex")
+@click.option("--settle-tol", type=float, default=1e-5, show_default=True,
+              help="settled: force balance and rates below this (0: never, run to --t-end)")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write the time series and profiles (netCDF, SI units) here")
 def drop_cmd(height, velocity, support_fraction, string_speed, string_stiffness, ablation, t_end, contact_height,
-             compliance, preset, rtol, stop_at, fmt, save, **mat):
+             compliance, preset, rtol, stop_at, settle_tol, fmt, save, **mat):
     """The sphere in time: released (or lowered on a string) above the plate, until it
-    touches, settles on its film, or --t-end (docs/dynamics.md).  Exit status: 0 float or
-    touch, 2 bad input, 3 the integration failed or --t-end came first."""
+    touches, settles on its film, or --t-end (docs/dynamics.md).  Exit status: 0 float, touch
+    or running (--t-end came first), 2 bad input, 3 the integration failed."""
     material = {k: v for k, v in mat.items() if v is not None}
     if save is not None:
         check_writable(Path(save), "save")
     run = drop(height=height, velocity=velocity, support_fraction=support_fraction, string_speed=string_speed,
                string_stiffness=string_stiffness, ablation=ablation, t_end=t_end, contact_height=contact_height,
-               compliance=compliance, preset=preset, rtol=rtol, stop_at=stop_at, **material)
+               compliance=compliance, preset=preset, rtol=rtol, stop_at=stop_at, settle_tol=settle_tol,
+               **material)
     if save:
         store.write_atomic(store.drop_dataset(run), save)
     if fmt == "json":
         click.echo(json.dumps(run.summary(), indent=2))
     else:
         click.echo(_drop_text(run))
-    if run.outcome not in ("float", "touch"):
+    if run.outcome == "failed":
         sys.exit(3)
 
 

@@ -110,6 +110,9 @@ CATALOGUE = [
     ("figS4", _figS4),
     ("cylinder", _cylinder),
     ("crossover", _exponents),
+    ("drop_phase", lambda d, out: figures.drop_phase(d("drop_phase"), out)),
+    ("deposition", lambda d, out: figures.deposition(d("deposition"), d("deposition_ablation"), out)
+     + figures.string_approach(d("deposition"), d("deposition_ablation"), out)),
 ]
 
 

@@ -249,18 +249,19 @@ def drop_dataset(run):
     data["h"] = (("frame", "node"), H.frame_h * dH)
     data["p"] = (("frame", "node"), H.frame_p * sc.P_H)
     data["a"] = (("frame", "node"), H.frame_a * dH)
-    data["r_m"] = ("node", res.r * lH)
+    data["r"] = ("node", res.r * lH)
+    data["converged"] = ((), np.int8(res.outcome != "failed"))
     summ = run.summary()
     attrs = {**provenance("drop", {"compliance": run.compliance, **res.settings}),
              "outcome": res.outcome, "message": res.message, "steps": res.steps,
              "lam": res.lam, "valid": int(run.valid), "warnings": "; ".join(run.warnings),
              "scene": json.dumps(run.scene.__dict__, default=str),
-             "material": json.dumps(u.material.asdict()), "summary": json.dumps(summ)}
+             "material": json.dumps(u.material.asdict()), "summary": json.dumps(summ),
+             "l_H": sc.l_H, "delta_H": sc.delta_H, "P_H": sc.P_H, "film_time_s": u.T}
     ds = xr.Dataset(data, coords={"time": t}, attrs=attrs)
     for k, (unit, ln) in DROP_VARIABLES.items():
-        name = "r_m" if k == "r" else k
-        if name in ds.variables:
-            ds[name].attrs.update(units=unit, long_name=ln)
+        if k in ds.variables:
+            ds[k].attrs.update(units=unit, long_name=ln)
     return ds
 
 

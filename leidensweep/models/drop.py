@@ -394,7 +394,10 @@ class _Integrator:
         self.hist = {k: [] for k in self.SERIES}
         self.frames = {"t": [], "h": [], "p": [], "a": []}
         t_end = nd["t_end"]
-        self.frame_times = np.geomspace(max(st.dt_first, t_end * 1e-6), t_end, st.frames) if t_end > 0 else []
+        # frames at log-spaced times (the fast start) and at even times (a slow deposition)
+        self.frame_times = (np.union1d(np.geomspace(max(st.dt_first, t_end * 1e-6), t_end, st.frames // 2),
+                                       np.linspace(t_end / (st.frames // 2), t_end, st.frames // 2))
+                            if t_end > 0 else [])
         self.next_frame = 0
         self.W_film = self.W_sup = self.evap = self.abl = 0.0
         self.steps = self.rejected = self.newton_its = 0
