@@ -680,8 +680,10 @@ def drop_phase(ds, outdir, name="drop_phase"):
     ax.set_ylabel(r"superheat $\Delta T$ [K]")
     R, E = float(ds.R.values) if "R" in ds else float("nan"), float(ds.E.values) if "E" in ds else float("nan")
     qs = np.asarray(ds.quasi_static_ratio.values, float)
-    ax.set_title(f"drops of the R = {R * 1e3:.3g} mm, E = {E / 1e3:.3g} kPa sphere"
-                 f" (film time / elastic transit {np.nanmin(qs):.2g}-{np.nanmax(qs):.2g})", fontsize=8)
+    ax.set_title(f"drops of the R = {R * 1e3:.3g} mm, E = {E / 1e3:.3g} kPa sphere from"
+                 f" {float(ds.attrs.get('height', 1e-3)) * 1e3:.3g} mm\nfilm time / elastic transit"
+                 f" {np.nanmin(qs):.2g}-{np.nanmax(qs):.2g}: below 10, quasi-static elasticity is stretched",
+                 fontsize=8)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     return save(fig, outdir, name)
 
@@ -707,7 +709,7 @@ def deposition(plain, ablating, outdir, name="deposition"):
     a.set_ylabel(r"gap h [$\mu$m]")
     a.set_ylim(0, 3.0 * float(plain.h_center.values[-1]) * 1e6)
     a.set_title("(a) with ablation: the neck appears, then evaporation fills it", fontsize=9)
-    a.legend(fontsize=7, loc="upper left")
+    a.legend(fontsize=6.5, loc="lower right", ncol=2)
     for ds, col, lab in ((plain, "tab:orange", "no ablation"), (ablating, "tab:green", "with ablation")):
         t = ds.time.values * 1e3
         depth = (ds.h_center.values - ds.h_neck.values) * 1e6

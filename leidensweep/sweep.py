@@ -522,7 +522,8 @@ def assemble(cfg: Config, pl: Plan, results: dict, settings, digest: str, rdiges
                   for rec, sc in zip(records, pl.scales)]
     attrs = {**provenance(cfg.scene.model, settings.asdict()), "config_text": cfg.text,
              "config_digest": digest, "run_digest": rdigest, "config_name": cfg.name,
-             "grid_mode": cfg.mode, "geometry": cfg.scene.geometry, "preset": cfg.scene.preset}
+             "grid_mode": cfg.mode, "geometry": cfg.scene.geometry, "preset": cfg.scene.preset,
+             **{k: v for k, v in cfg.point.items()}}  # the model's fixed point parameters ([point])
     material = None
     if cfg.dimensional:
         material = Material(**cfg.material).asdict()

@@ -152,3 +152,52 @@ def test_bad_drop_input_is_one_line(args, field, capsys):
     assert main(["drop", *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0], err
+
+
+def test_drop_json_dataset_and_sweep(tmp_path, capsys):
+    """The JSON contract, the saved time series, and a sweep over velocity x superheat with
+    its outcomes and checkpoints (each chunk's extras read back)."""
+    import json
+
+    import xarray as xr
+
+    from leidensweep.config import loads
+    from leidensweep.sweep import run
+
+    out = tmp_path / "run.nc"
+    assert main(["drop", "--velocity", "0.05", "--stop-at", "apex", "--preset", "fast", "--rtol", "1e-3",
+                 "--format", "json", "--save", str(out)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in ("outcome", "t_touch", "t_settle", "min_gap_m", "steps", "wall_time_s", "final"):
+        assert k in d
+    assert set(d["final"]) >= {"h_center_m", "h_neck_m", "supported_fraction"}
+    with xr.open_dataset(out) as ds:
+        assert ds.D.attrs["units"] == "m" and ds.h.dims == ("frame", "node") and ds.time.size == d["steps"] + 1
+        assert float(ds.min_gap.min()) == pytest.approx(d["min_gap_m"], rel=1e-12)
+    cfg = loads('[scene]\nmodel = "drop"\npreset = "fast"\n[point]\nheight = 1e-3\nstop_at_apex = 1\n'
+                '[grid]\nvelocity = [0.1, 3.0]\ndelta_T = [20.0, 200.0]\n', name="phase")
+    rep = run(cfg, tmp_path / "phase.nc", workers=1, quiet=True)
+    assert rep.n_points == 4 and not rep.failures
+    with xr.open_dataset(tmp_path / "phase.nc") as ds:
+        assert ds.outcome.dims == ("velocity", "delta_T")
+        assert str(ds.outcome.sel(velocity=0.1, delta_T=200.0).values) == "float"
+        assert str(ds.outcome.sel(velocity=3.0, delta_T=20.0).values) == "touch"
+        assert np.isfinite(float(ds.t_touch.sel(velocity=3.0, delta_T=20.0)))
+        assert int(ds.valid.sum()) == 0 and "elastic inertia" in str(ds.warning.values.ravel()[0])
+
+
+def test_checkpoint_chunks_keep_the_extras(tmp_path):
+    import io
+
+    from leidensweep.store import record
+    from leidensweep.sweep import _decode_chunk, _encode_chunk
+
+    sol = solve(model="drop", R=7e-3, E=50e3, velocity=0.05, stop_at_apex=1, preset="fast")
+    rec = {**record(sol), "lam": sol.lam, "key": [sol.lam, 1.0]}
+    buf = io.BytesIO()
+    np.savez(buf, **_encode_chunk([rec], {"key_names": ["lam", "x"]}))
+    buf.seek(0)
+    with np.load(buf, allow_pickle=False) as z:
+        back = _decode_chunk(z)[0]
+    assert back["x_outcome"] == "float" and back["x_min_gap_m"] == pytest.approx(sol.extras["min_gap_m"])
+    assert back["warnings"] == list(sol.warnings) and back["warnings"]
