@@ -69,6 +69,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_fem.py
 	$(BIN)/python scripts/finite_size_map.py
 	$(BIN)/python scripts/bench_infer.py
+	$(BIN)/python scripts/bench_drop.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
