@@ -96,7 +96,13 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
 
 def _connect(scheduler: str):
     from distributed import Client
+    from distributed.comm.addressing import parse_address, parse_host_port
 
+    try:  # refuse a malformed address here, before a Client starts threads that fail later
+        parse_host_port(parse_address(scheduler)[1])
+    except (ValueError, TypeError) as e:
+        raise ParameterError("scheduler", scheduler, "the address of a reachable dask scheduler, e.g."
+                             " tcp://HOST:8786", hint=str(e).splitlines()[0][:160]) from None
     try:
         timeout = float(os.environ.get("LEIDENSWEEP_CONNECT_TIMEOUT_S", CONNECT_TIMEOUT_S))
         return Client(scheduler, timeout=timeout)
