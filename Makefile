@@ -70,6 +70,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/finite_size_map.py
 	$(BIN)/python scripts/bench_infer.py
 	$(BIN)/python scripts/bench_drop.py
+	$(BIN)/python scripts/stability_map.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -201,3 +201,30 @@ def test_checkpoint_chunks_keep_the_extras(tmp_path):
         back = _decode_chunk(z)[0]
     assert back["x_outcome"] == "float" and back["x_min_gap_m"] == pytest.approx(sol.extras["min_gap_m"])
     assert back["warnings"] == list(sol.warnings) and back["warnings"]
+
+
+def test_unstable_float_grows_at_the_eigenvalue():
+    """Large soft spheres at low superheat (R 40 mm, E 10 kPa, delta_T 20 K, lambda 1.8e-10;
+    docs/stability_map.md): the linearised float is weakly unstable (Re mu / |mu| = +5.7e-6,
+    mesh-converged).  The time integration grows at that rate: BDF2's numerical damping
+    (third order in dt) is removed by extrapolating 400 and 800 steps per period."""
+    m = Material(R=40e-3, E=1e4, delta_T=20.0)
+    sc, st = scales(m), settings_for("fast")
+    u = dm.Units.of(m, sc)
+    steady = solve(R=40e-3, E=1e4, delta_T=20.0, preset="fast")
+    prob, _ = dm.film_problem("halfspace", sc.lam, sc.lH_over_R, 0.5, st)
+    mu = dm.sphere_mode(prob, sc.lam, u.Gamma, steady.p, steady.h0)
+    assert mu.real > 0
+    period = 2 * np.pi / abs(mu.imag)
+    rate = {}
+    for per in (400, 800):
+        nd = {"height": 1.0, "string_speed": None, "string_stiffness": None, "support_fraction": 0.0,
+              "contact_height": 1e-5, "t_end": 5 * period, "inertia": True, "evaporation": True,
+              "ablation": False, "v_scale": 1e-12}
+        r = dm.integrate(prob, sc.lam, u.Gamma, u.eps, nd,
+                         {"P": steady.p, "h0": steady.h0, "V": 1e-4 * steady.h_center * abs(mu.imag)},
+                         dm.DropSettings(frames=2, settle_tol=0.0, newton_tol=1e-12), fixed_dt=period / per)
+        V, t = r.history.V, r.history.t
+        peaks = [i for i in range(1, V.size - 1) if V[i] > V[i - 1] and V[i] >= V[i + 1]]
+        rate[per] = np.polyfit(t[peaks], np.log(V[peaks]), 1)[0]
+    assert (8 * rate[800] - rate[400]) / 7 / mu.real == pytest.approx(1.0, abs=1e-2)  # measured 1.0013
