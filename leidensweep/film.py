@@ -89,21 +89,10 @@ class FilmProblem:
     def newton_step(self, s: State, lam: float, R: np.ndarray):
         """The Newton correction (dP, dh0, dh) from the exact Jacobian."""
         m = self.m
-        (pl, pd, pu), (hl, hd, hu) = self.rey.derivatives(s.h, s.P, lam)
+        dP, (hl, hd, hu) = self.rey.derivatives(s.h, s.P, lam)
         G = self.G
         J = np.empty((m + 1, m + 1))
-        Gc = G[:, :m]
-        # J_P = T_P + T_h @ G, built in place (this O(N^2) step rivals the LU in cost).
-        TG = J[:m, :m]
-        np.multiply(hd[:, None], Gc[:m], out=TG)
-        TG += hu[:, None] * Gc[1 : m + 1]
-        TG[1:] += hl[1:, None] * Gc[: m - 1]
-        idx = np.arange(m)
-        J[idx, idx] += pd
-        J[idx[1:], idx[:-1]] += pl[1:]
-        J[idx[:-1], idx[1:]] += pu[:-1]
-        J[:m, m] = hl + hd + hu  # d/dh0 (every node's gap moves with h0)
-        J[:m, m][0] -= hl[0]
+        reynolds_jacobian(J, dP, (hl, hd, hu), G)
         J[m, :m] = self.w[:m] / self.target
         J[m, m] = 0.0
         e = self.gap(s.P, s.h0) - s.h  # elastic residual of the current state
@@ -191,6 +180,27 @@ class FilmProblem:
             wall_time_s=time.perf_counter() - t0, message=res.message if message is None else message,
             settings=settings, **extra,
         )
+
+
+def reynolds_jacobian(J: np.ndarray, dP: tuple, dh: tuple, G: np.ndarray) -> None:
+    """Fill the Reynolds rows of a Jacobian in place: J[:m, :m] = T_P + T_h G and the
+    offset column J[:m, m] = T_h 1 (every gap moves with h0), T_P and T_h the tridiagonal
+    derivatives (lower, diag, upper) of the rows in P and in the gap h = h0 + base + G P
+    (m = the number of pressure unknowns).  Built in place: this O(N^2) step rivals the LU."""
+    (pl, pd, pu), (hl, hd, hu) = dP, dh
+    m = pd.size
+    Gc = G[:, :m]
+    TG = J[:m, :m]
+    np.multiply(hd[:, None], Gc[:m], out=TG)
+    TG += hu[:, None] * Gc[1 : m + 1]
+    TG[1:] += hl[1:, None] * Gc[: m - 1]
+    idx = np.arange(m)
+    J[idx, idx] += pd
+    J[idx[1:], idx[:-1]] += pl[1:]
+    J[idx[:-1], idx[1:]] += pu[:-1]
+    col = hl + hd + hu
+    col[0] -= hl[0]
+    J[:m, m] = col
 
 
 def newton(prob: FilmProblem, s: State, lam: float, st: SolverSettings, t_end: float) -> SolveResult:

@@ -46,7 +46,7 @@ import scipy.linalg as sla
 
 from .. import validity
 from ..errors import ParameterError
-from ..film import FilmProblem
+from ..film import FilmProblem, reynolds_jacobian
 from ..geometry import SPHERE
 from ..mesh import make_mesh
 from ..scales import Material, Scales
@@ -260,23 +260,11 @@ class _Stepper:
 
     def jacobian(self, P, h0, a, t, k: "_History", h, hdot):
         prob, lam, m, c0 = self.prob, self.lam, self.m, k.c0
-        (pl, pd, pu), (hl, hd, hu) = prob.rey.derivatives(h, P, lam)
+        dP, (hl, hd, hu) = prob.rey.derivatives(h, P, lam)
         hd = hd - (c0 * h[:m] + hdot[:m]) / lam  # the storage term h dh/dt / lam
-        G = self.G
         J = np.zeros((m + 2, m + 2))
-        Gc = G[:, :m]
-        TG = J[:m, :m]
-        np.multiply(hd[:, None], Gc[:m], out=TG)
-        TG += hu[:, None] * Gc[1 : m + 1]
-        TG[1:] += hl[1:, None] * Gc[: m - 1]
-        idx = np.arange(m)
-        J[idx, idx] += pd
-        J[idx[1:], idx[:-1]] += pl[1:]
-        J[idx[:-1], idx[1:]] += pu[:-1]
+        reynolds_jacobian(J, dP, (hl, hd, hu), self.G)  # the steady rows, with the storage
         _, ds = self.support(t, h0)
-        col = hl + hd + hu
-        col[0] -= hl[0]
-        J[:m, m] = col                      # d/dh0: every gap moves with h0
         J[m, m], J[m, m + 1] = c0, -1.0     # h0' = V
         J[m + 1, :m] = -prob.w[:m] / prob.target
         J[m + 1, m] = -ds
