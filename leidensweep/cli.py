@@ -103,8 +103,8 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
     sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)
     if save:
         paths = store.save_solution(sol, save)
-        if len(paths) > 1:
-            click.echo(f"wrote {' and '.join(map(str, paths))}")
+        if len(paths) > 1:  # on stderr: --format json keeps stdout pure JSON
+            click.echo(f"wrote {' and '.join(map(str, paths))}", err=True)
     if fmt == "json":
         click.echo(json.dumps(sol.summary(), indent=2))
     else:

@@ -213,3 +213,16 @@ def test_resume_with_overwrite_is_one_line(capsys):
     assert main(["run", "configs/example.toml", "--resume", "--overwrite"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "resume" in err[0] and "overwrite" in err[0]
+
+
+def test_json_stdout_is_only_json_when_a_field_is_saved(tmp_path, capsys, monkeypatch):
+    """`solve --save X --format json` with a second file written (the reference fem path's FE
+    field): the 'wrote' line goes to stderr, stdout stays one JSON document."""
+    from leidensweep import store
+    from leidensweep.cli import main
+
+    real = store.save_solution
+    monkeypatch.setattr(store, "save_solution", lambda sol, path: real(sol, path) + [tmp_path / "x.displacement.nc"])
+    assert main(["solve", "--lambda", "1", "--model", "rigid", "--save", str(tmp_path / "x.nc"), "--format", "json"]) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)["model"] == "rigid" and "wrote" in out.err

@@ -202,3 +202,15 @@ def test_displacement_file_against_a_manufactured_load():
     assert np.max(np.abs(rr[idx] - rho)) < 1e-12
     np.testing.assert_allclose(ds.u_z.values[idx], expected, atol=1e-12 * np.max(np.abs(expected)))
     assert ds.u_z.attrs["units"] == "R" and np.max(np.abs(expected)) > 0.05
+
+
+def test_nu_zero_is_solved_and_continuous():
+    """nu = 0 is accepted (-1 < nu <= 0.5): the finite sphere solves it (the mixed form's
+    1/lam_L is singular there; the displacement form is used at nu <= MIXED_NU_MIN) and the
+    result is continuous with a small positive nu."""
+    from leidensweep import solve
+
+    a = solve(R=7e-3, E=50e3, nu=0.0, model="fem")
+    b = solve(R=7e-3, E=50e3, nu=1e-6, model="fem")
+    assert a.converged and a.valid
+    assert a.h_center_m == pytest.approx(b.h_center_m, rel=1e-6)

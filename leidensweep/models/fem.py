@@ -118,6 +118,11 @@ def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec()):
     return m
 
 
+#: At or below this Poisson ratio the displacement form is used (the mixed form's 1/lam_L
+#: is singular at nu = 0; there is no locking to avoid).
+MIXED_NU_MIN = 0.1
+
+
 def _forms(nu: float, mixed: bool):
     from skfem import BilinearForm
     from skfem.helpers import grad
@@ -159,6 +164,9 @@ class SphereElasticity:
         from scipy.sparse import bmat
         from skfem import Basis, ElementTriP1, ElementTriP2, ElementVector, asm
 
+        # The mixed form is for near-incompressible solids (it adds -p q / lam_L, and lam_L = 0
+        # at nu = 0); at and below MIXED_NU_MIN nothing locks and the displacement form is exact.
+        mixed = bool(mixed and nu > MIXED_NU_MIN)
         self.mesh, self.nu, self.mixed = mesh, nu, mixed
         self.ub = Basis(mesh, ElementVector(ElementTriP2()), intorder=4)
         a, b, c = _forms(nu, mixed)
