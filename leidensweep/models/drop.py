@@ -54,8 +54,6 @@ from ..settings import SolverSettings
 from . import fem
 from ..solution import Solution, neck_of
 
-#: outcomes of a run
-OUTCOMES = ("touch", "float", "running", "failed")
 #: the quasi-static elasticity needs the film's time scale >= this many elastic transit times
 MIN_QUASI_STATIC_RATIO = 10.0
 
@@ -222,7 +220,6 @@ class _Stepper:
         self.inertia = scene_nd["inertia"]
         self.ablation = scene_nd["ablation"]
         self._lu = None  # (LU factors, c0): a chord Newton reuses them across iterations and steps
-        self.factorizations = 0
         self.last_residual = 0.0
 
     def support(self, t: float, h0: float) -> tuple[float, float]:
@@ -311,7 +308,6 @@ class _Stepper:
                     self._lu = (sla.lu_factor(J, check_finite=False), k.c0)
                 except (ValueError, sla.LinAlgError):
                     return None
-                self.factorizations += 1
             rn_prev = rn
             dx = sla.lu_solve(self._lu[0], -R, check_finite=False)
             dP = np.zeros_like(P)
@@ -637,12 +633,14 @@ def run(material: Material, scale: Scales, scene: DropScene, compliance: str = "
     D, v, t_fall = start_state(u, scene, drop_settings)
     dH, T = scale.delta_H, u.T
     h_est = (6.0 * lam) ** 0.25 if lam < 1.0 else SPHERE.h0_rigid(lam)
+    # the velocity scale of the error control: the float's oscillation speed (or, without
+    # inertia, the rigid drainage rate 1/9 per T) at an estimate of its gap
     omega = math.sqrt(4.0 * u.Gamma / h_est) if scene.with_inertia else 1.0 / 9.0
     nd = {"height": scene.height / dH, "string_speed": None if not scene.string else scene.string_speed * T / dH,
           "string_stiffness": None if not scene.string else scene.string_stiffness * dH / scale.F,
           "support_fraction": scene.support_fraction, "contact_height": scene.contact_height / dH,
           "t_end": max(scene.t_end / T - t_fall / T, 0.0), "inertia": scene.with_inertia,
-          "evaporation": scene.evaporation, "ablation": scene.ablation, "omega": omega,
+          "evaporation": scene.evaporation, "ablation": scene.ablation,
           "v_scale": max(v * T / dH, 1e-3 * h_est * omega)}
     res = integrate(prob, lam, u.Gamma, u.eps, nd, {"h0": D / dH, "V": -v * T / dH}, drop_settings, fixed_dt,
                     sag)
