@@ -214,3 +214,46 @@ def test_nu_zero_is_solved_and_continuous():
     b = solve(R=7e-3, E=50e3, nu=1e-6, model="fem")
     assert a.converged and a.valid
     assert a.h_center_m == pytest.approx(b.h_center_m, rel=1e-6)
+
+
+def _pin_reaction(spec):
+    """The top pole's reaction at the coupled solution (reference path), relative to the
+    weight, and the solver's deflection h_center - h0 [delta_H]."""
+    lam, rc, nu = 1.648e-5, 0.148, 0.5
+    fp = fem.FemProblem(lam, rc, nu, spec)
+    sol = fem.solve_fem(lam, rc, nu, spec)
+    f = fem.hertzian_factors(rc, nu)
+    el = fp.el
+    F = el.traction_loads(el.film_r[fp.keep]) @ (sol.p * f["PH"]) + el.gravity_load(f["grav"])
+    X = fp.displacement(sol.p)
+    top = el.ub.nodal_dofs[1, int(np.argmin(np.hypot(el.mesh.p[0], el.mesh.p[1] - 1.0)))]
+    reaction = (el.K @ X - F)[top]
+    weight = (2.0 / 3.0) * f["grav"]          # int r dr dz of the unit half-disk times the density
+    ib = int(np.argmin(np.hypot(sol.field.r, sol.field.z + 1.0)))
+    return abs(reaction) / weight, sol.h_center - sol.h0, sol.field.u_z[ib] / rc**2, el.volume
+
+
+def test_load_is_balanced_on_the_discrete_mesh():
+    """The straight-sided mesh is short of the sphere's volume, yet the film force balances
+    the body force on it: the pinned top pole carries no reaction (it carried the volume
+    deficit, 3.7e-4 of the weight, before the gravity load was made exact), so the deflection
+    in the top-pole gauge does not depend on the mesh at the top.  Two FE meshes (the coarse
+    one 3x the volume error of the other) give the same h_center - h0, and the exported
+    u_z at the bottom pole is that deflection."""
+    coarse = fem.FemSpec(n_contact=6, n_neck=4, grading=0.5)
+    finer = fem.FemSpec(n_contact=10, n_neck=6, grading=0.25)
+    rc_, dc, uc, vc = _pin_reaction(coarse)
+    rf, df, uf, vf = _pin_reaction(finer)
+    print("pin reaction / weight", rc_, rf, "deflection", dc, df, "volume deficits", 2 / 3 - vc, 2 / 3 - vf)
+    assert rc_ < 1e-9 and rf < 1e-9
+    assert 2 / 3 - vc > 1e-5                     # the meshes do miss volume: the test can fail
+    assert abs(dc - df) < 1e-4
+    assert uc == pytest.approx(dc, abs=1e-10) and uf == pytest.approx(df, abs=1e-10)
+
+
+def test_worked_sphere_deflection_against_an_independent_fe():
+    """h_center - h0 at the worked sphere (lambda 1.648e-5, l_H/R 0.148, nu 0.5) at the
+    default preset against 0.970890 delta_H, from an independent curved (isoparametric)
+    Taylor-Hood FE sphere; the pinned-gauge offset it replaced was 3.4e-3."""
+    s = fem.solve_fem(1.648e-5, 0.148, 0.5)
+    assert s.h_center - s.h0 == pytest.approx(0.970890, abs=2e-4)

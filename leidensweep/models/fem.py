@@ -228,13 +228,33 @@ class SphereElasticity:
             F = np.vstack([F, np.zeros((self.K.shape[0] - self.nu_dofs, F.shape[1]))])
         return F
 
+    @property
+    def volume(self) -> float:
+        """int r dr dz over the (straight-sided) mesh; 2/3 for the exact unit half-disk."""
+        from skfem import Functional, asm
+
+        return float(asm(Functional(lambda w: w.x[0]), self.ub))
+
     def gravity_load(self, f: float) -> np.ndarray:
-        """Load vector of a downward body force of density f (units E / R)."""
+        """Load vector of a downward body force of density f (units E / R), scaled so that
+        its total is the exact sphere's weight (4 pi / 3) f.
+
+        Why: the straight-sided mesh misses a sliver of the sphere (volume 3.7e-4 short on the
+        default mesh) while the film force, the pressure integrated over the polygonal lower
+        surface, is exactly int P r dr (a straight facet's n_z ds is its dr).  Unscaled, the
+        film force would exceed the discrete weight and the pinned top pole would carry the
+        difference as a point reaction, whose displacement grows without bound as the top
+        elements are refined and shifts the deflection in the top-pole gauge (0.35 % at the
+        worked sphere).  Scaled, the load is self-equilibrated on the discrete mesh whenever
+        the film balances the weight, and the pin carries nothing.
+        """
         from skfem import LinearForm, asm
+
+        f_eff = f * (2.0 / 3.0) / self.volume
 
         @LinearForm
         def grav(v, w):
-            return -f * v[1] * w.x[0]
+            return -f_eff * v[1] * w.x[0]
 
         F = asm(grav, self.ub)
         if self.mixed:
