@@ -47,10 +47,10 @@ results/%_fit.md: data/%.nc
 
 ## Every figure of the paper into figures/, exponent tables and experiment design into results/.
 data/deposition.nc: $(PKG) $(STAMP)
-	$(LS) $(DEPOSITION) --save $@ > /dev/null
+	$(LS) $(DEPOSITION) --save $@ --overwrite > /dev/null
 
 data/deposition_ablation.nc: $(PKG) $(STAMP)
-	$(LS) $(DEPOSITION) --ablation --save $@ > /dev/null
+	$(LS) $(DEPOSITION) --ablation --save $@ --overwrite > /dev/null
 
 figures: $(STAMP) $(DATA) $(FEM_DATA) $(DROP_DATA) $(FIGS:%=results/%_fit.md) results/power.md
 	$(LS) figures --data data -o figures

@@ -18,9 +18,27 @@ docs/physics.md).  Layers, each importing only the ones before it:
 `import leidensweep` is cheap: :func:`solve` and the rest load on first use.
 """
 
+import hashlib
 import importlib
+from functools import lru_cache
+from pathlib import Path
 
 __version__ = "0.1.0"
+
+
+@lru_cache(maxsize=1)
+def code_digest() -> str:
+    """A digest of the code and shipped tables that compute results (every module and
+    data file of the package): stored results and checkpoints are tied to it, so a change
+    of the code makes them stale even where `__version__` did not move."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted([*root.rglob("*.py"), *root.glob("data/*.json")]):
+        if "__pycache__" in f.parts:
+            continue
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 _LAZY = {"solve": "api", "drop": "api", "ParameterError": "errors", "Material": "scales", "Scales": "scales",
          "scales": "scales", "Scene": "scene"}
@@ -32,4 +50,4 @@ def __getattr__(name):
     raise AttributeError(f"module 'leidensweep' has no attribute {name!r}")
 
 
-__all__ = ["solve", "drop", "ParameterError", "Material", "Scales", "scales", "Scene", "__version__"]
+__all__ = ["solve", "drop", "ParameterError", "Material", "Scales", "scales", "Scene", "__version__", "code_digest"]

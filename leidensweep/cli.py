@@ -7,6 +7,7 @@ field and the allowed range, and the exit code is 2.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import sys
@@ -17,7 +18,7 @@ import click
 from . import __version__, measurements, reports, store, sweep, threads
 from . import config as cfgmod
 from .config import parse_quantity
-from .infer import infer
+from .infer import MAX_TIME_S as MAX_INFER_S, infer
 from .api import drop, solve
 from .config import ConfigError
 from .errors import ParameterError
@@ -50,10 +51,10 @@ _MATERIAL_OPTS = {
 def cli(blas_threads):
     """Steady elastic Leidenfrost floating of soft spheres (Binysh et al.)."""
     if blas_threads is not None:
-        if blas_threads < 0:
-            raise ParameterError("blas-threads", blas_threads, "an integer >= 0 (0: the library's default)")
+        threads.check_threads(blas_threads, "blas-threads")
         # through the environment, so pool workers and dask's local workers inherit it
         os.environ[threads.ENV] = str(blas_threads)
+    threads.blas_threads()  # a bad LEIDENSWEEP_BLAS_THREADS is refused here, not in every worker
 
 
 def _material_options(f):
@@ -90,12 +91,16 @@ def _material_options(f):
               show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write r, h, p (with units) to this netCDF file")
+@click.option("--overwrite", is_flag=True, help="replace an existing --save file")
 def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax, lh_over_r, support_fraction, fmt,
-              save, **mat):
+              save, overwrite, **mat):
     """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
     material = {k: v for k, v in mat.items() if v is not None}
     if save is not None:
-        check_writable(Path(save), "save")
+        check_writable(Path(save), "save", overwrite=overwrite)
+        companion = Path(save).with_suffix(".displacement.nc")   # a FE field may go beside it
+        if companion.exists() or companion.is_symlink():
+            check_writable(companion, "save", overwrite=overwrite)
     scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy,
                   refine=refine, tol=tol, relax=relax, support_fraction=support_fraction)
     if lam is None and not material:
@@ -139,14 +144,15 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write the time series and profiles (netCDF, SI units) here")
+@click.option("--overwrite", is_flag=True, help="replace an existing --save file")
 def drop_cmd(height, velocity, support_fraction, string_speed, string_stiffness, ablation, t_end, contact_height,
-             compliance, preset, rtol, stop_at, settle_tol, fmt, save, **mat):
+             compliance, preset, rtol, stop_at, settle_tol, fmt, save, overwrite, **mat):
     """The sphere in time: released (or lowered on a string) above the plate, until it
     touches, settles on its film, or --t-end (docs/dynamics.md).  Exit status: 0 float, touch
     or running (--t-end came first), 2 bad input, 3 the integration failed."""
     material = {k: v for k, v in mat.items() if v is not None}
     if save is not None:
-        check_writable(Path(save), "save")
+        check_writable(Path(save), "save", overwrite=overwrite)
     run = drop(height=height, velocity=velocity, support_fraction=support_fraction, string_speed=string_speed,
                string_stiffness=string_stiffness, ablation=ablation, t_end=t_end, contact_height=contact_height,
                compliance=compliance, preset=preset, rtol=rtol, stop_at=stop_at, settle_tol=settle_tol,
@@ -191,7 +197,7 @@ def _drop_text(run) -> str:
 @click.option("--overwrite", is_flag=True, help="replace an output that belongs to another config")
 @click.option("--quiet", is_flag=True, help="no progress bar or log lines")
 @click.option("--max-points", type=int, default=None,
-              help="largest grid accepted (default 1000000)")
+              help="largest grid accepted (default: what this machine's memory and free disk hold)")
 def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, overwrite, quiet, max_points):
     """Run the sweep described by CONFIG.toml (reference: docs/configs.md).
 
@@ -205,10 +211,15 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
                              " --overwrite discards)")
     if max_points is not None and max_points < 1:
         raise ParameterError("max-points", max_points, ">= 1")
-    cfg = cfgmod.load(config_path, max_points=max_points or cfgmod.MAX_POINTS)
+    cfg = cfgmod.load(config_path, max_points=max_points)
     # SIGTERM (kill, a batch scheduler) stops a run the way Ctrl-C does: workers killed,
-    # finished chunks kept, one line.
+    # finished chunks kept, one line.  SIGINT too, even when the run was started with it
+    # ignored (a background job of a script, some CI runners): `kill -INT` is then the
+    # user's only interrupt, and a run that ignores it would finish and exit 0.
     previous = signal.signal(signal.SIGTERM, _terminated)
+    previous_int = signal.getsignal(signal.SIGINT)
+    if previous_int is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         rep = sweep.run(cfg, output, workers=workers, executor_kind=executor_kind,
                         scheduler=scheduler, overwrite=overwrite, quiet=quiet)
@@ -220,6 +231,7 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
         sys.exit(143 if isinstance(e, _Terminated) else 130)
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
     if rep.up_to_date:
         click.echo(f"{rep.path}: up to date ({rep.n_points} points, nothing to solve)")
     else:
@@ -317,10 +329,14 @@ def _assignments(items, option: str) -> dict:
               help="mesh preset of the half-space table")
 @click.option("--workers", type=int, default=None, help="processes for the finite-sphere solves (default: all cores)")
 @click.option("--no-intervals", is_flag=True, help="skip the profile-likelihood intervals (faster)")
+@click.option("--max-time", "max_time", type=float, default=MAX_INFER_S, show_default=True,
+              help="refuse a fit whose estimated work exceeds this many seconds (printed at the start)")
+@click.option("--quiet", is_flag=True, help="no progress lines on stderr")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default=None,
               help="write infer.json and the figure infer.png/pdf (data, model, residuals) here")
-def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_intervals, fmt, outdir):
+def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_intervals, max_time, quiet, fmt,
+              outdir):
     """Fit material parameters (e.g. E, delta_T) to measured gap heights or profiles.
 
     DATA: CSV with one row per sphere (R, h_center and/or h_neck, sigma or *_err) or per
@@ -333,6 +349,8 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
     if accuracy is not None:
         check_field("accuracy", accuracy)
     check_workers(workers)
+    if not (math.isfinite(max_time) and max_time > 0):
+        raise ParameterError("--max-time", max_time, "a finite number of seconds > 0")
     bad = sorted(set(start_d) - set(names))
     if bad:
         raise ParameterError("start", bad[0], "a fitted parameter (" + ", ".join(names) + ")")
@@ -340,7 +358,8 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
         check_writable(Path(outdir) / "infer.json", "outdir")
     obs = measurements.read(data, fixed_R=fixed_d.get("R"))
     res = infer(obs, names, fixed_d, model=model, accuracy=accuracy, start=start_d, preset=preset,
-                intervals=not no_intervals, workers=workers)
+                intervals=not no_intervals, workers=workers, max_time_s=max_time,
+                progress=None if quiet else (lambda line: click.echo(line, err=True)))
     written = reports.infer_report(obs, res, outdir) if outdir is not None else []
     if fmt == "json":
         click.echo(json.dumps(res.asdict(), indent=2))

@@ -19,6 +19,7 @@ import difflib
 import hashlib
 import json
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -49,12 +50,37 @@ _UNIT_TABLE = {
 }
 #: Largest config file read (a config is a few hundred bytes; this refuses /dev/zero & co).
 MAX_CONFIG_BYTES = 1 << 20
-#: Largest grid accepted without an explicit override (`--max-points`, `max_points=`).
-MAX_POINTS = 1_000_000
-# Rough cost of one grid point, for the message that refuses a grid: a default-preset
-# profile (3 arrays of ~400 nodes) and a median solve (docs/benchmarks_sweep.md).
-_BYTES_PER_POINT = 3 * 400 * 8 + 500
+# Cost of one grid point (measured on a 10^6-point sweep: ~20 GB of records in memory while
+# the dataset is assembled, ~11 GB of checkpoints) and a median solve (docs/benchmarks_sweep.md).
+_MEMORY_BYTES_PER_POINT = 20_000
+_DISK_BYTES_PER_POINT = 11_000
 _SECONDS_PER_POINT = 0.02
+
+
+def _machine() -> tuple[float, float]:
+    """(physical memory, free disk in the working folder) in bytes."""
+    import shutil
+
+    try:
+        mem = float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        mem = 8e9
+    try:
+        disk = float(shutil.disk_usage(".").free)
+    except OSError:  # pragma: no cover
+        disk = 1e12
+    return mem, disk
+
+
+def default_max_points() -> int:
+    """The largest grid this machine holds: its records within half the physical memory
+    and its checkpoints within the free disk (the override is `--max-points`)."""
+    mem, disk = _machine()
+    return int(max(1, min(0.5 * mem / _MEMORY_BYTES_PER_POINT, disk / _DISK_BYTES_PER_POINT)))
+
+
+#: Kept for callers that pass a limit explicitly; None means "from this machine".
+MAX_POINTS = None
 
 
 _NUM = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
@@ -124,6 +150,12 @@ class Config:
         return hashlib.sha256(json.dumps(self.canonical(), sort_keys=True).encode()).hexdigest()[:16]
 
 
+def normalize_unit(unit: str) -> str:
+    """A unit as the tables spell it: single spaces, and the Greek mu (U+03BC) read as the
+    micro sign (U+00B5) the tables use; the two look the same and both mean 1e-6."""
+    return " ".join(unit.split()).replace("\u03bc", "\u00b5")
+
+
 def parse_quantity(value, field_name: str):
     """A number, or a string "number unit" in a unit accepted for field_name; SI float."""
     if isinstance(value, bool):
@@ -135,7 +167,7 @@ def parse_quantity(value, field_name: str):
     m = _NUM.match(value)
     if not m:
         raise ValueError(f"cannot read a number in {value!r}")
-    num, unit = float(m.group(1)), " ".join(m.group(2).split())
+    num, unit = float(m.group(1)), normalize_unit(m.group(2))
     si = UNITS.get(field_name, "1")
     table = _UNIT_TABLE.get(si, {"": 1.0})
     if unit == "":  # a bare number in a string is SI
@@ -222,7 +254,7 @@ def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
     return np.asarray(vals, dtype=float)
 
 
-def load(path: str | Path, max_points: int = MAX_POINTS) -> Config:
+def load(path: str | Path, max_points: int | None = MAX_POINTS) -> Config:
     path = Path(path)
     try:
         if not path.is_file():
@@ -241,18 +273,24 @@ def load(path: str | Path, max_points: int = MAX_POINTS) -> Config:
     return loads(text, source=str(path), name=path.stem, max_points=max_points)
 
 
-def grid_size_problem(n: int, max_points: int, workers: int = 2) -> str | None:
-    """The refusal of a grid of n points above max_points, with its estimated cost."""
-    if n <= max_points:
+def grid_size_problem(n: int, max_points: int | None = None, workers: int = 2) -> str | None:
+    """The refusal of a grid of n points above max_points (None: :func:`default_max_points`,
+    what this machine's memory and disk hold), with its estimated cost."""
+    explicit = max_points is not None
+    limit = int(max_points) if explicit else default_max_points()
+    if n <= limit:
         return None
-    gb = n * _BYTES_PER_POINT / 1e9
+    mem, disk = _machine()
+    need_mem, need_disk = n * _MEMORY_BYTES_PER_POINT / 1e9, n * _DISK_BYTES_PER_POINT / 1e9
     hours = n * _SECONDS_PER_POINT / workers / 3600
-    return (f"{n:.3g} grid points exceed the limit of {max_points} (about {gb:.3g} GB of profiles"
-            f" and {hours:.3g} h of solving on {workers} workers); shrink the grid or raise the"
-            " limit with --max-points")
+    why = ("the limit given" if explicit else
+           f"what this machine holds: half of its {mem / 1e9:.3g} GB of memory and its {disk / 1e9:.3g} GB of free disk")
+    return (f"{int(n):,} grid points exceed {limit:,}, {why} (they need about {need_mem:.3g} GB of memory,"
+            f" {need_disk:.3g} GB of checkpoints and {hours:.3g} h of solving on {workers} workers);"
+            " shrink the grid or raise the limit with --max-points")
 
 
-def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: int = MAX_POINTS) -> Config:
+def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: int | None = MAX_POINTS) -> Config:
     """Parse and validate a config; ConfigError lists every problem (one line each)."""
     problems: list[str] = []
     try:

@@ -37,11 +37,35 @@ KINDS = ("process", "dask")
 CONNECT_TIMEOUT_S = 10.0
 
 
+#: Workers per available core a run may start (more only queue on the same cores).
+MAX_WORKERS_PER_CORE = 4
+
+
 def check_workers(workers: int | None) -> int | None:
-    """Refuse a worker count below 1 (None: the default); the one check of `--workers`."""
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ParameterError("workers", workers, "an integer >= 1")
+    """Refuse a worker count outside 1..4 x cores (None: the default); the one check of
+    `--workers` (100 workers for 8 chunks on 2 cores started 101 processes)."""
+    top = MAX_WORKERS_PER_CORE * default_workers()
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= top):
+        raise ParameterError("workers", workers, f"an integer 1..{top} ({MAX_WORKERS_PER_CORE} per available core)")
     return workers
+
+
+ENV_TIMEOUT = "LEIDENSWEEP_CONNECT_TIMEOUT_S"
+
+
+def connect_timeout() -> float:
+    """Seconds to wait for a dask scheduler (and its first worker): the environment's
+    LEIDENSWEEP_CONNECT_TIMEOUT_S, 0 < t <= 3600, else CONNECT_TIMEOUT_S."""
+    raw = os.environ.get(ENV_TIMEOUT, "").strip()
+    if not raw:
+        return CONNECT_TIMEOUT_S
+    try:
+        t = float(raw)
+    except ValueError:
+        t = float("nan")
+    if not (0 < t <= 3600):  # NaN and inf fail too
+        raise ParameterError(ENV_TIMEOUT, raw, "seconds to wait for a dask scheduler, 0 < t <= 3600")
+    return t
 
 
 def default_workers() -> int:
@@ -86,6 +110,12 @@ def _worker_init(parent: int) -> None:
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
     procs = list((getattr(pool, "_processes", None) or {}).values())
+    # The queue feeding tasks to the workers is joined at interpreter exit; with its readers
+    # killed, a pending put never drains and the exit hangs (seen on a loaded machine after
+    # Ctrl-C): nothing it holds is wanted any more.
+    for q in (getattr(pool, "_call_queue", None), getattr(pool, "_result_queue", None)):
+        if q is not None and hasattr(q, "cancel_join_thread"):
+            q.cancel_join_thread()
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         if p.is_alive():
@@ -103,14 +133,36 @@ def _connect(scheduler: str):
     except (ValueError, TypeError) as e:
         raise ParameterError("scheduler", scheduler, "the address of a reachable dask scheduler, e.g."
                              " tcp://HOST:8786", hint=str(e).splitlines()[0][:160]) from None
-    try:
-        timeout = float(os.environ.get("LEIDENSWEEP_CONNECT_TIMEOUT_S", CONNECT_TIMEOUT_S))
-        return Client(scheduler, timeout=timeout)
-    except (OSError, TimeoutError, ValueError, TypeError) as e:
+    timeout = connect_timeout()
+    allowed = "the address of a reachable dask scheduler, e.g. tcp://HOST:8786"
+    # The Client's own timeout covers the TCP connect, not a scheduler that accepts and never
+    # answers the handshake: the connection runs in a thread with a hard deadline.
+    box: dict = {}
+
+    def connect():
+        try:
+            box["client"] = Client(scheduler, timeout=timeout)
+        except BaseException as e:  # noqa: BLE001 - reported below, one line
+            box["error"] = e
+
+    th = threading.Thread(target=connect, name="leidensweep-dask-connect", daemon=True)
+    th.start()
+    th.join(timeout + 5.0)
+    if th.is_alive():
+        raise ParameterError("scheduler", scheduler, allowed,
+                             hint=f"it accepted the connection but did not answer within {timeout + 5:g} s")
+    e = box.get("error")
+    if e is not None:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise ParameterError("scheduler", scheduler,
-                             "the address of a reachable dask scheduler, e.g. tcp://HOST:8786",
-                             hint=msg[:160]) from None
+        raise ParameterError("scheduler", scheduler, allowed, hint=msg[:160]) from None
+    client = box["client"]
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except Exception:  # noqa: BLE001 - dask raises TimeoutError or its own
+        client.close()
+        raise ParameterError("scheduler", scheduler, "a dask scheduler with at least one worker",
+                             hint=f"no worker connected within {timeout:g} s") from None
+    return client
 
 
 @contextlib.contextmanager
@@ -140,9 +192,26 @@ def executor(kind: str = "process", workers: int | None = None, scheduler: str |
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None)
         client = Client(cluster)
+    stop = threading.Event()
+    threading.Thread(target=_watch_workers, args=(client, stop), name="leidensweep-dask-watch", daemon=True).start()
     try:
         yield client.get_executor()
     finally:
+        stop.set()
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _watch_workers(client, stop: threading.Event, every_s: float = 30.0) -> None:
+    """Say so (stderr) while the cluster has no worker: a run waits for one, not silently."""
+    import sys
+
+    while not stop.wait(every_s):
+        try:
+            n = len(client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 - the client is closing
+            return
+        if n == 0:
+            print("leidensweep: notice: the dask cluster has no worker; the run waits for one"
+                  " (Ctrl-C stops it, finished chunks are kept)", file=sys.stderr, flush=True)

@@ -43,7 +43,7 @@ from .errors import ParameterError
 from .executors import default_workers, executor
 from .measurements import Observations
 from .models import registry
-from .scales import Material
+from .scales import UNITS as MATERIAL_UNITS, Material
 from .scene import Scene
 
 #: Fitted parameters may move this factor from their start, each way (log parameters).
@@ -57,6 +57,11 @@ R_GRID = np.r_[np.linspace(0, 0.8, 161)[:-1], np.linspace(0.8, 1.2, 801), np.lin
 PER_DECADE = 16
 #: Finite-size passes (each one fem solve per sphere that needs it) before giving up.
 MAX_FEM_PASSES = 4
+#: Cold cost of one finite-sphere solve on one core [s] (docs/benchmarks_fem.md: 1-3 s), for
+#: the work estimate.
+FEM_SOLVE_S = 3.0
+#: Default cap on the estimated work of a fit [s] (`--max-time`).
+MAX_TIME_S = 3600.0
 
 
 
@@ -230,6 +235,7 @@ class Forward:
         self.fem_solves = 0
         self.nfev = 0
         self.workers = workers or default_workers()
+        self.progress = lambda line: None
 
     def materials(self, theta: dict, radii=None) -> list[Material]:
         """The scene of each sphere (radii: the data's unless given)."""
@@ -281,6 +287,7 @@ class Forward:
         todo = [(j, {**mat.asdict(), "model": registry.family(rung).name, "preset": self.preset})
                 for j, (rung, mat) in enumerate(zip(rungs, self.materials(theta))) if self.needs_solve(rung)]
         w = min(self.workers, len(todo))
+        self.progress(f"infer: finite-size factors: {len(todo)} finite-sphere solve(s) on {max(w, 1)} worker(s)")
         if w > 1:
             with executor("process", workers=w) as ex:
                 results = list(ex.map(_fem_solve, [m for _, m in todo]))
@@ -330,13 +337,17 @@ def _check_names(fit, fixed):
 
 def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model: str = "auto",
           accuracy: float | None = None, start: dict | None = None, geometry: str = "sphere",
-          preset: str = "default", intervals: bool = True, workers: int | None = None) -> Inference:
+          preset: str = "default", intervals: bool = True, workers: int | None = None,
+          max_time_s: float = MAX_TIME_S, progress=None) -> Inference:
     """Fit the parameters `fit` (names of :class:`Material` fields) to the observations.
 
     fixed: values of other Material fields (SI); the rest take the Table S2 defaults.
     model: a rung of the ladder or "auto" (the finite sphere where the measured finite-size
     error exceeds `accuracy`, which defaults to :func:`default_accuracy`).
     start: starting values of fitted parameters (default: Table S2).
+    max_time_s: refuse (before any fitting) a fit whose estimated work exceeds this
+    (:func:`work_estimate`); progress: a callable given one line per stage (the CLI prints
+    them on stderr).
     """
     t0 = time.perf_counter()
     fixed, defaults = _checked_inputs(obs, fit, fixed, model, geometry, preset)
@@ -344,12 +355,20 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     acc = default_accuracy(obs) if accuracy is None else float(accuracy)
     fw = Forward(obs, {**defaults, **fixed}, model, acc, geometry, preset, workers)
     start = {**{k: getattr(Material(), k) for k in fit}, **(start or {})}
+    _check_start_values(fit, start)
     logs, u0, lo, hi = _search_box(fit, start)
 
     def theta(u):
         return {k: (math.exp(v) if lg else float(v)) for k, v, lg in zip(fit, u, logs)}
 
+    say = progress or (lambda line: None)
     _check_start(fw, theta(u0))
+    est, line = work_estimate(fw, theta(u0), p, intervals)
+    if est > max_time_s:
+        raise ParameterError("--max-time", f"{max_time_s:g} s", f">= the estimated work ({line});"
+                             " raise --max-time, or fit fewer rows or spheres")
+    say(f"infer: {obs.summary()}; estimated {line}")
+    fw.progress = say
 
     def resid(u, mask=None, uf=None):
         full = u if mask is None else _merge(uf, mask, u)
@@ -370,10 +389,18 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     except ModelFailure as e:
         return _failed(str(e), fit, fixed, defaults, fw, acc, t0)
     u = res.x
+    edge = [k for k, v, a, b, lg in zip(fit, u, lo, hi, logs) if min(v - a, b - v) < (1e-6 if lg else 1e-9)]
+    if edge:  # a minimum on the box is the box's, not the data's
+        converged = False
+        messages.append(", ".join(edge) + " stopped at the edge of the search box (" + ", ".join(
+            f"a factor {SPAN:g} from the start {start[k]:g}" if k != "nu" else "the range -0.99..0.5"
+            for k in edge) + "): start nearer the answer with --start")
     r = resid(u)
     chi2 = float(r @ r)
     cov = _cov(res.jac)
     th = theta(u)
+    say(f"infer: fitted in {fw.nfev} model evaluations ({time.perf_counter() - t0:.1f} s)"
+        + ("; profile-likelihood intervals" if intervals else ""))
     params, warnings_ = _parameters(fit, logs, resid, u, cov, chi2, lo, hi, th, start, intervals)
     corr, rho = _correlation(fit, cov)
     warnings_ += _degeneracy_warnings(fit, rho, params)
@@ -388,6 +415,35 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
                      warnings=warnings_, nfev=fw.nfev, model_solves=fw.table.solves - fw._solves0 + fw.fem_solves,
                      wall_time_s=time.perf_counter() - t0, accuracy=acc, predicted=pred, rungs=rungs,
                      curves=_curves(fw, th))
+
+
+def work_estimate(fw: "Forward", theta0: dict, p: int, intervals: bool) -> tuple[float, str]:
+    """(typical seconds, one line) of a fit: one model evaluation timed at the start, times
+    the evaluations a fit typically takes (20 (p + 1) per least-squares pass, up to 3
+    passes, 40 per parameter for the profile intervals), plus one fem solve per sphere that
+    needs the finite sphere per pass, FEM_SOLVE_S each, shared over the workers."""
+    t = time.perf_counter()
+    fw.predict(theta0)
+    t_eval = time.perf_counter() - t
+    n_fem = sum(fw.needs_solve(rg) for rg in fw.rungs(theta0))
+    passes = 3 if n_fem else 1
+    n_eval = 20 * (p + 1) * passes + (40 * p if intervals else 0)
+    fem_s = n_fem * passes * FEM_SOLVE_S / max(1, min(fw.workers, n_fem or 1))
+    total = n_eval * t_eval + fem_s
+    return total, (f"{total:.3g} s ({n_eval} model evaluations of {t_eval * 1e3:.3g} ms,"
+                   f" {n_fem * passes} finite-sphere solves of ~{FEM_SOLVE_S:g} s on {fw.workers} worker(s))")
+
+
+def _check_start_values(fit, start: dict) -> None:
+    """Start values inside their parameter's domain (one clear error, never a clip): > 0 and
+    finite for the log parameters, nu in -0.99..0.5."""
+    for k in fit:
+        v = start[k]
+        if k == "nu":
+            if not (isinstance(v, (int, float)) and -0.99 <= v <= 0.5):
+                raise ParameterError(f"--start {k}", v, "-0.99 <= nu <= 0.5 (the fit's range of nu)")
+        elif not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ParameterError(f"--start {k}", v, f"a finite value > 0 [{MATERIAL_UNITS.get(k, '')}]")
 
 
 def _check_start(fw: Forward, theta0: dict) -> None:

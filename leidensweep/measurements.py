@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import _UNIT_TABLE
+from .config import _UNIT_TABLE, normalize_unit
 from .errors import ParameterError
 
 LENGTH_UNITS = _UNIT_TABLE["m"]
@@ -73,7 +73,7 @@ class Observations:
 def _unit_factor(column: str, unit: str | None, where: str) -> float:
     if not unit:
         return 1.0
-    u = " ".join(unit.split())
+    u = normalize_unit(unit)
     if u in LENGTH_UNITS:
         return LENGTH_UNITS[u]
     for si, table in _UNIT_TABLE.items():
@@ -91,17 +91,23 @@ def read(path, fixed_R: float | None = None) -> Observations:
     p = Path(path)
     if not p.exists():
         raise ParameterError("DATA", str(path), "an existing CSV or netCDF file")
-    if p.is_dir():
-        raise ParameterError("DATA", str(path), "a file, not a directory")
-    size = p.stat().st_size
-    if size > MAX_BYTES:
+    # Only regular files: a device (/dev/zero), FIFO or socket reports st_size 0 and would be
+    # read without limit or block; the read itself is bounded too (the config reader's rule).
+    if not p.is_file():
+        raise ParameterError("DATA", str(path), "a regular file (not a directory, device, FIFO or socket)")
+    if p.stat().st_size > MAX_BYTES:
         raise ParameterError("DATA", str(path), f"a file under {MAX_BYTES >> 20} MiB")
-    with p.open("rb") as fh:
-        head = fh.read(8)
-    if p.suffix in (".nc", ".nc4", ".cdf") or head.startswith((b"CDF", b"\x89HDF")):
+    try:
+        with p.open("rb") as fh:
+            raw = fh.read(MAX_BYTES + 1)
+    except OSError as e:
+        raise ParameterError("DATA", str(path), f"a readable file ({e.strerror or e})") from None
+    if len(raw) > MAX_BYTES:
+        raise ParameterError("DATA", str(path), f"a file under {MAX_BYTES >> 20} MiB")
+    if p.suffix in (".nc", ".nc4", ".cdf") or raw.startswith((b"CDF", b"\x89HDF")):
         return _read_netcdf(p, fixed_R)
     try:
-        text = p.read_text(encoding="utf-8-sig")
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ParameterError("DATA", str(path), "a UTF-8 CSV file or a netCDF file") from None
     return parse_csv(text, str(path), fixed_R)
@@ -122,7 +128,8 @@ def parse_csv(text: str, source: str = "DATA", fixed_R: float | None = None) -> 
             raise ParameterError(hdr, raw.strip(), "a column name, optionally with a unit: R [mm]")
         cols.append(m.group(1))
         factors.append(_unit_factor(m.group(1), m.group(2), hdr))
-    dup = sorted({c for c in cols if cols.count(c) > 1})
+    seen: set = set()
+    dup = [c for c in cols if c in seen or seen.add(c)]  # linear: a header may be huge
     if dup:
         raise ParameterError(hdr, dup[0], "each column once")
     data = {c: [] for c in cols}
@@ -188,7 +195,7 @@ def _heights(arr, rows, source, fixed_R) -> Observations:
                              " h_center_err, h_neck_err, sphere")
     for c in present:
         v = arr[c]
-        bad = np.isfinite(v) & (v <= 0)
+        bad = np.isinf(v) | (np.isfinite(v) & (v <= 0))  # only NaN means "not measured"
         if bad.any():
             k = int(np.nonzero(bad)[0][0])
             raise ParameterError(_where(rows, k, c), float(v[k]), "> 0 [m] (a gap height; leave the cell"
@@ -258,11 +265,26 @@ def _profiles(arr, rows, source, fixed_R) -> Observations:
                         arr["sigma"], source)
 
 
+def _unfilled(var) -> np.ndarray:
+    """A variable's values with netCDF's *default* fill (the padding of unwritten cells,
+    9.97e36 for doubles, which carries no _FillValue attribute for CF decoding to see) as NaN."""
+    import netCDF4
+
+    v = np.asarray(var.values, float)
+    dt = np.dtype(var.encoding.get("dtype", v.dtype))
+    key = f"{dt.kind}{dt.itemsize}"
+    if "_FillValue" not in var.encoding and key in netCDF4.default_fillvals and dt.kind == "f":
+        v = np.where(v == float(netCDF4.default_fillvals[key]), np.nan, v)
+    return v
+
+
 def _read_netcdf(p: Path, fixed_R) -> Observations:
     import xarray as xr
 
     try:
-        ds = xr.open_dataset(p, engine="netcdf4", decode_cf=False)
+        # CF decoding: _FillValue / missing_value become NaN (not 9.97e36 m of gap) and packed
+        # variables are unpacked (scale_factor, add_offset); times are left alone
+        ds = xr.open_dataset(p, engine="netcdf4", mask_and_scale=True, decode_times=False)
     except Exception as e:  # noqa: BLE001 - any reader failure is bad data, one line
         raise ParameterError("DATA", str(p), "a readable netCDF file", hint=type(e).__name__) from None
     with ds:
@@ -273,17 +295,32 @@ def _read_netcdf(p: Path, fixed_R) -> Observations:
         for c in ("R", "r", "h", "sigma"):
             if c in ds:
                 f[c] = _unit_factor(c, ds[c].attrs.get("units"), f"variable {c}")
-        h = np.atleast_2d(np.asarray(ds["h"].values, float)) * f["h"]
-        r = np.broadcast_to(np.atleast_2d(np.asarray(ds["r"].values, float)) * f["r"], h.shape)
+        try:
+            h, r, sig = (_unfilled(ds[c]) for c in ("h", "r", "sigma"))
+        except (TypeError, ValueError):
+            raise ParameterError("DATA", str(p), "numeric variables r, h and sigma") from None
+        if h.ndim not in (1, 2):
+            raise ParameterError("variable h", f"{h.ndim} dimensions", "(point) or (sphere, point)")
+        h = np.atleast_2d(h) * f["h"]
         ns = h.shape[0]
-        sig = np.asarray(ds["sigma"].values, float) * f["sigma"]
-        sig = np.broadcast_to(sig.reshape(-1, 1) if sig.ndim == 1 else sig, h.shape)
+        try:
+            r = np.broadcast_to(np.atleast_2d(r) * f["r"], h.shape)
+            sig = sig * f["sigma"]
+            sig = np.broadcast_to(sig.reshape(-1, 1) if sig.ndim == 1 and sig.size == ns else sig, h.shape)
+        except ValueError:
+            raise ParameterError("variables r, sigma", f"shapes {r.shape}, {sig.shape}",
+                                 f"the shape of h {h.shape} (or r per point, sigma per sphere)") from None
         if "R" in ds:
             Rv = np.asarray(ds["R"].values, float).reshape(-1) * f["R"]
             if Rv.size != ns:
                 raise ParameterError("variable R", f"{Rv.size} values", f"one per sphere ({ns})")
         else:
             Rv = None
+    for name, v in (("h", h), ("r", r)):
+        if np.isinf(v).any():
+            k = np.argwhere(np.isinf(v))[0]
+            raise ParameterError(f"variable {name}, index {tuple(int(i) for i in k)}", float(v[tuple(k)]),
+                                 "a finite value (NaN or the fill value marks a missing point)")
     m = np.isfinite(h) & np.isfinite(r)
     idx = np.nonzero(m)
     if idx[0].size == 0:

@@ -28,3 +28,7 @@ LAMBDA_NECK = 0.0102
 MAX_LH_OVER_R = 0.3
 MAX_SLENDERNESS = 0.1
 FEM_MAX_LH_OVER_R = 0.6
+#: Smallest l_H/R the finite sphere's FE mesh is built for (measured to solve at 1e-4; far
+#: below it the half-space model is the finite sphere to its own accuracy, and the mesh
+#: sizes underflow).
+FEM_MIN_LH_OVER_R = 1e-4

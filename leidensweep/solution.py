@@ -54,6 +54,8 @@ class Solution:
     rung: str = ""      # the rung that solved it, as datasets name it (`halfspace:default`)
     slenderness: float = float("nan")  # gap / lateral film scale (dimensional calls)
     extras: dict = field(default_factory=dict)  # a model's own per-point results (drop: outcome, times)
+    # measured relative error per quantity of the rung at this point (registry.accuracy_of)
+    accuracy: dict = field(default_factory=dict)
 
     def __post_init__(self):
         for k in ("r", "h", "p"):
@@ -142,6 +144,7 @@ class Solution:
             "message": self.message,
             "warnings": list(self.warnings),
             "valid": bool(self.valid),
+            "accuracy": dict(self.accuracy),
         }
         if self.scales is not None:
             out.update(

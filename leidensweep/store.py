@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, code_digest
 from .models.fem import displacement_dataset
 from .scales import LONG_NAMES as MATERIAL_LONG_NAMES
 from .scales import UNITS as MATERIAL_UNITS
@@ -59,6 +59,9 @@ VARIABLES = {
     "supported_fraction": ("1", "drop: share of the weight the film carries at the end"),
     "quasi_static_ratio": ("1", "drop: film time scale / elastic transit time (quasi-static elasticity needs >= 10)"),
     "energy_error": ("1", "drop: energy balance error of the run"),
+    **{f"error_{q}": ("1", f"measured relative error of {q} for the rung used at this point (discretisation,"
+                           " finite size, lateral coupling; NaN: not measured)")
+       for q in ("h_center", "h_neck", "r_neck", "p_max")},
 }
 for _k, _u in MATERIAL_UNITS.items():
     VARIABLES[_k] = (_u, MATERIAL_LONG_NAMES[_k])
@@ -79,6 +82,7 @@ def git_commit() -> str:
 def provenance(model: str, settings: dict) -> dict:
     return {
         "leidensweep_version": __version__,
+        "leidensweep_code_digest": code_digest(),
         "model": model,
         "solver_settings": json.dumps(settings, default=str),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -113,6 +117,8 @@ def record(sol) -> dict:
                p=sol.p, warnings=list(sol.warnings), slenderness=float(sol.slenderness))
     for k, v in sol.extras.items():
         rec[f"x_{k}"] = v
+    for q, v in sol.accuracy.items():  # stored beside the model's extras (checkpoints keep them)
+        rec[f"x_error_{q}"] = float(v)
     return rec
 
 

@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, cache
+from . import __version__, cache, code_digest
 from .config import Config
 from .errors import ParameterError
 from .executors import check_workers, default_workers, executor
@@ -155,7 +155,8 @@ def chunk_file(pdir: Path, idx: int) -> Path:
 def run_digest(cfg: Config, settings) -> str:
     """What a stored result depends on beyond the config: the solver settings that the
     presets expand to and the package version (a change of either makes it stale)."""
-    blob = json.dumps({"config": cfg.digest(), "settings": settings.asdict(), "version": __version__},
+    blob = json.dumps({"config": cfg.digest(), "settings": settings.asdict(), "version": __version__,
+                       "code": code_digest()},
                       sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -210,6 +211,7 @@ def _write_chunk(pdir: Path, idx: int, records: list[dict], meta: dict) -> None:
     final = chunk_file(pdir, idx)
     tmp = final.with_suffix(".tmp")
     try:
+        _remove_entry(tmp)   # whatever a killed run (or anyone) left there
         with open(tmp, "wb") as fh:
             np.savez(fh, **_encode_chunk(records, {**meta, "chunk": idx}))
         fsync_replace(tmp, final)
@@ -220,18 +222,63 @@ def _write_chunk(pdir: Path, idx: int, records: list[dict], meta: dict) -> None:
                           " the same command") from None
 
 
+#: Uncompressed bytes a checkpoint may hold: the arrays of a chunk's records (profiles of a
+#: few thousand nodes each) are far below this; a member that inflates past it is refused
+#: before it is decompressed.
+MAX_CHUNK_BYTES = 64 << 20
+_CHUNK_BYTES_PER_POINT = 1 << 20
+
+#: dtype kind each checkpoint array must have (b bool, f float, i int, U text)
+_CHUNK_KINDS = {"keys": "f", "converged": "b", "message": "U", "model_used": "U", "warnings": "U",
+                "slenderness": "f", "sizes": "i", "meta": "U", **{k: "f" for k in SCALARS},
+                **{k: "f" for k in PROFILES}}
+
+
+def _remove_entry(path: Path) -> None:
+    """Remove whatever sits at a path this run owns (a file, link, FIFO or folder)."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+def _check_chunk(fh, z, n_keys: int) -> None:
+    """Bound and type a checkpoint before decoding it (ValueError says why)."""
+    import stat as _stat
+
+    if not _stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+        raise ValueError("not a regular file")
+    limit = MAX_CHUNK_BYTES + n_keys * _CHUNK_BYTES_PER_POINT
+    if sum(i.file_size for i in z.zip.infolist()) > limit:
+        raise ValueError(f"its arrays inflate past {limit >> 20} MiB")
+    for name in z.files:
+        kind = _CHUNK_KINDS.get(name) or ("U" if name.startswith("xs") else "f" if name.startswith("xf") else None)
+        if kind is None:
+            raise ValueError(f"unexpected array {name}")
+        if z[name].dtype.kind != kind:
+            raise ValueError(f"array {name} is {z[name].dtype}, not of kind {kind}")
+
+
 def _read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
-    """The records of a checkpoint, or None (with a one-line notice) when it is damaged or
-    belongs to another run: other config, settings, package version or chunk plan."""
+    """The records of a checkpoint, or None (with a one-line notice) when it is damaged,
+    oversized, mistyped, not a regular file, or belongs to another run: other config,
+    settings, package version or chunk plan."""
     why = None
     try:
-        # our own handle: np.load leaves the file open when it raises on a damaged one
-        with open(file, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+        if not file.is_file() or file.is_symlink():   # a FIFO would block, a folder wedge
+            raise ValueError("not a regular file")
+        # our own handle (non-blocking: a FIFO swapped in after the check must not hang);
+        # np.load leaves the file open when it raises on a damaged one
+        fd = os.open(file, os.O_RDONLY | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+            _check_chunk(fh, z, len(keys))
             got = json.loads(str(z["meta"][()]))
             if not isinstance(got, dict):
                 why = "no run metadata"
             elif got.get("version") != meta["version"]:
                 why = f"made by leidensweep {got.get('version')}, this is {meta['version']}"
+            elif got.get("code") != meta["code"]:
+                why = f"made by other code (digest {got.get('code')}, this is {meta['code']})"
             elif got.get("config_digest") != meta["config_digest"]:
                 why = "it belongs to another config"
             elif got.get("run_digest") != meta["run_digest"]:
@@ -245,11 +292,13 @@ def _read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
                 recs = _decode_chunk(z)
                 if [tuple(r["key"]) for r in recs] != [tuple(k) for k in keys]:
                     why = "its grid points are not this chunk's"
+    except ValueError as e:
+        why = str(e) if str(e) else "unreadable (ValueError)"
     except Exception as e:  # damaged files come in every shape: zip, npy, json, key errors
         why = f"unreadable ({type(e).__name__})"
     if why is not None:
         print(f"leidensweep: notice: re-solving checkpoint {file}: {why}", file=sys.stderr, flush=True)
-        file.unlink(missing_ok=True)
+        _remove_entry(file)
         return None
     return recs
 
@@ -276,7 +325,11 @@ class OutputError(Exception):
 def _locked(path: Path):
     """Hold an exclusive lock on `.<output>.lock` for the duration of a run."""
     lock = path.with_name(f".{path.name}.lock")
-    fh = open(lock, "a+")
+    try:  # never through a link: the lock file is ours, created here
+        fh = os.fdopen(os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, 0o644), "a+")
+    except OSError as e:
+        raise OutputError(f"cannot create the lock file {lock}: {e.strerror or e} (a link or not a"
+                          " regular file there? remove it)") from None
     try:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -314,12 +367,36 @@ def _drop_if_empty(pdir: Path, fresh: bool):
         raise
 
 
-def check_writable(path: Path, what: str = "output") -> None:
-    """Refuse, before any work, an output whose folder cannot be created or written."""
+def check_writable(path: Path, what: str = "output", *, overwrite: bool = True, inputs: tuple = ()) -> None:
+    """Refuse, before any work, an output that cannot or must not be replaced: a folder,
+    a device, FIFO, socket or symbolic link (never replaced), one of the command's own
+    inputs, an existing file without `overwrite`, or one whose folder cannot be written."""
+    import stat as _stat
+
+    path = Path(path)
     if str(path) in ("", "."):
         raise ParameterError(what, str(path), "a file name")
     if path.is_dir():
         raise ParameterError(what, str(path), "a file name, not a folder")
+    try:
+        st = path.lstat()
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise ParameterError(what, str(path), "a file in a writable folder", hint=e.strerror or str(e)) from None
+    if st is not None:
+        if not _stat.S_ISREG(st.st_mode):
+            kind = "a symbolic link" if _stat.S_ISLNK(st.st_mode) else "not a regular file"
+            raise ParameterError(what, str(path), "a regular file or a new name", hint=f"it is {kind}")
+        for src in inputs:
+            try:
+                same = os.path.samefile(path, src)
+            except OSError:
+                same = False
+            if same:
+                raise ParameterError(what, str(path), "a file other than the command's input")
+        if not overwrite:
+            raise ParameterError(what, str(path), "a new file", hint="it exists: pass --overwrite to replace it")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path.parent):
@@ -374,14 +451,14 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     t0 = time.perf_counter()
     path = Path(out) if out is not None else Path("data") / f"{cfg.name}.nc"
     workers = check_workers(workers) or default_workers()
-    check_writable(path)
+    check_writable(path, inputs=tuple(p for p in (cfg.source,) if p and Path(p).exists()))
     settings = cfg.scene.settings()
     digest, rdigest = cfg.digest(), run_digest(cfg, settings)
     pl = plan(cfg)
     unique = sorted(set(pl.keys))
     chunks = plan_chunks(unique)
     report = RunReport(path=path, n_points=len(pl.points), n_unique=len(unique), n_chunks=len(chunks))
-    meta = {"config_digest": digest, "run_digest": rdigest, "version": __version__,
+    meta = {"config_digest": digest, "run_digest": rdigest, "version": __version__, "code": code_digest(),
             "key_names": list(pl.key_names)}
     with _locked(path):
         _clean_stale_temps(path)
@@ -430,9 +507,16 @@ def _up_to_date(path: Path, digest: str, rdigest: str, overwrite: bool, quiet: b
 def _prepare_checkpoints(pdir: Path, digest: str, meta: dict, n_chunks: int, overwrite: bool) -> bool:
     """The checkpoint folder of this run (kept when it holds this config's chunks); returns
     whether it was made fresh."""
+    if (pdir.exists() or pdir.is_symlink()) and (not pdir.is_dir() or pdir.is_symlink()):
+        # a file or link where the checkpoint folder goes (ours by name): it holds no chunks
+        print(f"leidensweep: notice: removing {pdir}: not a checkpoint folder", file=sys.stderr, flush=True)
+        _remove_entry(pdir)
     if pdir.exists():
+        mf = pdir / "manifest.json"
         try:
-            man = json.loads((pdir / "manifest.json").read_text())
+            if not mf.is_file() or mf.stat().st_size > MAX_CHUNK_BYTES:
+                raise ValueError("not a manifest")
+            man = json.loads(mf.read_text())
         except (OSError, ValueError):
             man = {}
         if not isinstance(man, dict) or man.get("digest") != digest:
@@ -457,7 +541,7 @@ def _load_checkpoints(pdir: Path, chunks: list, meta: dict, report: RunReport) -
     todo = []
     for i, ch in enumerate(chunks):
         f = chunk_file(pdir, i)
-        recs = _read_chunk(f, {**meta, "chunk": i}, ch) if f.exists() else None
+        recs = _read_chunk(f, {**meta, "chunk": i}, ch) if (f.exists() or f.is_symlink()) else None
         if recs is None:
             todo.append((i, ch))
             continue

@@ -24,6 +24,23 @@ ENV = "LEIDENSWEEP_BLAS_THREADS"
 DEFAULT = 1
 
 
+def max_threads() -> int:
+    """The most BLAS threads a process may ask for: the cores it may run on (more only
+    oversubscribe them: 1000 threads on 2 cores ran 150x slower)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def check_threads(n, name: str = ENV) -> int:
+    """Refuse a thread count outside 0..cores (0: the BLAS library's default)."""
+    top = max_threads()
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= top:
+        raise ParameterError(name, n, f"an integer 0..{top} (the cores available; 0: the BLAS library's default)")
+    return n
+
+
 def blas_threads() -> int | None:
     """BLAS threads per process (None: the libraries' own default)."""
     raw = os.environ.get(ENV, "").strip()
@@ -32,10 +49,8 @@ def blas_threads() -> int | None:
     try:
         n = int(raw)
     except ValueError:
-        raise ParameterError(ENV, raw, "an integer >= 0 (0: the BLAS library's default)") from None
-    if n < 0:
-        raise ParameterError(ENV, raw, "an integer >= 0 (0: the BLAS library's default)")
-    return None if n == 0 else n
+        raise ParameterError(ENV, raw, f"an integer 0..{max_threads()} (0: the BLAS library's default)") from None
+    return None if check_threads(n) == 0 else n
 
 
 @lru_cache(maxsize=1)

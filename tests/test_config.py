@@ -52,7 +52,7 @@ def test_every_problem_at_once_with_locations():
                  '[grid]\nR = {log = [1e-3, 2e-3], num = 0}\nE2 = [1]\n[extra]\n')
     text = "\n".join(p)
     assert "c.toml: [scene] modle: unknown key (did you mean 'model'?)" in p
-    assert "c.toml: [scene] preset = 'fastest': allowed fast | default | fine | reference" in p
+    assert "c.toml: [scene] preset = 'fastest': allowed fast | default | fine | reference | deformed" in p
     assert "[scene] max_iter = 0: allowed" in text
     assert "[material] E: unit 'kbar' not accepted for E" in text
     assert "[material] nu: nu = 0.7 is out of range: allowed -1 < nu <= 0.5" in text
@@ -125,14 +125,29 @@ def test_huge_grid_refused_before_planning(grid):
     with pytest.raises(ConfigError) as e:
         loads(f"[grid]\n{grid}\n")
     msg = str(e.value)
-    assert "exceed the limit of 1000000" in msg and "GB" in msg and "--max-points" in msg
+    assert "what this machine holds" in msg and "GB of memory" in msg and "--max-points" in msg
+
+
+def test_default_grid_limit_is_what_the_machine_holds(monkeypatch):
+    """The default limit comes from the estimate against the machine: half the memory for the
+    records, the free disk for the checkpoints; a machine with 20x the memory holds more."""
+    from leidensweep import config
+
+    monkeypatch.setattr(config, "_machine", lambda: (24e9, 1e12))
+    small = config.default_max_points()
+    assert small == int(0.5 * 24e9 / config._MEMORY_BYTES_PER_POINT) < 1_000_000
+    msg = config.grid_size_problem(1_000_000)
+    assert msg.startswith("1,000,000 grid points exceed 600,000")
+    monkeypatch.setattr(config, "_machine", lambda: (480e9, 5e9))   # disk-bound now
+    assert config.default_max_points() == int(5e9 / config._DISK_BYTES_PER_POINT)
+    assert config.grid_size_problem(400_000) is None
 
 
 def test_grid_limit_can_be_raised():
     cfg = loads("[grid]\nR = { log = [1e-3, 1e-1], num = 30 }\nE = { log = [1e3, 1e6], num = 30 }\n",
                 max_points=1000)
     assert cfg.shape == (30, 30)
-    with pytest.raises(ConfigError, match="limit of 100"):
+    with pytest.raises(ConfigError, match="900 grid points exceed 100, the limit given"):
         loads("[grid]\nR = { log = [1e-3, 1e-1], num = 30 }\nE = { log = [1e3, 1e6], num = 30 }\n",
               max_points=100)
 

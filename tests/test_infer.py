@@ -225,3 +225,52 @@ def test_exact_degeneracy_E_nu(truth_heights):
     lo, hi = res.parameters["E"].interval
     assert hi / lo == pytest.approx(4 / 3, rel=0.02)
     assert any("not separately identifiable" in w for w in res.warnings)
+
+
+# -- hostile inputs --------------------------------------------------------------------------
+@pytest.mark.parametrize("start,field", [({"E": 0.0}, "--start E"), ({"E": -5.0}, "--start E"),
+                                         ({"E": float("inf")}, "--start E")])
+def test_start_outside_the_domain_is_refused(truth_heights, start, field):
+    from leidensweep.errors import ParameterError
+
+    hc, hn = truth_heights
+    with pytest.raises(ParameterError) as e:
+        infer(heights_obs(hc, hn, np.random.default_rng(1)), ["E"], {"delta_T": DT0}, model="halfspace", start=start)
+    assert e.value.field == field
+
+
+def test_start_of_nu_outside_its_range_is_refused_not_clipped(truth_heights):
+    from leidensweep.errors import ParameterError
+
+    hc, hn = truth_heights
+    with pytest.raises(ParameterError, match="-0.99 <= nu <= 0.5"):
+        infer(heights_obs(hc, hn, np.random.default_rng(1)), ["nu"], {"delta_T": DT0, "E": E0},
+              model="halfspace", start={"nu": 0.7})
+
+
+def test_estimate_at_the_search_box_is_not_converged(truth_heights):
+    """Started at E = 5 Pa the search box (a factor 1e3 each way) ends at 5 kPa, short of
+    the truth (30 kPa): the estimate sits on the box's edge, and the result says it is not
+    converged and why, instead of reporting the box as the answer."""
+    hc, hn = truth_heights
+    res = infer(heights_obs(hc, hn, np.random.default_rng(2)), ["E"], {"delta_T": DT0}, model="halfspace",
+                start={"E": 5.0}, intervals=False)
+    assert res.parameters["E"].value == pytest.approx(5e3, rel=1e-3)
+    assert not res.converged and "edge of the search box" in res.message
+
+
+def test_work_estimate_and_cap(truth_heights):
+    """A fit estimates its work from a timed model evaluation before fitting, prints it, and
+    refuses (one error naming --max-time) when it exceeds the cap."""
+    from leidensweep.errors import ParameterError
+
+    hc, hn = truth_heights
+    lines = []
+    obs = heights_obs(hc, hn, np.random.default_rng(3))
+    with pytest.raises(ParameterError) as e:
+        infer(obs, ["E"], {"delta_T": DT0}, model="halfspace", max_time_s=1e-9)
+    assert e.value.field == "--max-time" and "model evaluations" in str(e.value)
+    res = infer(obs, ["E"], {"delta_T": DT0}, model="halfspace", progress=lines.append, intervals=False)
+    assert res.converged
+    assert lines[0].startswith("infer: 20 sphere(s)") and "estimated" in lines[0]
+    assert any("fitted in" in ln for ln in lines[1:])

@@ -102,3 +102,110 @@ def test_cli_bad_options(args, field, tmp_path, _cli):
     f.write_text("R,h_center,sigma\n0.007,1.5e-5,1e-7\n0.01,1.7e-5,1e-7\n")
     p = _cli(str(f), *args)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and field in p.stderr, p.stderr
+
+
+# -- hostile inputs --------------------------------------------------------------------------
+def test_devices_and_fifos_are_refused_without_reading(tmp_path):
+    """/dev/zero reports size 0 and never ends; a FIFO blocks: only regular files are read."""
+    import os
+
+    from leidensweep.errors import ParameterError
+    from leidensweep.measurements import read
+
+    with pytest.raises(ParameterError, match="regular file"):
+        read("/dev/zero")
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(ParameterError, match="regular file"):
+        read(fifo)   # returns at once: nothing opens the FIFO
+
+
+def test_infinite_height_is_an_error_not_a_missing_cell(tmp_path):
+    from leidensweep.errors import ParameterError
+    from leidensweep.measurements import read
+
+    f = tmp_path / "h.csv"
+    f.write_text("R [mm],h_center [um],sigma [um]\n7,15,0.1\n8,inf,0.1\n")
+    with pytest.raises(ParameterError, match="line 3, column h_center"):
+        read(f)
+
+
+def test_duplicate_column_found_in_a_huge_header():
+    from leidensweep.errors import ParameterError
+    from leidensweep.measurements import parse_csv
+
+    cols = ",".join(f"c{i}" for i in range(100_000))
+    with pytest.raises(ParameterError, match="each column once"):
+        parse_csv(f"R,{cols},c5\n")
+
+
+def _profiles_nc(path, h, **attrs):
+    import netCDF4
+
+    with netCDF4.Dataset(path, "w") as nc:
+        nc.createDimension("sphere", h.shape[0])
+        nc.createDimension("point", h.shape[1])
+        R = nc.createVariable("R", "f8", ("sphere",))
+        R[:] = np.full(h.shape[0], 7e-3)
+        R.units = "m"
+        r = nc.createVariable("r", "f8", ("point",))
+        r[:] = np.linspace(0, 1e-3, h.shape[1])
+        r.units = "m"
+        dtype = attrs.pop("dtype", "f8")
+        fill = attrs.pop("fill_value", None)
+        hv = nc.createVariable("h", dtype, ("sphere", "point"), fill_value=fill)
+        hv.set_auto_maskandscale(True)
+        for k, v in attrs.items():
+            setattr(hv, k, v)
+        hv.units = "m"
+        hv[:] = h
+        s = nc.createVariable("sigma", "f8", ("sphere",))
+        s[:] = np.full(h.shape[0], 1e-7)
+        s.units = "m"
+
+
+def test_netcdf_fill_values_are_missing_points(tmp_path):
+    """netCDF's fill padding (here the default fill of an unwritten tail) is a missing
+    point, not a gap of 9.97e36 m."""
+    from leidensweep.measurements import read
+
+    h = np.ma.masked_all((1, 6))
+    h[0, :4] = [15e-6, 15.1e-6, 15.3e-6, 16e-6]
+    f = tmp_path / "p.nc"
+    _profiles_nc(f, h)
+    obs = read(f)
+    assert obs.n == 4 and np.all(obs.y < 1e-4)
+
+
+def test_netcdf_packed_heights_are_unpacked(tmp_path):
+    """int16 heights with scale_factor (1e-8 m per count) are read in metres."""
+    from leidensweep.measurements import read
+
+    h = np.array([[15e-6, 15.1e-6, 15.3e-6]])
+    f = tmp_path / "p.nc"
+    _profiles_nc(f, h, dtype="i2", scale_factor=1e-8, add_offset=0.0)
+    obs = read(f)
+    np.testing.assert_allclose(obs.y, h[0], atol=1e-8)
+
+
+def test_netcdf_wrong_shape_is_one_error(tmp_path):
+    import netCDF4
+
+    from leidensweep.errors import ParameterError
+    from leidensweep.measurements import read
+
+    f = tmp_path / "bad.nc"
+    with netCDF4.Dataset(f, "w") as nc:
+        for d, n in (("a", 2), ("b", 3), ("c", 4)):
+            nc.createDimension(d, n)
+        nc.createVariable("h", "f8", ("a", "b", "c"))[:] = 1e-5
+        nc.createVariable("r", "f8", ("c",))[:] = 1e-4
+        nc.createVariable("sigma", "f8", ("a",))[:] = 1e-7
+    with pytest.raises(ParameterError, match="variable h"):
+        read(f)
+
+
+def test_greek_mu_is_the_micro_sign():
+    from leidensweep.config import parse_quantity
+
+    assert parse_quantity("3 \u03bcm", "R") == parse_quantity("3 \u00b5m", "R") == pytest.approx(3e-6)

@@ -144,12 +144,16 @@ def test_interrupt_and_resume(tmp_path, sig):
     cfgfile = tmp_path / "slow.toml"
     cfgfile.write_text(SLOW_CFG)
     out = tmp_path / "slow.nc"
-    p = _cli(["run", str(cfgfile), "-o", str(out), "--workers", "1", "--quiet"], start_new_session=True)
+    ready = tmp_path / "ready"
+    # paused after its second checkpoint (tests/_paused_run.py): signalled in that state
+    p = subprocess.Popen([sys.executable, str(Path(__file__).with_name("_paused_run.py")), str(ready), "2",
+                          "run", str(cfgfile), "-o", str(out), "--workers", "1", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     pdir = part_dir(out)
     t0 = time.time()
-    while time.time() - t0 < 120 and len(list(pdir.glob("chunk-*.npz"))) < 2:
+    while not ready.exists() and p.poll() is None and time.time() - t0 < 300:
         time.sleep(0.05)
-    assert p.poll() is None, "the sweep finished before it could be interrupted"
+    assert ready.exists(), p.communicate(timeout=30)
     if sig == signal.SIGINT:
         os.kill(p.pid, signal.SIGINT)  # Ctrl-C of the main process
     else:

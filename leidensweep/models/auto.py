@@ -107,29 +107,134 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
            fem_max: float = 0.6) -> tuple[str, float, str]:
     """(rung, its measured error, a note) for the requested relative accuracy.
 
-    Without l_H/R (a non-dimensional scene) the half-space ladder alone decides.  With it,
-    a half-space rung's error is its ladder error plus the measured finite-size error; the
-    finite sphere ("fem") is taken exactly where no half-space rung meets the accuracy, and
-    where l_H/R >= fem_max no model is valid (the note says so; the caller marks it).
+    A rung's error is max over h_center and h_neck of its measured error at this scene:
+    the ladder's discretisation error, and with l_H/R (a dimensional scene) the half-space
+    models' finite-size error and the linear models' lateral-coupling error; the finite
+    sphere's is its measured discretisation error plus the lateral coupling
+    (:func:`fem_errors`, :func:`lateral_error`).  The cheapest rung that meets the accuracy
+    is taken, the finite sphere last.  If none does, the note says so: the cheapest rung
+    within 1.25x of the most accurate one's error solves it (a shared lateral-coupling
+    error is not worth a 100x cost).  Where l_H/R >= fem_max no model is valid (the note
+    says so; the caller marks it).
     """
     t = table()
     warn = "; measured with other presets (stale ladder table)" if stale() else ""
-    fs = finite_size_error(lam, lH_over_R, nu) if lH_over_R is not None else 0.0
+    dim = lH_over_R is not None
+    fs = finite_size_error(lam, lH_over_R, nu) if dim else 0.0
+    lat = lateral_error(lam, lH_over_R, nu) if dim else {q: 0.0 for q in QUANTITIES}
+    lat_h = max(lat["h_center"], lat["h_neck"])
     rungs = sorted(t["error"], key=lambda k: float(np.median(t["cost_s"][k])))
-    for k in rungs:
-        e = measured_error(k, lam) + fs
+    errs = [(k, measured_error(k, lam) + fs + lat_h,
+             f" incl. finite size {fs:.1e}, lateral coupling {lat_h:.1e}" if dim else "") for k in rungs]
+    fem_ok = dim and lH_over_R < fem_max
+    if fem_ok:
+        fe = fem_errors()
+        errs.append(("fem", max(fe["h_center"], fe["h_neck"]) + lat_h, f" incl. lateral coupling {lat_h:.1e}"))
+    for n, (k, e, parts) in enumerate(errs):
         if e <= accuracy:
-            extra = f" incl. finite size {fs:.1e}" if lH_over_R is not None else ""
-            return k, e, f"auto: {k} (measured error {e:.1e}{extra} <= {accuracy:g}{warn})"
-    if lH_over_R is not None and fs > 0:
-        if lH_over_R < fem_max:
-            return "fem", 0.0, (f"auto: fem (the half-space models' finite-size error {fs:.1e} at"
-                                f" l_H/R = {lH_over_R:.3g} exceeds {accuracy:g})")
-        best = min(rungs, key=lambda k: measured_error(k, lam))
-        return best, measured_error(best, lam) + fs, (
-            f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the finite sphere's"
-            f" limit); {best} solved it, its result is marked invalid")
-    best = min(rungs, key=lambda k: measured_error(k, lam))
-    e = measured_error(best, lam)
-    return best, e, (f"auto: no rung reaches {accuracy:g} here; using the most accurate, {best}"
-                     f" (measured error {e:.1e}{warn})")
+            why = (f"the half-space models' finite-size error {fs:.1e} at l_H/R = {lH_over_R:.3g} exceeds"
+                   f" {accuracy:g}; " if fem_ok and n == len(errs) - 1 else "")
+            return k, e, f"auto: {k} ({why}measured error {e:.1e}{parts} <= {accuracy:g}{warn})"
+    if dim and not fem_ok:
+        k, e, _ = min(errs, key=lambda x: x[1])
+        return k, e, (f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the finite"
+                      f" sphere's limit); {k} solved it, its result is marked invalid")
+    best = min(e for _, e, _ in errs)
+    k, e, parts = next(x for x in errs if x[1] <= 1.25 * best)
+    hint = (" (the lateral coupling: --model fem --preset deformed solves the film on the deformed"
+            " surface)" if dim and lat_h > accuracy else "")
+    return k, e, f"auto: no rung reaches {accuracy:g} here; using {k}, measured error {e:.1e}{parts}{hint}{warn}"
+
+
+# -- each rung's own error per reported quantity ------------------------------------------
+QUANTITIES = ("h_center", "h_neck", "r_neck", "p_max")
+
+
+@lru_cache(maxsize=1)
+def accuracy_table() -> dict:
+    """scripts/accuracy_table.py: halfspace presets per quantity over lambda; fem per path."""
+    with resources.files("leidensweep").joinpath("data/accuracy.json").open() as fh:
+        return json.load(fh)
+
+
+@lru_cache(maxsize=1)
+def lateral_table() -> dict:
+    """scripts/lateral_map.py: the relative change of each quantity when the film acts on
+    the deformed surface, over (nu, lambda, l_H/R)."""
+    with resources.files("leidensweep").joinpath("data/lateral.json").open() as fh:
+        return json.load(fh)
+
+
+def _bracket(grid: np.ndarray, x: float) -> list[int]:
+    """Indices of the grid points bracketing x (one at or past an end)."""
+    if x <= grid[0]:
+        return [0]
+    if x >= grid[-1]:
+        return [grid.size - 1]
+    i = int(np.searchsorted(grid, x))
+    return [i - 1, i]
+
+
+def lateral_error(lam: float, lH_over_R: float, nu: float) -> dict:
+    """The lateral-coupling error of the linear models (gap at the undeformed radius) per
+    quantity: |relative change| measured by scripts/lateral_map.py, interpolated in log-log
+    over l_H/R (extrapolated by the slope of the two smallest, clamped above the largest),
+    the larger of the bracketing lambda rows, linear in nu and extrapolated linearly below
+    the smallest measured nu (the effect grows as nu falls)."""
+    t = lateral_table()
+    nus, lams, rats = (np.asarray(t[k], dtype=float) for k in ("nu", "lam", "lH_over_R"))
+    x = float(np.clip(lH_over_R, 1e-6, rats[-1]))
+    out = {}
+    for q in QUANTITIES:
+        e = np.abs(np.asarray(t["effect"][q], dtype=float))      # (nu, lam, ratio)
+        per_nu = []
+        for a in range(nus.size):
+            vals = []
+            for b in _bracket(lams, lam):
+                row = e[a, b]
+                ok = np.isfinite(row) & (row > 0)
+                if ok.sum() < 2:
+                    continue
+                lr, le = np.log(rats[ok]), np.log(row[ok])
+                if x <= rats[ok][0]:
+                    slope = (le[1] - le[0]) / (lr[1] - lr[0])
+                    vals.append(float(np.exp(le[0] + max(slope, 1.0) * (np.log(x) - lr[0]))))
+                else:
+                    vals.append(float(np.exp(np.interp(np.log(x), lr, le))))
+            per_nu.append(max(vals) if vals else np.nan)
+        per_nu = np.asarray(per_nu)
+        j = int(np.clip(np.searchsorted(nus, nu), 1, nus.size - 1))
+        w = (nu - nus[j - 1]) / (nus[j] - nus[j - 1])
+        val = per_nu[j - 1] + w * (per_nu[j] - per_nu[j - 1]) if nu < nus[-1] else per_nu[-1]
+        out[q] = float(max(val, 0.0))
+    return out
+
+
+def halfspace_errors(preset: str, lam: float) -> dict:
+    """A half-space preset's measured discretisation error per quantity at lambda (the
+    larger of the two bracketing grid values); empty for a preset not measured."""
+    t = accuracy_table()
+    if preset not in t["halfspace"]:
+        return {}
+    idx = _bracket(np.asarray(t["lam"]), lam)
+    return {q: float(max(t["halfspace"][preset][q][i] for i in idx)) for q in QUANTITIES}
+
+
+def fem_errors(reference: bool = False) -> dict:
+    """The finite sphere's measured discretisation error per quantity: the largest over the
+    benchmark scenes, of the default (corrected) path or the reference path."""
+    return dict(accuracy_table()["fem"]["reference" if reference else "default"])
+
+
+def with_model_errors(errs: dict, lam: float, lH_over_R: float | None, nu: float,
+                      finite_size: bool = True, lateral: bool = True) -> dict:
+    """errs plus, with l_H/R, the model errors: the half-space finite-size error (when the
+    model lacks the finite sphere) and the lateral coupling (when it lacks the deformed
+    surface)."""
+    if not errs or lH_over_R is None:
+        return errs
+    add = dict.fromkeys(QUANTITIES, finite_size_error(lam, lH_over_R, nu) if finite_size else 0.0)
+    if lateral:
+        lat = lateral_error(lam, lH_over_R, nu)
+        add = {q: add[q] + lat[q] for q in QUANTITIES}
+    return {q: v + add[q] for q, v in errs.items()}

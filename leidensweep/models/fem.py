@@ -29,7 +29,7 @@ solution the film force balances the weight, so the top-pole constraint carries 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -37,8 +37,9 @@ import scipy.sparse.linalg as spla
 
 from .. import kernels
 from ..cache import Cache
-from ..film import FilmProblem, newton
+from ..film import FilmProblem, State, newton
 from ..geometry import SPHERE
+from ..kernels import DeadlineExceeded
 from ..mesh import band, make_mesh, neck_width
 from ..settings import SolverSettings
 from .halfspace import solve_halfspace
@@ -81,7 +82,13 @@ class CorrectionSpec:
 FAST = CorrectionSpec()
 
 
-def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec()):
+def _check(deadline: float | None, what: str) -> None:
+    """Raise DeadlineExceeded when the solve's wall-time cap has passed (between FE stages)."""
+    if deadline is not None and time.perf_counter() > deadline:
+        raise DeadlineExceeded(f"stopped while {what}")
+
+
+def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec(), deadline: float | None = None):
     """Half-disk (r >= 0, unit radius, centre at the origin) refined towards the bottom pole.
 
     Target size: the smallest of  rho_c / n_contact + grading * max(d - 1.5 rho_c, 0)  (d the
@@ -98,6 +105,7 @@ def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec()):
     d_neck = neck_width(lam) * rho_c
     rim = np.array([rho_c, -np.sqrt(max(1.0 - rho_c**2, 0.0))])
     for _ in range(60):
+        _check(deadline, "meshing the sphere")
         c = m.p[:, m.t].mean(axis=1)
         size = np.max([np.linalg.norm(m.p[:, m.t[i]] - m.p[:, m.t[(i + 1) % 3]], axis=0) for i in range(3)], axis=0)
         d = np.hypot(c[0], c[1] + 1.0)
@@ -117,6 +125,9 @@ def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec()):
         m = MeshTri(p, m.t)
     return m
 
+
+#: Seconds of one sparse LU of the stiffness at 75,000 dofs on one core (the cap's estimate).
+LU_SECONDS_75K = 5.0
 
 #: At or below this Poisson ratio the displacement form is used (the mixed form's 1/lam_L
 #: is singular at nu = 0; there is no locking to avoid).
@@ -160,7 +171,7 @@ def _forms(nu: float, mixed: bool):
 class SphereElasticity:
     """Assembled and factorised elasticity of the unit sphere (E = 1), with its dof maps."""
 
-    def __init__(self, mesh, nu: float, mixed: bool = True):
+    def __init__(self, mesh, nu: float, mixed: bool = True, deadline: float | None = None):
         from scipy.sparse import bmat
         from skfem import Basis, ElementTriP1, ElementTriP2, ElementVector, asm
 
@@ -187,7 +198,17 @@ class SphereElasticity:
         fixed.append(np.array([self.ub.nodal_dofs[1, top]]))
         self.fixed = np.unique(np.concatenate(fixed))
         self.free = np.setdiff1d(np.arange(self.K.shape[0]), self.fixed)
+        self.deadline = deadline
+        _check(deadline, "assembling the sphere's stiffness")
+        # the factorisation cannot be interrupted: not started when it would end past the cap
+        # (measured on one core: ~5 s at 75k dofs, growing like n^1.5)
+        n = self.free.size
+        t_lu = LU_SECONDS_75K * (n / 75e3) ** 1.5
+        if deadline is not None and time.perf_counter() + 0.5 * t_lu > deadline:
+            raise DeadlineExceeded(f"stopped before factorising the sphere's stiffness ({n} dofs, about"
+                                   f" {t_lu:.2g} s on one core)")
         self.lu = spla.splu(self.K[self.free][:, self.free].tocsc())
+        _check(deadline, "factorising the sphere's stiffness")
         # the film: lower-arc vertices sorted by r, and the lower-arc facets
         bv = np.unique(mesh.facets[:, mesh.boundary_facets()])
         low = bv[(p[1, bv] < 0) & (np.abs(np.hypot(p[0, bv], p[1, bv]) - 1.0) < 1e-9)]
@@ -198,7 +219,9 @@ class SphereElasticity:
         """Displacement (and solid pressure) for load vectors F (columns), fixed dofs = 0."""
         F = np.atleast_2d(F.T).T
         X = np.zeros((self.K.shape[0], F.shape[1]))
-        X[self.free] = self.lu.solve(np.ascontiguousarray(F[self.free]))
+        for j in range(0, F.shape[1], 32):  # in batches: the wall-time cap is checked between them
+            _check(self.deadline, "solving for the sphere's compliance")
+            X[self.free, j:j + 32] = self.lu.solve(np.ascontiguousarray(F[self.free, j:j + 32]))
         return X
 
     def uz_film(self, X: np.ndarray) -> np.ndarray:
@@ -214,6 +237,8 @@ class SphereElasticity:
         fb = FacetBasis(self.mesh, self.ub.elem, facets=lowf, intorder=6)
         cols = []
         for j in range(r_nodes.size):
+            if j % 16 == 0:
+                _check(self.deadline, "assembling the film loads")
             e = np.zeros(r_nodes.size)
             e[j] = 1.0
 
@@ -275,10 +300,11 @@ class FemProblem:
     a :class:`leidensweep.film.FilmProblem` whose compliance is the sphere's surface
     compliance and whose undeformed gap is the exact sphere plus its gravity sag."""
 
-    def __init__(self, lam: float, rho_c: float, nu: float, spec: FemSpec = FemSpec()):
+    def __init__(self, lam: float, rho_c: float, nu: float, spec: FemSpec = FemSpec(),
+                 deadline: float | None = None):
         t0 = time.perf_counter()
-        self.mesh = sphere_mesh(rho_c, lam, spec)
-        self.el = SphereElasticity(self.mesh, nu, spec.mixed)
+        self.mesh = sphere_mesh(rho_c, lam, spec, deadline)
+        self.el = SphereElasticity(self.mesh, nu, spec.mixed, deadline)
         fr = self.el.film_r
         keep = fr <= spec.film_max
         r_nodes = fr[keep]
@@ -349,7 +375,8 @@ class Correction:
         return f((R, Rp)) * w[None, :]
 
 
-def finite_size_correction(lam: float, rho_c: float, nu: float, spec: CorrectionSpec = FAST) -> Correction:
+def finite_size_correction(lam: float, rho_c: float, nu: float, spec: CorrectionSpec = FAST,
+                           deadline: float | None = None) -> Correction:
     """The smooth part of the finite sphere's surface compliance, from a coarse FE mesh.
 
     The half-space kernel already carries the singular (logarithmic) part of the sphere's
@@ -364,8 +391,8 @@ def finite_size_correction(lam: float, rho_c: float, nu: float, spec: Correction
     """
     t0 = time.perf_counter()
     fs = spec.fem_spec()
-    mesh = sphere_mesh(rho_c, lam, fs)
-    el = SphereElasticity(mesh, nu, fs.mixed)
+    mesh = sphere_mesh(rho_c, lam, fs, deadline)
+    el = SphereElasticity(mesh, nu, fs.mixed, deadline)
     keep = el.film_r <= fs.film_max
     rv = el.film_r[keep]
     modes = np.unique(np.r_[np.arange(0, rv.size, spec.stride), rv.size - 1])
@@ -393,7 +420,7 @@ CORRECTIONS = Cache("fem corrections", 8)
 
 
 def correction_for(lam: float, rho_c: float, nu: float, spec: CorrectionSpec = FAST,
-                   band_decades: float = 0.5) -> Correction:
+                   band_decades: float = 0.5, deadline: float | None = None) -> Correction:
     """The (cached) finite-size correction for a lambda band, l_H/R and nu.
 
     The FE mesh depends on lambda only through the neck width at the rim: one correction
@@ -401,14 +428,14 @@ def correction_for(lam: float, rho_c: float, nu: float, spec: CorrectionSpec = F
     (l_H/R, nu) builds it once."""
     lam_band = band(lam, band_decades)
     key = (lam_band, float(rho_c), float(nu), spec)
-    return CORRECTIONS.get(key, lambda: finite_size_correction(lam_band[0], float(rho_c), float(nu), spec))
+    return CORRECTIONS.get(key, lambda: finite_size_correction(lam_band[0], float(rho_c), float(nu), spec, deadline))
 
 
 def corrected_problem(lam: float, rho_c: float, nu: float, settings: SolverSettings,
-                      corr: Correction | None = None, spec: CorrectionSpec = FAST):
+                      corr: Correction | None = None, spec: CorrectionSpec = FAST, deadline: float | None = None):
     """The finite sphere's film problem on the halfspace mesh: G = G_hs + dG, base = the
     exact sphere plus the gravity sag (delta_H units).  Returns (problem, correction)."""
-    corr = corr or correction_for(lam, rho_c, nu, spec, settings.mesh.band_decades)
+    corr = corr or correction_for(lam, rho_c, nu, spec, settings.mesh.band_decades, deadline)
     r_hs = make_mesh(lam, settings.mesh, SPHERE)
     r = np.r_[r_hs[r_hs < corr.r_max], corr.r_max]
     G = SPHERE.deflection_matrix(r) + corr.matrix(r, SPHERE.force_weights(r))
@@ -429,21 +456,144 @@ def solve_fem(lam: float, lH_over_R: float, nu: float = 0.5, spec: "FemSpec | Co
     """
     t0 = time.perf_counter()
     st = settings or SolverSettings()
-    hs = start if start is not None else solve_halfspace(lam, st)
+    t_end = t0 + st.max_time_s              # one cap for the whole solve: FE build included
+    try:
+        return _solve_fem(lam, lH_over_R, nu, spec, st, start, correction, t0, t_end)
+    except DeadlineExceeded as e:
+        nan = np.full(2, np.nan)
+        return FemSolution(lam=lam, r=np.array([0.0, 1.0]), h=nan, p=nan.copy(), h0=float("nan"), model="fem",
+                           converged=False, iterations=0, residual=float("nan"), force_error=float("nan"),
+                           wall_time_s=time.perf_counter() - t0, settings=st.asdict(),
+                           message=f"time cap of {st.max_time_s:g} s: {e} (raise max_time_s)")
+
+
+def _solve_fem(lam, lH_over_R, nu, spec, st, start, correction, t0, t_end) -> FemSolution:
+    hs = start if start is not None else solve_halfspace(lam, replace(st, max_time_s=max(t_end - t0, 1e-3)))
+    _check(t_end, "solving the half-space start")
     if isinstance(spec, CorrectionSpec):
-        prob, corr = corrected_problem(lam, lH_over_R, nu, st, correction, spec)
-        res = newton(prob, prob.from_solution(hs), lam, st, time.perf_counter() + st.max_time_s)
+        prob, corr = corrected_problem(lam, lH_over_R, nu, st, correction, spec, t_end)
+        res = newton(prob, prob.from_solution(hs), lam, st, t_end)
         msg = (f"{res.message} (corrected finite sphere: {prob.n} film nodes, {corr.r_mode.size} FE load"
                f" modes, {corr.n_dofs} FE dofs; correction build {corr.build_time_s:.2f} s)")
         return prob.solution(res, lam, t0, {"fem": {"path": "corrected", **spec.__dict__}, **st.asdict()},
                              "fem", message=msg, cls=FemSolution)
-    fp = FemProblem(lam, lH_over_R, nu, spec)
+    fp = FemProblem(lam, lH_over_R, nu, spec, t_end)
     prob = fp.prob
-    res = newton(prob, prob.from_solution(hs), lam, st, time.perf_counter() + st.max_time_s)
+    res = newton(prob, prob.from_solution(hs), lam, st, t_end)
     msg = (f"{res.message} (FE mesh {fp.mesh.p.shape[1]} vertices, {fp.el.K.shape[0]} dofs;"
            f" elasticity build {fp.build_time_s:.1f} s)")
     return prob.solution(res, lam, t0, {"fem": {"path": "reference", **spec.__dict__}, **st.asdict()}, "fem",
                          message=msg, cls=FemSolution, field=fp.field(res.state.P))
+
+
+def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemSpec = REFERENCE,
+                       settings: SolverSettings | None = None, tol: float = 1e-10,
+                       max_outer: int = 80, tangential: bool = True) -> tuple[FemSolution, dict]:
+    """The reference path with the film acting on the *deformed* surface (lateral coupling).
+
+    The models above evaluate the gap at the undeformed radius, h(r) = h0 + s(r) + u_z(r)
+    with r read as the plate's coordinate, and load the undeformed surface with -P n_ref.
+    The surface point of reference radius r sits at rho = r + u_r(r), so here the film
+    equation is solved on the plate's coordinate rho with
+
+        h(rho) = h0 + s(r) + u_z(r)  at  r + u_r(r) = rho,
+
+    and the film's force on the ring d rho of the deformed surface z = Z(rho) (normal
+    (Z', -1) / |.|) is (F_r, F_z) = (-P Z', P) rho d rho: vertical P per unit plate area, plus
+    the tangential part from the *deformed* slope Z' = h'(rho), not the sphere's own slope
+    (in the flattened contact Z' ~ 0, where -P n_ref would push the surface inwards).  The
+    force is applied to the material points it touches (reference radius r(rho)).  u_r and
+    u_z come from the same FE operator; the map is applied by a fixed point on an extra gap
+    term, each pass one FE solve and one Newton solve of the film from the last state.
+
+    Used to measure what the lateral coupling changes (`scripts/bench_fem.py`,
+    docs/fem.md).  Returns the solution (r its plate coordinate) and a dict: the largest
+    |u_r| / l_H over r < 1.5 l_H, the outer passes and the last change of the extra term.
+    """
+    from skfem import FacetBasis, LinearForm, asm
+
+    st = settings or SolverSettings()
+    t0 = time.perf_counter()
+    fp = FemProblem(lam, lH_over_R, nu, spec)
+    prob0, el, keep = fp.prob, fp.el, fp.keep
+    f = hertzian_factors(lH_over_R, nu)
+    rv = el.film_r[keep]                            # reference radii of the film vertices [R]
+    sv = 1.0 - np.sqrt(1.0 - rv**2)                 # undeformed height above the bottom pole [R]
+    iz = el.ub.nodal_dofs[1, el.film_vertices[keep]]
+    ir = el.ub.nodal_dofs[0, el.film_vertices[keep]]
+    lowf = el.mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
+                                     boundaries_only=True)
+    fb = FacetBasis(el.mesh, el.ub.elem, facets=lowf, intorder=6)
+    Fg = el.gravity_load(f["grav"])
+    pad = el.K.shape[0] - el.nu_dofs
+
+    def film_load(Pz, Pr):
+        """-(Pr, -Pz) per unit plate area on the reference facets, nodal values at rv [E]."""
+        @LinearForm
+        def trac(v, w):
+            dr = -w.n[1]                            # a lower facet's projected length per ds
+            fz = np.interp(w.x[0], rv, Pz, right=0.0)
+            fr = np.interp(w.x[0], rv, Pr, right=0.0)
+            return (fz * v[1] + fr * v[0]) * dr * w.x[0]
+
+        F = asm(trac, fb)
+        return np.concatenate([F, np.zeros(pad)]) if pad else F
+
+    hs = solve_halfspace(lam, st)
+    res = newton(prob0, prob0.from_solution(hs), lam, st, time.perf_counter() + st.max_time_s)
+    extra = np.zeros(prob0.n)
+    change, n_outer, ur = np.inf, 0, np.zeros_like(rv)
+    X = None
+    while n_outer < max_outer and res.converged:
+        n_outer += 1
+        P = res.state.P * f["PH"]                       # plate pressure at the film nodes [E]
+        rho_n = prob0.r * lH_over_R                     # plate radii of the film nodes [R]
+        slope = np.gradient(res.state.h, rho_n) * f["deltaH"]  # deformed surface slope Z'(rho)
+        rho = rv + ur                                   # where each film vertex sits now [R]
+        jac = np.gradient(rho, rv)
+        ratio = np.divide(rho, rv, out=jac.copy(), where=rv > 0)
+        Pz = np.interp(rho, rho_n, P, right=0.0) * ratio * jac   # per unit reference (r dr) area
+        Pr = -np.interp(rho, rho_n, P * slope, right=0.0) * ratio * jac * tangential
+        Pz[-1] = Pr[-1] = 0.0
+        X = el.solve(film_load(Pz, Pr) + Fg)[:, 0]
+        ur = X[ir]
+        z = (sv + X[iz]) / f["deltaH"]                  # deformed surface above the pole [delta_H]
+        gap_def = np.interp(rho_n, rv + ur, z)
+        new_extra = gap_def - (prob0.base + prob0.G @ res.state.P)
+        change = float(np.max(np.abs(new_extra - extra)))
+        # under-relaxed when a full step would fail: at small lambda the term is as large as
+        # the neck height, and the film Newton must follow it from the last state
+        omega, s0 = 1.0, res.state
+        while True:
+            trial = extra + omega * (new_extra - extra)
+            prob = FilmProblem(prob0.r, prob0.G, prob0.base + trial, SPHERE)
+            start = State(P=s0.P, h=np.maximum(prob.gap(s0.P, s0.h0), 1e-300), h0=s0.h0)
+            res_t = newton(prob, start, lam, st, time.perf_counter() + st.max_time_s)
+            if res_t.converged or omega < 1e-3:
+                break
+            omega *= 0.5
+        extra, res = trial, res_t
+        if omega < 1.0:
+            change = np.inf                             # not at the fixed point yet
+        if change < tol:
+            break
+    ok = bool(res.converged and change < tol)
+    prob = FilmProblem(prob0.r, prob0.G, prob0.base + extra, SPHERE)
+    msg = (f"{res.message} (reference fem, film on the deformed surface: {n_outer} outer passes,"
+           f" last change {change:.1e})")
+    res = type(res)(state=res.state, iterations=res.iterations, residual=res.residual, converged=ok, message=msg)
+    field = None
+    if X is not None:
+        ub = el.ub
+        field = FemField(r=el.mesh.p[0].copy(), z=el.mesh.p[1].copy(), u_r=X[ub.nodal_dofs[0]].copy(),
+                         u_z=X[ub.nodal_dofs[1]].copy(), triangles=el.mesh.t.T.astype(np.int32),
+                         lH_over_R=lH_over_R, nu=nu)
+    sol = prob.solution(res, lam, t0, {"fem": {"path": "deformed", **spec.__dict__}, **st.asdict()},
+                        "fem", message=msg, cls=FemSolution, field=field)
+    contact = rv <= 1.5 * lH_over_R
+    info = {"max_ur_over_lH": float(np.max(np.abs(ur[contact])) / lH_over_R), "outer": n_outer,
+            "change": change}
+    return sol, info
 
 
 def displacement_dataset(sol):

@@ -28,7 +28,7 @@ from .. import regimes, validity
 from ..errors import ParameterError
 from ..film import FilmProblem
 from ..mesh import make_mesh
-from ..geometry import Geometry
+from ..geometry import SPHERE, Geometry
 from ..geometry import get as get_geometry
 from ..scales import Material, Scales, check_lambda
 from ..settings import PRESETS, SolverSettings
@@ -38,7 +38,8 @@ from . import drop as drop_model
 from . import fem as fem_model
 from .halfspace import solve_halfspace
 
-#: the film-mesh presets every model accepts; "reference" is the finite sphere's direct path
+#: the film-mesh presets every model accepts; "reference" is the finite sphere's direct path,
+#: "deformed" that path with the film on the deformed surface (lateral coupling, docs/fem.md)
 MESH_PRESETS = tuple(PRESETS)
 
 
@@ -69,8 +70,9 @@ class Param:
 
 
 #: the finite sphere's point parameters: l_H/R (Table S1) and the Poisson ratio
-LH_OVER_R = Param("lH_over_R", f"0 < l_H/R < {regimes.FEM_MAX_LH_OVER_R} (the finite sphere's range)",
-                  0.0, regimes.FEM_MAX_LH_OVER_R, required=True)
+LH_OVER_R = Param("lH_over_R", f"{regimes.FEM_MIN_LH_OVER_R:g} <= l_H/R < {regimes.FEM_MAX_LH_OVER_R}"
+                  " (the finite sphere's range)", regimes.FEM_MIN_LH_OVER_R, regimes.FEM_MAX_LH_OVER_R,
+                  low_open=False, required=True)
 NU = Param("nu", "Poisson ratio, -1 < nu <= 0.5", -1.0, 0.5, high_open=False, default=0.5)
 
 
@@ -215,6 +217,11 @@ class Model:
         (:class:`leidensweep.film.FilmProblem`), or None for a closed form."""
         return None
 
+    def measured_errors(self, raw: Solution, point: Point, preset: str | None, nu: float) -> dict:
+        """The measured relative error per quantity of this rung's result (benchmarks'
+        tables, :mod:`leidensweep.models.auto`); empty where nothing was measured."""
+        return {}
+
     def validity(self, lH_over_R: float | None, slender: float = math.nan) -> list[str]:
         """Warnings for a scene outside this model's assumptions (empty: valid)."""
         return validity.halfspace_warnings(lH_over_R) + validity.film_warnings(slender)
@@ -228,7 +235,7 @@ class Model:
                                     raw.geometry)
         msg = f"{note}; {raw.message}" if note else raw.message
         return replace(raw, material=point.material, scales=point.scales, rung=rung, warnings=tuple(warns),
-                       valid=not warns, message=msg, slenderness=slender)
+                       valid=not warns, message=msg, slenderness=slender, accuracy=accuracy_of(raw, point, rung))
 
     def __repr__(self) -> str:
         return f"<model {self.name}>"
@@ -267,6 +274,9 @@ class Halfspace(Model):
     def solve(self, point, scene, settings, guess):
         return solve_halfspace(point.lam, settings, guess=guess, geometry=scene.geo)
 
+    def measured_errors(self, raw, point, preset, nu):
+        return ladder.with_model_errors(ladder.halfspace_errors(preset, raw.lam), raw.lam, point.lH_over_R, nu)
+
     def problem(self, point, scene, settings):
         return FilmProblem.halfspace(make_mesh(point.lam, settings.mesh, scene.geo), scene.geo)
 
@@ -276,7 +286,7 @@ class Fem(Model):
 
     name = "fem"
     geometries = ("sphere",)
-    presets = MESH_PRESETS + ("reference",)
+    presets = MESH_PRESETS + ("reference", "deformed")
     reports_evidence = True
 
     def params(self, geometry):
@@ -284,12 +294,21 @@ class Fem(Model):
 
     def solve(self, point, scene, settings, guess):
         lr = point.lH_over_R
-        if lr is None or not (0 < lr < regimes.FEM_MAX_LH_OVER_R):
-            raise ParameterError("lH_over_R", lr, f"0 < l_H/R < {regimes.FEM_MAX_LH_OVER_R} for model"
-                                 " fem (or a dimensional call)")
+        if lr is None or not (regimes.FEM_MIN_LH_OVER_R <= lr < regimes.FEM_MAX_LH_OVER_R):
+            raise ParameterError("lH_over_R", lr, f"{regimes.FEM_MIN_LH_OVER_R:g} <= l_H/R <"
+                                 f" {regimes.FEM_MAX_LH_OVER_R} for model fem (or a dimensional call; below,"
+                                 " the half-space model is the finite sphere)")
+        st = replace(settings, method="newton")
+        if scene.preset == "deformed":  # the film on the deformed surface (the paper's FE model)
+            return fem_model.solve_fem_deformed(point.lam, lr, point.get("nu", 0.5), settings=st)[0]
         spec = fem_model.REFERENCE if scene.preset == "reference" else fem_model.FAST
-        return fem_model.solve_fem(point.lam, lr, point.get("nu", 0.5), spec=spec,
-                                   settings=replace(settings, method="newton"), start=None)
+        return fem_model.solve_fem(point.lam, lr, point.get("nu", 0.5), spec=spec, settings=st, start=None)
+
+    def measured_errors(self, raw, point, preset, nu):
+        path = (raw.settings.get("fem") or {}).get("path")
+        deformed = path == "deformed"
+        return ladder.with_model_errors(ladder.fem_errors(reference=path != "corrected"), raw.lam,
+                                        point.lH_over_R, nu, finite_size=False, lateral=not deformed)
 
     def validity(self, lH_over_R, slender=math.nan):
         return validity.fem_warnings(lH_over_R) + validity.film_warnings(slender)
@@ -427,6 +446,17 @@ def assess(model: "Model | str", scales: Scales, h_center: float, lam: float, ge
     lr = scales.lH_over_R
     slender = validity.slenderness(h_center, lam, lr, geometry) if math.isfinite(h_center) else math.nan
     return slender, m.validity(lr, slender)
+
+
+def accuracy_of(raw: Solution, point: Point, rung: str) -> dict:
+    """The measured relative error per quantity of this rung at this point (discretisation
+    plus, with l_H/R, the model's finite-size and lateral-coupling errors); empty where
+    nothing was measured (rigid, hertz, the cylinder, custom meshes, a failed solve)."""
+    if get_geometry(raw.geometry) is not SPHERE or not raw.converged:
+        return {}
+    name, preset = split_rung(rung)
+    nu = point.get("nu", point.material.nu if point.material is not None else 0.5)
+    return REGISTRY[name].measured_errors(raw, point, preset, nu)
 
 
 def solve_point(model: Model, point: Point, scene, settings: SolverSettings, guess=None) -> Solution:

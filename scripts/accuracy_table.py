@@ -1,0 +1,84 @@
+"""Measure each rung's own error per reported quantity (what `Solution.accuracy` reports).
+
+Usage:  python scripts/accuracy_table.py [-o leidensweep/data/accuracy.json]
+
+* halfspace presets (fast, default, fine): the relative error of h_center, h_neck, r_neck and
+  p_max against a refine-6 solve, on a half-decade grid of lambda over [1e-12, 1e6];
+* the finite sphere (fem at the default preset, the corrected path, and the reference
+  path): per quantity, the largest relative error over a set of scenes against the
+  reference path on a 1.5x finer FE mesh (n_contact 24), whose own change from the
+  reference mesh is recorded too.
+
+The lateral coupling (the film on the deformed surface) is a model error, measured apart
+(scripts/lateral_map.py, leidensweep/data/lateral.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from leidensweep import __version__
+from leidensweep.models import fem
+from leidensweep.models.halfspace import solve_halfspace
+from leidensweep.scales import Material, scales
+from leidensweep.settings import PRESETS, SolverSettings, presets_digest
+from leidensweep.threads import pinned
+
+QUANTITIES = ("h_center", "h_neck", "r_neck", "p_max")
+LAMS = [float(x) for x in 10.0 ** np.arange(-12, 6.01, 0.5)]
+#: (lambda, l_H/R, nu, name): the benchmark scenes and the one an independent check used
+FEM_SCENES = [(1.648e-5, 0.148, 0.5, "worked sphere"), (1e-4, 0.38, 0.5, "l_H/R 0.38"),
+              (1e-8, 0.26, 0.5, "l_H/R 0.26, lambda 1e-8")]
+FEM_DIMENSIONAL = [(18.46e-3, 22.7e3, 0.35, "R 18.46 mm, E 22.7 kPa, nu 0.35")]
+FINER = fem.FemSpec(n_contact=24.0, n_neck=15.0)
+
+
+def rel(a, b, k):
+    x, y = getattr(a, k), getattr(b, k)
+    return float(abs(x / y - 1.0)) if y else float(abs(x - y))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("-o", "--out", default="leidensweep/data/accuracy.json")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    hs = {p: {k: [] for k in QUANTITIES} for p in PRESETS}
+    for lam in LAMS:
+        ref = solve_halfspace(lam, SolverSettings(mesh=replace(PRESETS["default"], refine=6.0)))
+        for p in PRESETS:
+            s = solve_halfspace(lam, SolverSettings(mesh=PRESETS[p]))
+            for k in QUANTITIES:
+                hs[p][k].append(rel(s, ref, k))
+        print(lam, {p: {k: f"{v[-1]:.1e}" for k, v in q.items()} for p, q in hs.items()}, flush=True)
+    scenes = list(FEM_SCENES)
+    for R, E, nu, name in FEM_DIMENSIONAL:
+        sc = scales(Material(R=R, E=E, nu=nu))
+        scenes.append((sc.lam, sc.lH_over_R, nu, name))
+    rows = []
+    for lam, rc, nu, name in scenes:
+        finest = fem.solve_fem(lam, rc, nu, FINER)
+        ref = fem.solve_fem(lam, rc, nu, fem.REFERENCE)
+        dflt = fem.solve_fem(lam, rc, nu, fem.FAST)
+        row = {"scene": name, "lam": lam, "lH_over_R": rc, "nu": nu,
+               "default": {k: rel(dflt, finest, k) for k in QUANTITIES},
+               "reference": {k: rel(ref, finest, k) for k in QUANTITIES}}
+        rows.append(row)
+        print(row, flush=True)
+    fem_err = {path: {k: max(r[path][k] for r in rows) for k in QUANTITIES} for path in ("default", "reference")}
+    out = {"quantities": list(QUANTITIES), "lam": LAMS, "halfspace": hs, "presets_digest": presets_digest(),
+           "fem": fem_err, "fem_scenes": rows, "fem_reference_mesh": FINER.__dict__,
+           "version": __version__, "wall_time_s": round(time.perf_counter() - t0, 1)}
+    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    print("wrote", args.out, f"in {out['wall_time_s']} s")
+
+
+if __name__ == "__main__":
+    with pinned():
+        main()

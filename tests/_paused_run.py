@@ -1,0 +1,34 @@
+"""`leidensweep run`, paused after its Nth checkpoint (a test helper, not part of the product).
+
+Usage: python tests/_paused_run.py READY N leidensweep-args...
+
+After the Nth chunk is checkpointed the run writes READY and waits (in the main process,
+workers alive) until a signal ends it: a test waits for READY, a state, then signals, so
+the run can neither finish first nor be signalled before it has work to keep.
+"""
+
+import faulthandler
+import signal
+import sys
+import time
+from pathlib import Path
+
+from leidensweep import cli, sweep
+
+faulthandler.register(signal.SIGUSR1, all_threads=True)  # a test that times out asks where it hangs
+ready, after = Path(sys.argv[1]), int(sys.argv[2])
+real = sweep._write_chunk
+count = [0]
+
+
+def paused(*args, **kwargs):
+    real(*args, **kwargs)
+    count[0] += 1
+    if count[0] == after:
+        ready.write_text("paused\n")
+        while True:
+            time.sleep(3600)  # a signal's handler (KeyboardInterrupt, SIGTERM's) ends it
+
+
+sweep._write_chunk = paused
+sys.exit(cli.main(sys.argv[3:]))
