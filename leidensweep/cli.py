@@ -106,14 +106,14 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
     if lam is None and not material:
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
     sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)
-    if save:
-        paths = store.save_solution(sol, save)
-        if len(paths) > 1:  # on stderr: --format json keeps stdout pure JSON
-            click.echo(f"wrote {' and '.join(map(str, paths))}", err=True)
     if fmt == "json":
         click.echo(json.dumps(sol.summary(), indent=2))
     else:
         click.echo(_text(sol))
+    if save:  # after the result is printed: a full disk loses the file, not the solve
+        paths = _saved(save, lambda: store.save_solution(sol, save))
+        if len(paths) > 1:  # on stderr: --format json keeps stdout pure JSON
+            click.echo(f"wrote {' and '.join(map(str, paths))}", err=True)
     if not sol.converged:
         sys.exit(3)
 
@@ -158,7 +158,7 @@ def drop_cmd(height, velocity, support_fraction, string_speed, string_stiffness,
                compliance=compliance, preset=preset, rtol=rtol, stop_at=stop_at, settle_tol=settle_tol,
                **material)
     if save:
-        store.write_atomic(store.drop_dataset(run), save)
+        _saved(save, lambda: store.write_atomic(store.drop_dataset(run), save))
     if fmt == "json":
         click.echo(json.dumps(run.summary(), indent=2))
     else:
@@ -298,6 +298,14 @@ def power_cmd(data, outdir, figdir, n_sims, seed):
     click.echo(f"wrote {outdir}/power.csv, {outdir}/power.md, {figdir}/figS2.png")
 
 
+def _saved(path, write):
+    """Run a --save write; a failure (disk full, permissions) is one line naming the file."""
+    try:
+        return write()
+    except OSError as e:
+        raise OutputError(f"cannot write {path}: {e.strerror or e}") from None
+
+
 def _assignments(items, option: str) -> dict:
     """NAME=VALUE pairs (SI, or with a unit: R=7mm, E=30 kPa) into a dict of SI floats."""
     out = {}
@@ -360,13 +368,14 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
     res = infer(obs, names, fixed_d, model=model, accuracy=accuracy, start=start_d, preset=preset,
                 intervals=not no_intervals, workers=workers, max_time_s=max_time,
                 progress=None if quiet else (lambda line: click.echo(line, err=True)))
-    written = reports.infer_report(obs, res, outdir) if outdir is not None else []
     if fmt == "json":
         click.echo(json.dumps(res.asdict(), indent=2))
     else:
         click.echo(_infer_text(obs, res, fixed_d))
-        if written:
-            click.echo("wrote " + ", ".join(map(str, written)))
+    # written after the result is printed: a full disk loses the files, not the fit
+    written = reports.infer_report(obs, res, outdir) if outdir is not None else []
+    if written:
+        click.echo("wrote " + ", ".join(map(str, written)), err=fmt == "json")
     if not res.converged:
         sys.exit(3)
 

@@ -179,10 +179,14 @@ def _fit_local(t, s, terms: int = 1, w=None, p0=None):
     return p, float(np.sqrt(max(cov[0, 0], 0.0))) if np.all(np.isfinite(cov)) else float("nan")
 
 
+#: Upper bound of the fitted correction exponent w (s = a + c t^w)
+W_MAX = 2.0
+
+
 def _curve(model, t, s, start, w, terms):
     if w is None:
         lo = [-10, -100] + ([-100] if terms == 2 else []) + [0.02]
-        hi = [10, 100] + ([100] if terms == 2 else []) + [2.0]
+        hi = [10, 100] + ([100] if terms == 2 else []) + [W_MAX]
         return curve_fit(model, t, s, p0=start, bounds=(lo, hi), maxfev=20000)
     f = (lambda t, a, c, *d: model(t, a, c, *d, w)) if terms == 2 else (lambda t, a, c: model(t, a, c, w))
     return curve_fit(f, t, s, p0=start[: 2 + (terms == 2)], maxfev=20000)
@@ -235,6 +239,12 @@ def asymptotic_exponent(lam, q, regime: str = "hertz", min_slopes: int = 6) -> A
     d_window = abs(half[0][0] - a) if half is not None else nan
     sys_ = float(np.hypot(np.nan_to_num(d_window), np.nan_to_num(d_form)))
     note = f"w = {w:.3g} fitted"
+    if w >= 0.99 * W_MAX:
+        # w at its bound: the window shows no resolved approach (the local exponent drifts
+        # but no power law in t fits it), so the limit is known no better than that drift
+        d_drift = float(np.max(s) - np.min(s))
+        sys_ = float(np.hypot(sys_, d_drift))
+        note += f" (at its bound: the local exponent's drift over the window, {d_drift:.1e}, is in the error)"
     if not (np.isfinite(d_window) and np.isfinite(d_form)):
         note += "; part of the systematic error could not be estimated"
     return Asymptote(float(a), float(se), sys_, float(w), int(lam.size), note)
@@ -454,7 +464,10 @@ def _window(sw: _Sweep, y, regime: str, in_reg) -> np.ndarray:
         src = sw.lam if vname == "lam" else (sw.ds[vname].values if vname in sw.ds.variables else None)
         if src is None:
             raise ParameterError("window", sw.window, f"a variable of the dataset ({sw.axis}, lam)")
-        return sel & sw.override.mask(np.asarray(src, float))
+        src = np.asarray(src)
+        if src.dtype.kind not in "biuf" or src.shape != sel.shape:
+            raise ParameterError("window", sw.window, f"a numeric variable along the sweep ({sw.axis}, lam)")
+        return sel & sw.override.mask(src.astype(float))
     if sel.sum() >= 3:
         idx = np.nonzero(sel)[0]
         lam_sorted_low = sw.lam[idx[0]] < sw.lam[idx[-1]]

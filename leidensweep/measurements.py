@@ -40,6 +40,10 @@ _HEADER = re.compile(r"^\s*([A-Za-z_]\w*)\s*(?:[\[(]\s*([^\])]*?)\s*[\])])?\s*$"
 MAX_BYTES = 64 << 20
 
 
+#: Smallest standard deviation accepted [m]
+SIGMA_MIN = 1e-12
+
+
 @dataclass(frozen=True)
 class Observations:
     """Measurements in SI units, one entry per measured value.
@@ -59,6 +63,15 @@ class Observations:
     y: np.ndarray
     sigma: np.ndarray
     source: str = ""
+
+    def __post_init__(self):
+        # a standard deviation below a picometre is no measurement of a gap, and squares
+        # past the float range in chi^2 (1e-300 m gave an internal error)
+        small = np.asarray(self.sigma) < SIGMA_MIN
+        if small.any():
+            k = int(np.nonzero(small)[0][0])
+            raise ParameterError("sigma" if self.kind == "profiles" else "sigma (or *_err)",
+                                 float(np.asarray(self.sigma)[k]), f">= {SIGMA_MIN:g} [m] (a standard deviation of a gap)")
 
     @property
     def n(self) -> int:

@@ -28,6 +28,12 @@ LAMBDA_NECK = 0.0102
 MAX_LH_OVER_R = 0.3
 MAX_SLENDERNESS = 0.1
 FEM_MAX_LH_OVER_R = 0.6
+#: Largest lateral film scale a(lambda) l_H against R: the finite sphere's own limit on the
+#: contact (a = 1 in the Hertzian regime), carried to the rigid regime, where the film
+#: spreads over a >> 1 contact radii; beyond it the film covers the sphere's flank, where
+#: the surface is not near horizontal (lubrication's premise) and the finite sphere's film,
+#: cut at 0.9 R, misses load.
+MAX_FILM_EXTENT = FEM_MAX_LH_OVER_R
 #: Smallest l_H/R the finite sphere's FE mesh is built for (measured to solve at 1e-4; far
 #: below it the half-space model is the finite sphere to its own accuracy, and the mesh
 #: sizes underflow).

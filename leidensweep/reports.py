@@ -17,6 +17,7 @@ from . import figures, power
 from .errors import ParameterError
 from .fit import fit_dataset, invalid_points, table_markdown
 from .store import open_result
+from .sweep import OutputError
 
 #: The experiment-design grid of Fig S2: dataset sizes and height noise [m].
 POWER_NS = np.arange(4, 61, 2)
@@ -27,12 +28,18 @@ def infer_report(obs, res, outdir) -> list[Path]:
     """What `infer -o DIR` writes: infer.json (the JSON contract) and, when the fit has a
     prediction, the data-vs-model figure infer.png/pdf."""
     out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "infer.json").write_text(json.dumps(res.asdict(), indent=2))
-    written = [out / "infer.json"]
-    if res.predicted is not None:
-        figures.infer_figure(obs, res, outdir)
-        written.append(out / "infer.png")
+    target = out / "infer.json"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        target.write_text(json.dumps(res.asdict(), indent=2))
+        written = [target]
+        if res.predicted is not None:
+            target = out / "infer.png"
+            figures.infer_figure(obs, res, outdir)
+            written.append(target)
+    except OSError as e:  # disk full, permissions: name the file, keep the fit's text on stdout
+        raise OutputError(f"cannot write {target}: {e.strerror or e} (the fit itself finished; its result"
+                          " is printed above)") from None
     return written
 
 
@@ -129,7 +136,15 @@ def draw_figures(datadir, outdir) -> list[Path]:
     made = []
     for name, draw in CATALOGUE:
         if (d / f"{name}.nc").exists():
-            made += draw(dataset, outdir)
+            try:
+                made += draw(dataset, outdir)
+            except ParameterError:
+                raise
+            except (KeyError, IndexError, ValueError, TypeError) as e:
+                # a dataset of that name that is not the sweep the figure's config makes
+                raise ParameterError(f"{d / name}.nc", "not the dataset of this figure",
+                                     f"the sweep configs/{name}.toml makes (leidensweep run configs/{name}.toml"
+                                     f" -o {d / name}.nc)", hint=f"{type(e).__name__}: {str(e)[:120]}") from None
     if not made:
         raise ParameterError("data", str(datadir), "a folder holding sweep datasets (run `make figures`)")
     return made

@@ -45,6 +45,18 @@ def fem_warnings(lH_over_R: float | None) -> list[str]:
     return []
 
 
+def extent_warnings(lam: float, lH_over_R: float | None, geometry="sphere") -> list[str]:
+    """Every model: the film's lateral scale a(lambda) l_H small against R (the underbelly
+    near horizontal where the vapour pressure acts), a l_H / R <= MAX_FILM_EXTENT."""
+    if not _known(lH_over_R):
+        return []
+    ext = get_geometry(geometry).lateral_scale(lam) * lH_over_R
+    if ext <= regimes.MAX_FILM_EXTENT:
+        return []
+    return [f"film lateral scale / R = {ext:.3g} > {regimes.MAX_FILM_EXTENT}: the vapour film spreads over"
+            " the sphere's flank, where the surface is not near horizontal (no model here holds)"]
+
+
 def film_warnings(slender: float) -> list[str]:
     """Every model: a thin film (lubrication), gap / lateral scale <= MAX_SLENDERNESS."""
     if math.isfinite(slender) and slender > regimes.MAX_SLENDERNESS:

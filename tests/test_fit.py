@@ -181,3 +181,22 @@ def test_asymptotic_rows_on_solver_data(hertz_sweeps, which):
         assert abs(r.bias) <= 2 * r.stderr, (q, r.bias, r.stderr)
         assert r.stderr == pytest.approx(np.hypot(r.stat_err, r.sys_err))
         assert "mesh:" in r.note
+
+
+def test_r_axis_contact_error_covers_the_law(tmp_path):
+    """An R sweep at E = 2 MPa (R 0.1-2 m, lambda 5e-14..2e-8): the local exponent of the
+    contact height still drifts there and no power-law correction resolves it (w runs to
+    its bound), so the asymptotic row's error includes that drift; before, it reported
+    0.58320 +- 3.2e-5 against 7/12 (4 sigma)."""
+    from leidensweep.config import loads
+    from leidensweep.sweep import run
+
+    run(loads("[scene]\nmodel = \"halfspace\"\n[material]\nE = \"2 MPa\"\n[grid]\n"
+              "R = { log = [\"0.1 m\", \"2 m\"], num = 30 }\n", name="r2"), tmp_path / "r.nc", workers=2, quiet=True)
+    with xr.open_dataset(tmp_path / "r.nc") as ds:
+        rows = {r.quantity: r for r in fit_dataset(ds, include_invalid=True)
+                if r.fit == "asymptotic" and r.regime == "hertz"}
+    r = rows["h_center_m"]
+    assert r.theory == pytest.approx(7 / 12)
+    assert abs(r.bias) <= 2 * r.stderr, (r.exponent, r.stderr, r.note)
+    assert "at its bound" in r.note

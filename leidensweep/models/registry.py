@@ -230,9 +230,9 @@ class Model:
         """The complete, frozen result of `point`: material, scales, rung and validity."""
         warns: list = []
         slender = math.nan
-        if point.scales is not None:
+        if point.scales is not None or point.lH_over_R is not None:
             slender, warns = assess(self, point.scales, raw.h_center if raw.converged else math.nan, raw.lam,
-                                    raw.geometry)
+                                    raw.geometry, point.lH_over_R)
         msg = f"{note}; {raw.message}" if note else raw.message
         return replace(raw, material=point.material, scales=point.scales, rung=rung, warnings=tuple(warns),
                        valid=not warns, message=msg, slenderness=slender, accuracy=accuracy_of(raw, point, rung))
@@ -438,14 +438,16 @@ def family(rung: str) -> Model:
     return get(split_rung(rung)[0])
 
 
-def assess(model: "Model | str", scales: Scales, h_center: float, lam: float, geometry) -> tuple[float, list]:
-    """(film slenderness, validity warnings) of a dimensional point solved by `model` (or
-    its rung label); h_center NaN for a failed solve.  The one validity path of single
-    solves and of every point of a sweep."""
+def assess(model: "Model | str", scales: Scales | None, h_center: float, lam: float, geometry,
+           lH_over_R: float | None = None) -> tuple[float, list]:
+    """(film slenderness, validity warnings) of a point solved by `model` (or its rung
+    label) whose l_H/R is known: a dimensional point (its scales), or a non-dimensional one
+    of a model with l_H/R as a point parameter; h_center NaN for a failed solve.  The one
+    validity path of single solves and of every point of a sweep."""
     m = model if isinstance(model, Model) else family(model)
-    lr = scales.lH_over_R
+    lr = scales.lH_over_R if scales is not None else lH_over_R
     slender = validity.slenderness(h_center, lam, lr, geometry) if math.isfinite(h_center) else math.nan
-    return slender, m.validity(lr, slender)
+    return slender, m.validity(lr, slender) + validity.extent_warnings(lam, lr, geometry)
 
 
 def accuracy_of(raw: Solution, point: Point, rung: str) -> dict:
