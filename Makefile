@@ -68,6 +68,8 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_threads.py
 	$(BIN)/python scripts/bench_fem.py
 	$(BIN)/python scripts/finite_size_map.py
+	$(BIN)/python scripts/lateral_map.py
+	$(BIN)/python scripts/accuracy_table.py
 	$(BIN)/python scripts/bench_infer.py
 	$(BIN)/python scripts/bench_drop.py
 	$(BIN)/python scripts/stability_map.py

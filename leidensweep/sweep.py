@@ -514,7 +514,7 @@ def _prepare_checkpoints(pdir: Path, digest: str, meta: dict, n_chunks: int, ove
     if pdir.exists():
         mf = pdir / "manifest.json"
         try:
-            if not mf.is_file() or mf.stat().st_size > MAX_CHUNK_BYTES:
+            if not mf.is_file() or mf.stat().st_size > (1 << 20):  # a manifest is a few hundred bytes
                 raise ValueError("not a manifest")
             man = json.loads(mf.read_text())
         except (OSError, ValueError):

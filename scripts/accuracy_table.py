@@ -3,7 +3,7 @@
 Usage:  python scripts/accuracy_table.py [-o leidensweep/data/accuracy.json]
 
 * halfspace presets (fast, default, fine): the relative error of h_center, h_neck, r_neck and
-  p_max against a refine-6 solve, on a half-decade grid of lambda over [1e-12, 1e6];
+  p_max against a refine-4 solve, 8 lambdas per decade over [1e-12, 1e6] (two processes);
 * the finite sphere (fem at the default preset, the corrected path, and the reference
   path): per quantity, the largest relative error over a set of scenes against the
   reference path on a 1.5x finer FE mesh (n_contact 24), whose own change from the
@@ -31,7 +31,9 @@ from leidensweep.settings import PRESETS, SolverSettings, presets_digest
 from leidensweep.threads import pinned
 
 QUANTITIES = ("h_center", "h_neck", "r_neck", "p_max")
-LAMS = [float(x) for x in 10.0 ** np.arange(-12, 6.01, 0.5)]
+#: 8 per decade: the film meshes change in half-decade bands of lambda, and the error varies
+#: within a band, so a half-decade grid would sample one position of every band only
+LAMS = [float(x) for x in 10.0 ** np.arange(-12, 6.001, 0.125)]
 #: (lambda, l_H/R, nu, name): the benchmark scenes and the one an independent check used
 FEM_SCENES = [(1.648e-5, 0.148, 0.5, "worked sphere"), (1e-4, 0.38, 0.5, "l_H/R 0.38"),
               (1e-8, 0.26, 0.5, "l_H/R 0.26, lambda 1e-8")]
@@ -44,19 +46,45 @@ def rel(a, b, k):
     return float(abs(x / y - 1.0)) if y else float(abs(x - y))
 
 
+def _halfspace_row(lam):
+    """Each preset's relative error per quantity at lam against a refine-4 solve.  The
+    reference's own error is 1/16 of the default's (second order, docs/benchmarks.md), so the
+    difference is scaled by 16/15 to bound the preset's error against the converged value."""
+    with pinned():
+        ref = solve_halfspace(lam, SolverSettings(mesh=replace(PRESETS["default"], refine=4.0)))
+        return {p: {k: rel(solve_halfspace(lam, SolverSettings(mesh=PRESETS[p])), ref, k) * 16.0 / 15.0
+                    for k in QUANTITIES} for p in PRESETS}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("-o", "--out", default="leidensweep/data/accuracy.json")
+    ap.add_argument("--keep-fem", action="store_true", help="re-measure the halfspace presets only, keeping the"
+                    " fem rows of the existing table")
     args = ap.parse_args()
     t0 = time.perf_counter()
     hs = {p: {k: [] for k in QUANTITIES} for p in PRESETS}
-    for lam in LAMS:
-        ref = solve_halfspace(lam, SolverSettings(mesh=replace(PRESETS["default"], refine=6.0)))
-        for p in PRESETS:
-            s = solve_halfspace(lam, SolverSettings(mesh=PRESETS[p]))
-            for k in QUANTITIES:
-                hs[p][k].append(rel(s, ref, k))
-        print(lam, {p: {k: f"{v[-1]:.1e}" for k, v in q.items()} for p, q in hs.items()}, flush=True)
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2) as ex:
+        for lam, row in zip(LAMS, ex.map(_halfspace_row, LAMS)):
+            for p in PRESETS:
+                for k in QUANTITIES:
+                    hs[p][k].append(row[p][k])
+            print(lam, {p: {k: f"{v:.1e}" for k, v in q.items()} for p, q in row.items()}, flush=True)
+    if args.keep_fem:
+        old = json.loads(Path(args.out).read_text())
+        rows, fem_err = old["fem_scenes"], old["fem"]
+    else:
+        rows, fem_err = _fem_rows()
+    out = {"quantities": list(QUANTITIES), "lam": LAMS, "halfspace": hs, "presets_digest": presets_digest(),
+           "fem": fem_err, "fem_scenes": rows, "fem_reference_mesh": FINER.__dict__,
+           "version": __version__, "wall_time_s": round(time.perf_counter() - t0, 1)}
+    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    print("wrote", args.out, f"in {out['wall_time_s']} s")
+
+
+def _fem_rows():
     scenes = list(FEM_SCENES)
     for R, E, nu, name in FEM_DIMENSIONAL:
         sc = scales(Material(R=R, E=E, nu=nu))
@@ -72,11 +100,7 @@ def main():
         rows.append(row)
         print(row, flush=True)
     fem_err = {path: {k: max(r[path][k] for r in rows) for k in QUANTITIES} for path in ("default", "reference")}
-    out = {"quantities": list(QUANTITIES), "lam": LAMS, "halfspace": hs, "presets_digest": presets_digest(),
-           "fem": fem_err, "fem_scenes": rows, "fem_reference_mesh": FINER.__dict__,
-           "version": __version__, "wall_time_s": round(time.perf_counter() - t0, 1)}
-    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
-    print("wrote", args.out, f"in {out['wall_time_s']} s")
+    return rows, fem_err
 
 
 if __name__ == "__main__":

@@ -57,3 +57,33 @@ def test_no_valid_model_is_said_not_recommended():
     s = solve(R=40e-3, E=1e3, model="auto", preset="fast")  # l_H/R = 0.97
     assert not s.valid and "no model is valid here" in s.message
     assert not any("use model = fem" in w for w in s.warnings)
+
+
+def test_results_carry_their_measured_accuracy():
+    """Every halfspace result says its measured error per quantity (the shipped table, from
+    scripts/accuracy_table.py); checked here against an independent refine-6 solve: the
+    claim covers the actual error of each quantity at three lambdas of the issue."""
+    from dataclasses import replace as dreplace
+
+    from leidensweep.settings import PRESETS, SolverSettings
+
+    for lam in (0.021, 2.7, 880.0):
+        s = solve(lam, model="halfspace")
+        ref = solve(lam, model="halfspace", settings=SolverSettings(mesh=dreplace(PRESETS["default"], refine=6.0)))
+        for q in ("h_center", "h_neck", "p_max"):
+            err = abs(getattr(s, q) / getattr(ref, q) - 1)
+            assert err <= s.accuracy[q], (lam, q, err, s.accuracy[q])
+        assert s.accuracy["p_max"] > 1e-4 > s.accuracy["h_center"]   # p_max is the one above 1e-4
+        assert s.summary()["accuracy"] == s.accuracy
+
+
+def test_auto_says_when_no_rung_meets_the_accuracy():
+    """R 18.46 mm, E 22.7 kPa, nu 0.35 at accuracy 1e-4: the finite sphere's own error there
+    (3.4e-4 measured against a 1.5x finer reference) and the lateral coupling exceed it;
+    auto says so in the result instead of claiming the accuracy."""
+    s = solve(model="auto", accuracy=1e-4, R=18.46e-3, E=22.7e3, nu=0.35)
+    assert s.rung == "fem"
+    assert "no rung reaches 0.0001" in s.message
+    assert max(s.accuracy["h_center"], s.accuracy["h_neck"]) > 1e-4
+    loose = solve(model="auto", accuracy=0.2, R=18.46e-3, E=22.7e3, nu=0.35)
+    assert "no rung reaches" not in loose.message

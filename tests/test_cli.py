@@ -226,3 +226,15 @@ def test_json_stdout_is_only_json_when_a_field_is_saved(tmp_path, capsys, monkey
     assert main(["solve", "--lambda", "1", "--model", "rigid", "--save", str(tmp_path / "x.nc"), "--format", "json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out)["model"] == "rigid" and "wrote" in out.err
+
+
+def test_save_refuses_an_existing_file_without_overwrite(tmp_path):
+    from leidensweep.cli import main
+
+    out = tmp_path / "s.nc"
+    assert main(["solve", "--lambda", "1", "--model", "rigid", "--save", str(out)]) == 0
+    before = out.read_bytes()
+    assert main(["solve", "--lambda", "2", "--model", "rigid", "--save", str(out)]) == 2
+    assert out.read_bytes() == before
+    assert main(["solve", "--lambda", "2", "--model", "rigid", "--save", str(out), "--overwrite"]) == 0
+    assert main(["solve", "--lambda", "2", "--model", "rigid", "--save", "/dev/null", "--overwrite"]) == 2

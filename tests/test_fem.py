@@ -257,3 +257,55 @@ def test_worked_sphere_deflection_against_an_independent_fe():
     Taylor-Hood FE sphere; the pinned-gauge offset it replaced was 3.4e-3."""
     s = fem.solve_fem(1.648e-5, 0.148, 0.5)
     assert s.h_center - s.h0 == pytest.approx(0.970890, abs=2e-4)
+
+
+def test_time_cap_covers_the_fe_build():
+    """max_time_s bounds the whole solve, FE build included: a cap far below the build's cost
+    stops at a stage boundary (mesh, assembly, before the factorisation it could not
+    finish), says where, and is reported as not converged."""
+    from leidensweep.cache import clear_all
+    from leidensweep.settings import SolverSettings
+
+    clear_all()
+    s = fem.solve_fem(1e-6, 0.3, 0.5, fem.REFERENCE, settings=SolverSettings(max_time_s=0.05))
+    assert not s.converged and "time cap of 0.05 s" in s.message and "stopped" in s.message
+    assert np.all(np.isnan(s.h))
+
+
+def test_deformed_surface_coupling_converges_and_matches_its_order():
+    """The film on the deformed surface (preset `deformed`): its fixed point converges, and
+    its change against the undeformed-radius model grows like l_H/R at nu = 0.3 (the lateral
+    surface displacement, (1 - 2 nu) l_H^2 / R, couples at first order) and like (l_H/R)^2 at
+    nu = 0.5 (no first-order lateral displacement), measured on one FE mesh."""
+    spec = fem.FemSpec(n_contact=6, n_neck=4, grading=0.4)
+    lam = 1.648e-5
+    eff = {}
+    for nu in (0.3, 0.5):
+        for rc in (0.05, 0.1):
+            a = fem.solve_fem(lam, rc, nu, spec)
+            b, info = fem.solve_fem_deformed(lam, rc, nu, spec)
+            assert b.converged and info["change"] < 1e-10, info
+            eff[nu, rc] = abs(b.h_center / a.h_center - 1)
+    p3 = np.log2(eff[0.3, 0.1] / eff[0.3, 0.05])
+    p5 = np.log2(eff[0.5, 0.1] / eff[0.5, 0.05])
+    print("lateral-coupling effect on h_center", eff, "orders", p3, p5)
+    assert 0.8 < p3 < 1.3 and 1.7 < p5 < 2.4
+    assert eff[0.3, 0.1] > 5 * eff[0.5, 0.1]
+
+
+def test_smallest_lH_over_R_is_refused_in_one_line():
+    from leidensweep import solve
+    from leidensweep.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="0.0001 <= l_H/R"):
+        solve(1e-4, model="fem", lH_over_R=1e-30)
+
+
+def test_film_spread_over_the_flank_is_invalid():
+    """lambda = 1e4 on l_H/R = 0.3: the rigid film's lateral scale is 6 R; the finite sphere's
+    film (cut at 0.9 R) cannot hold it, and the result says so (it was valid: true, 1e4 off)."""
+    from leidensweep import solve
+
+    s = solve(1e4, model="fem", lH_over_R=0.3)
+    assert not s.valid and any("flank" in w for w in s.warnings)
+    assert solve(1e-4, model="fem", lH_over_R=0.1).valid

@@ -403,3 +403,99 @@ def test_checkpoint_with_the_old_fixed_keys_is_resolved(tmp_path, capsys):
     rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
     assert rep.n_solved == 9 and rep.n_from_checkpoint == 0
     assert capsys.readouterr().err.count("keyed by (lam, l_H/R, nu), this run's by (lam)") == len(files)
+
+
+# -- hostile checkpoints and outputs -------------------------------------------------------
+def test_non_regular_entries_at_checkpoint_paths_are_replaced(tmp_path, capsys):
+    """A FIFO at a chunk path (would block), a folder at one (would wedge every re-run) and a
+    file where the checkpoint folder goes: re-solved or replaced with a notice, no hang."""
+    out, files = _prepare_checkpoints(tmp_path)
+    files[0].unlink()
+    os.mkfifo(files[0])
+    files[1].unlink()
+    files[1].mkdir()
+    (files[1] / "x").write_text("x")
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.exit_code == 0 and rep.n_from_checkpoint == 5 and rep.n_solved == 4
+    err = capsys.readouterr().err
+    assert err.count("not a regular file") == 2
+    out.unlink()
+    pdir = part_dir(out)
+    import shutil
+
+    shutil.rmtree(pdir, ignore_errors=True)
+    pdir.write_text("not a folder")
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.exit_code == 0 and rep.n_solved == 9
+    assert "not a checkpoint folder" in capsys.readouterr().err
+
+
+def test_mistyped_or_oversized_checkpoints_are_refused_before_decoding(tmp_path, capsys, monkeypatch):
+    """A string 'False' in `converged` is not read as true; a member that would inflate past
+    the bound is refused from the zip directory, before it is decompressed."""
+    from leidensweep import sweep
+
+    out, files = _prepare_checkpoints(tmp_path)
+    with np.load(files[0], allow_pickle=False) as z:
+        arrs = {k: z[k] for k in z.files}
+    arrs["converged"] = np.array(["False"] * arrs["converged"].size)
+    with open(files[0], "wb") as fh:
+        np.savez(fh, **arrs)
+    monkeypatch.setattr(sweep, "MAX_CHUNK_BYTES", 64)
+    monkeypatch.setattr(sweep, "_CHUNK_BYTES_PER_POINT", 0)
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.n_from_checkpoint == 0 and rep.n_solved == 9
+    err = capsys.readouterr().err
+    assert err.count("inflate past") == len(files)   # the size check comes first, for every chunk
+    monkeypatch.undo()
+    out, files = _prepare_checkpoints(tmp_path / "b")
+    with np.load(files[0], allow_pickle=False) as z:
+        arrs = {k: z[k] for k in z.files}
+    arrs["converged"] = np.array(["False"] * arrs["converged"].size)
+    with open(files[0], "wb") as fh:
+        np.savez(fh, **arrs)
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.n_from_checkpoint == 7 and rep.n_solved == 2
+    assert "array converged is <U5, not of kind b" in capsys.readouterr().err
+
+
+def test_checkpoint_of_other_code_is_not_merged(tmp_path, capsys, monkeypatch):
+    """Results are tied to a digest of the code (the version string alone never moves)."""
+    import leidensweep.sweep as sweep
+
+    out, files = _prepare_checkpoints(tmp_path)
+    monkeypatch.setattr(sweep, "code_digest", lambda: "0123456789abcdef")
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.n_solved == 9 and rep.n_from_checkpoint == 0
+    assert capsys.readouterr().err.count("made by other code") == len(files)
+
+
+def test_outputs_never_replace_devices_links_or_the_input(tmp_path):
+    from leidensweep.errors import ParameterError
+    from leidensweep.sweep import check_writable
+
+    cfgfile = tmp_path / "c.toml"
+    cfgfile.write_text("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0]\n")
+    from leidensweep.config import load
+
+    with pytest.raises(ParameterError, match="other than the command's input"):
+        run(load(cfgfile), cfgfile, workers=1, quiet=True, overwrite=True)
+    assert cfgfile.read_text().startswith("[scene]")
+    with pytest.raises(ParameterError, match="not a regular file"):
+        check_writable(Path("/dev/null"), "save")
+    target = tmp_path / "t.nc"
+    target.write_text("keep")
+    link = tmp_path / "l.nc"
+    link.symlink_to(target)
+    with pytest.raises(ParameterError, match="symbolic link"):
+        check_writable(link, "save")
+    with pytest.raises(ParameterError, match="pass --overwrite"):
+        check_writable(target, "save", overwrite=False)
+    assert target.read_text() == "keep"
+    lock = tmp_path / ".o.nc.lock"
+    lock.symlink_to(target)
+    from leidensweep.sweep import OutputError
+
+    with pytest.raises(OutputError, match="lock file"):
+        run(loads("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0]\n"), tmp_path / "o.nc", workers=1, quiet=True)
+    assert target.read_text() == "keep"

@@ -107,15 +107,14 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
            fem_max: float = 0.6) -> tuple[str, float, str]:
     """(rung, its measured error, a note) for the requested relative accuracy.
 
-    A rung's error is max over h_center and h_neck of its measured error at this scene:
-    the ladder's discretisation error, and with l_H/R (a dimensional scene) the half-space
-    models' finite-size error and the linear models' lateral-coupling error; the finite
-    sphere's is its measured discretisation error plus the lateral coupling
-    (:func:`fem_errors`, :func:`lateral_error`).  The cheapest rung that meets the accuracy
-    is taken, the finite sphere last.  If none does, the note says so: the cheapest rung
-    within 1.25x of the most accurate one's error solves it (a shared lateral-coupling
-    error is not worth a 100x cost).  Where l_H/R >= fem_max no model is valid (the note
-    says so; the caller marks it).
+    The choice is by each rung's own error (max over h_center and h_neck): the ladder's
+    discretisation error, plus with l_H/R (a dimensional scene) the half-space models'
+    finite-size error; the finite sphere's measured discretisation error (:func:`fem_errors`).
+    The cheapest rung whose own error meets the accuracy is taken, the finite sphere last;
+    if none does, the most accurate.  The error reported adds the lateral coupling that every
+    linear rung shares (:func:`lateral_error`; it does not depend on the choice), and when
+    that total exceeds the accuracy the note says so ("no rung reaches").  Where
+    l_H/R >= fem_max no model is valid (the note says so; the caller marks it).
     """
     t = table()
     warn = "; measured with other presets (stale ladder table)" if stale() else ""
@@ -124,26 +123,27 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
     lat = lateral_error(lam, lH_over_R, nu) if dim else {q: 0.0 for q in QUANTITIES}
     lat_h = max(lat["h_center"], lat["h_neck"])
     rungs = sorted(t["error"], key=lambda k: float(np.median(t["cost_s"][k])))
-    errs = [(k, measured_error(k, lam) + fs + lat_h,
-             f" incl. finite size {fs:.1e}, lateral coupling {lat_h:.1e}" if dim else "") for k in rungs]
+    own = [(k, measured_error(k, lam) + fs, f"finite size {fs:.1e}, " if dim else "") for k in rungs]
     fem_ok = dim and lH_over_R < fem_max
     if fem_ok:
         fe = fem_errors()
-        errs.append(("fem", max(fe["h_center"], fe["h_neck"]) + lat_h, f" incl. lateral coupling {lat_h:.1e}"))
-    for n, (k, e, parts) in enumerate(errs):
-        if e <= accuracy:
-            why = (f"the half-space models' finite-size error {fs:.1e} at l_H/R = {lH_over_R:.3g} exceeds"
-                   f" {accuracy:g}; " if fem_ok and n == len(errs) - 1 else "")
-            return k, e, f"auto: {k} ({why}measured error {e:.1e}{parts} <= {accuracy:g}{warn})"
+        own.append(("fem", max(fe["h_center"], fe["h_neck"]), ""))
     if dim and not fem_ok:
-        k, e, _ = min(errs, key=lambda x: x[1])
-        return k, e, (f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the finite"
-                      f" sphere's limit); {k} solved it, its result is marked invalid")
-    best = min(e for _, e, _ in errs)
-    k, e, parts = next(x for x in errs if x[1] <= 1.25 * best)
+        k, e, _ = min(own, key=lambda x: x[1])
+        return k, e + lat_h, (f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the"
+                              f" finite sphere's limit); {k} solved it, its result is marked invalid")
+    met = [x for x in own if x[1] <= accuracy]
+    k, e, fs_part = met[0] if met else min(own, key=lambda x: x[1])
+    total = e + lat_h
+    parts = f" ({fs_part}lateral coupling {lat_h:.1e})" if dim else ""
+    if met and total <= accuracy:
+        why = (f"the half-space models' finite-size error {fs:.1e} at l_H/R = {lH_over_R:.3g} exceeds"
+               f" {accuracy:g}; " if dim and k == own[-1][0] and fem_ok else "")
+        return k, total, f"auto: {k} ({why}measured error {total:.1e}{parts} <= {accuracy:g}{warn})"
     hint = (" (the lateral coupling: --model fem --preset deformed solves the film on the deformed"
             " surface)" if dim and lat_h > accuracy else "")
-    return k, e, f"auto: no rung reaches {accuracy:g} here; using {k}, measured error {e:.1e}{parts}{hint}{warn}"
+    return k, total, (f"auto: no rung reaches {accuracy:g} here; using {'the most accurate, ' if not met else ''}"
+                      f"{k}, measured error {total:.1e}{parts}{hint}{warn}")
 
 
 # -- each rung's own error per reported quantity ------------------------------------------
@@ -210,14 +210,25 @@ def lateral_error(lam: float, lH_over_R: float, nu: float) -> dict:
     return out
 
 
+#: The error between the table's grid points exceeds the largest around it by up to 8 %
+#: (measured against refine-6 solves at lambda 20-35, 0.021, 2.7, 880): the claim carries 25 %.
+BETWEEN_GRID = 1.25
+
+
 def halfspace_errors(preset: str, lam: float) -> dict:
     """A half-space preset's measured discretisation error per quantity at lambda (the
-    larger of the two bracketing grid values); empty for a preset not measured."""
+    largest of the grid values around it, times BETWEEN_GRID); empty for a preset not
+    measured."""
     t = accuracy_table()
     if preset not in t["halfspace"]:
         return {}
-    idx = _bracket(np.asarray(t["lam"]), lam)
-    return {q: float(max(t["halfspace"][preset][q][i] for i in idx)) for q in QUANTITIES}
+    lams = np.asarray(t["lam"])
+    b = _bracket(lams, lam)
+    # one grid point more each side: the meshes change in bands of lambda, so the error
+    # between two grid points is not bounded by theirs (measured: 1.23e-4 at 0.021 between
+    # 1.0e-4 and 1.0e-4)
+    idx = range(max(b[0] - 1, 0), min(b[-1] + 2, lams.size))
+    return {q: BETWEEN_GRID * float(max(t["halfspace"][preset][q][i] for i in idx)) for q in QUANTITIES}
 
 
 def fem_errors(reference: bool = False) -> dict:
