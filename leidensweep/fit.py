@@ -240,11 +240,13 @@ def asymptotic_exponent(lam, q, regime: str = "hertz", min_slopes: int = 6) -> A
     sys_ = float(np.hypot(np.nan_to_num(d_window), np.nan_to_num(d_form)))
     note = f"w = {w:.3g} fitted"
     if w >= 0.99 * W_MAX:
-        # w at its bound: the window shows no resolved approach (the local exponent drifts
-        # but no power law in t fits it), so the limit is known no better than that drift
-        d_drift = float(np.max(s) - np.min(s))
+        # w at its bound: no resolved power-law approach, the fit calls the asymptotic half of
+        # the window flat; the local exponent still drifts there (mesh error, slower
+        # corrections), and the limit is known no better than that drift
+        d_drift = float(np.ptp(s[:k]))
         sys_ = float(np.hypot(sys_, d_drift))
-        note += f" (at its bound: the local exponent's drift over the window, {d_drift:.1e}, is in the error)"
+        note += (f" (at its bound: the local exponent's drift over the asymptotic half of the window,"
+                 f" {d_drift:.1e}, is in the error)")
     if not (np.isfinite(d_window) and np.isfinite(d_form)):
         note += "; part of the systematic error could not be estimated"
     return Asymptote(float(a), float(se), sys_, float(w), int(lam.size), note)
@@ -520,7 +522,12 @@ def _asymptotic_row(sw: _Sweep, base: str, name: str, regime: str, full, theory:
         o = sw.other[key]
         alt = asymptotic_exponent(o["lam"], o[base], regime) if o["lam"].size else None
         if alt is not None and np.isfinite(alt.exponent):
-            d_mesh = abs(alt.exponent - asy.exponent)
+            # the presets' difference in the limit, or in the local exponent at the window's
+            # asymptotic end where the limit is read (whichever is larger: an extrapolation
+            # can agree while the data it starts from do not)
+            d_end = abs(_end_slopes(o["lam"], o[base], regime) - _end_slopes(lam[full], yl, regime))
+            # x 4/3: the finer preset's own error is 1/4 of this one's (second order)
+            d_mesh = 4.0 / 3.0 * max(abs(alt.exponent - asy.exponent), d_end)
             asy = replace(asy, sys_err=float(np.hypot(asy.sys_err, d_mesh)),
                           note=f"{asy.note}; mesh: {d_mesh:.1e} ({sw.preset} vs {sw.other_preset})")
         else:

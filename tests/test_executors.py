@@ -244,3 +244,22 @@ def test_worker_count_is_bounded():
     assert check_workers(top) == top
     with pytest.raises(ParameterError, match="per available core"):
         check_workers(top + 1)
+
+
+def test_scheduler_without_workers_is_refused(tmp_path):
+    """A reachable scheduler with no worker would take the run and never solve it: refused
+    in one line after the connect timeout."""
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None, processes=False)
+    try:
+        cfg = tmp_path / "c.toml"
+        cfg.write_text("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0]\n")
+        p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfg), "-o", str(tmp_path / "c.nc"),
+                            "--quiet", "--executor", "dask", "--scheduler", cluster.scheduler_address],
+                           capture_output=True, text=True, timeout=120,
+                           env={**os.environ, "LEIDENSWEEP_CONNECT_TIMEOUT_S": "1"})
+    finally:
+        cluster.close()
+    assert p.returncode == 2, p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip() and "distributed" not in ln]
+    assert any("at least one worker" in ln for ln in lines), p.stderr

@@ -199,4 +199,4 @@ def test_r_axis_contact_error_covers_the_law(tmp_path):
     r = rows["h_center_m"]
     assert r.theory == pytest.approx(7 / 12)
     assert abs(r.bias) <= 2 * r.stderr, (r.exponent, r.stderr, r.note)
-    assert "at its bound" in r.note
+    assert "at its bound" in r.note and r.stderr < 3e-4
