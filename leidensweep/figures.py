@@ -313,7 +313,8 @@ def fig3(ds3, outdir, fem=None):
     b.set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P$", xlim=(0, 1.5), ylim=(0, 2.2), title="(b) pressure")
     ins["hc"].set(ylim=(0, 4), xlim=(0, 1.2))
     ins["hc"].set_title(r"$\tilde h/\lambda^{1/4}$ vs $\tilde r$: fails in the neck", fontsize=7)
-    ins["hn"].set(xscale="symlog", yscale="log", ylim=(0.8, 30))
+    # linear gamma, as the pressure inset: a symlog axis kinks every curve at its linear-log seam
+    ins["hn"].set(yscale="log", ylim=(0.8, 30), xlim=(-8, 6))
     ins["hn"].set_title(r"$\tilde h/\lambda^{9/32}$ vs $\gamma=(\tilde r-1)/\lambda^{3/16}$", fontsize=7)
     ins["pn"].set(xlim=(-8, 6))
     ins["pn"].set_title(r"$\tilde P/\lambda^{3/32}$ vs $\gamma$", fontsize=7)
@@ -337,9 +338,15 @@ def fig3_detail(ds3, outdir, fem=None):
     axs[0, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde h/\lambda^{1/4}$", ylim=(0, 4),
                   title="(c) contact collapse (fails in the neck)")
     axs[1, 1].set(xlabel=r"$\tilde r$", ylabel=r"$\tilde P - \sqrt{1-\tilde r^2}$", title="(d) pressure deviation from Hertz")
-    axs[0, 2].set(xlabel=r"$\gamma = (\tilde r - 1)/\lambda^{3/16}$ (symlog)", ylabel=r"$\tilde h/\lambda^{9/32}$",
-                  xscale="symlog", yscale="log", ylim=(0.8, 400),
+    # asinh: linear near 0, logarithmic far out, and smooth between (symlog kinks the curves)
+    axs[0, 2].set(xlabel=r"$\gamma = (\tilde r - 1)/\lambda^{3/16}$ (asinh scale)", ylabel=r"$\tilde h/\lambda^{9/32}$",
+                  xscale="asinh", yscale="log", ylim=(0.8, 400),
                   title="(e) neck height collapse; outer law as gamma -> infinity")
+    from matplotlib.ticker import NullLocator
+
+    ticks = [-8, -2, 0, 2, 10, 50]  # asinh's own ticks crowd around 0
+    axs[0, 2].set_xticks(ticks, labels=[str(t) for t in ticks])
+    axs[0, 2].xaxis.set_minor_locator(NullLocator())
     axs[1, 2].set(xlabel=r"$(\tilde r - 1)/\lambda^{3/16}$", ylabel=r"$\tilde P/\lambda^{3/32}$",
                   title="(f) neck pressure collapse")
     _lambda_legend(fig, axs[0, 0])
@@ -364,7 +371,10 @@ def figS3(ds, outdir, fit_row=None):
     ax.plot(R[inwin], h[inwin], "^", color=C_NECK, ms=5, label="neck (halfspace, fitted)")
     if bad.any():
         ax.plot(R[bad], h[bad], "^", mfc="none", mec="0.55", ms=5, label="outside the model's validity")
-    ref = np.argmax(R * ok)
+    # the laws through the largest point inside the fit window (else the largest valid one):
+    # never through a point outside the model's validity
+    anchor = inwin if inwin.any() else (good if good.any() else ok)
+    ref = int(np.argmax(np.where(anchor, R, -np.inf)))
     for expo, col, lab in ((exponents.CONTACT_R, C_CONTACT, r"contact law $R^{7/12}$"), (exponents.NECK_R, "k", r"neck law $R^{43/96}$")):
         ax.plot(R, h[ref] * (R / R[ref]) ** expo, "--", color=col, lw=1.2, label=lab)
     if fit_row is not None:
@@ -406,8 +416,10 @@ def crossover(ds, outdir):
         ax.set_yscale("log")
         ax.set_xlabel(r"$\lambda$")
         ax.set_ylabel(ylab)
-    axs[1].set_ylim(1.2, 2.2)  # the 6^(1/4) = 1.565 plateau, and where each law leaves it
-    axs[1].set_yscale("linear")
+    # log: the rigid end grows like lambda^(1/4) here, so a linear axis around the 6^(1/4)
+    # plateau would clip it; every point stays inside
+    top = float(np.nanmax(np.where(ok, y, np.nan))) if ok.any() else 2.2
+    axs[1].set_ylim(1.2, 1.3 * top)
     axs[1].axhline(6**0.25, color=C_CONTACT, lw=0.5)
     axs[0].legend(fontsize=7, loc="upper left")
     axs[1].legend(fontsize=7, loc="upper left")
@@ -420,12 +432,21 @@ def crossover(ds, outdir):
 def fit_overview(ds, rows, outdir, name):
     """Diagnostic for `leidensweep fit`: each quantity vs the axis, fitted windows marked."""
 
+    from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
+
+    from .scales import UNITS
+
     axis = ds.h_center.dims[0]
     x = ds[axis].values
     qs = quantities(ds, "delta_H" in ds)
     names = [q for q in qs if any(r.quantity == q for r in rows)]
-    fig, axs = subplots(1, max(1, len(names)), figsize=(3.4 * max(1, len(names)), 3.2), squeeze=False)
-    for ax, q in zip(axs[0], names):
+    ncol = min(3, max(1, len(names)))
+    nrow = -(-max(1, len(names)) // ncol)
+    fig, axs = subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
+    for ax in axs.ravel()[len(names):]:
+        ax.set_visible(False)
+    unit = UNITS.get(axis, "1")
+    for ax, q in zip(axs.ravel(), names):
         ax.plot(x, qs[q], "o", ms=3, color="0.4")
         for r in rows:
             if r.quantity == q and r.fit == "line":
@@ -435,8 +456,18 @@ def fit_overview(ds, rows, outdir, name):
                         label=f"{r.regime}: {r.exponent:.4f}±{r.stderr:.4f} (th. {r.theory:.4f})")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel(axis)
-        ax.set_ylabel(q + (" [m]" if q.endswith("_m") else " (Hertzian units)"), fontsize=8)
+        # minor-tick labels of a log axis collide: on a short one (< 2 decades) label only
+        # 2 and 5 of each decade, on a long one the decades alone
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        lo_y, hi_y = ax.get_ylim()
+        if np.log10(hi_y / lo_y) < 2:
+            ax.yaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+            ax.yaxis.set_minor_formatter(LogFormatterSciNotation(labelOnlyBase=False))
+        else:
+            ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.tick_params(axis="y", which="minor", labelsize=7)
+        ax.set_xlabel(f"{axis} [{unit}]" if unit != "1" else axis)
+        ax.set_ylabel(q + (" [m]" if q.endswith("_m") else " [1, Hertzian units]"), fontsize=8)
         ax.set_title(q, fontsize=9)
         ax.legend(fontsize=6)
     fig.tight_layout()

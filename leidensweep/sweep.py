@@ -551,14 +551,39 @@ def _load_checkpoints(pdir: Path, chunks: list, meta: dict, report: RunReport) -
     return results, todo
 
 
+def estimate(cfg: Config, keys: list, settings, workers: int) -> str:
+    """The start line's cost estimate: each point resolved to its rung (auto's choice too),
+    the rung's measured cost per point, and the builds the points share (the finite
+    sphere's FE correction per lambda band, l_H/R and nu), shared over the workers."""
+    model, per_rung, builds = cfg.scene.model_obj, {}, {}
+    try:
+        for key in keys:
+            label, per, bkey, build = model.cost(model.point_of_key(key, cfg.scene.geo), cfg.scene, settings)
+            n, t = per_rung.get(label, (0, 0.0))
+            per_rung[label] = (n + 1, t + per)
+            if bkey is not None:
+                builds[(label, bkey)] = build
+    except Exception as e:  # noqa: BLE001 - an estimate never stops a run
+        return f"no estimate ({type(e).__name__})"
+    total = (sum(t for _, t in per_rung.values()) + sum(builds.values())) / max(1, workers)
+    parts = [f"{lab} {n}" for lab, (n, _) in per_rung.items()]
+    kinds: dict = {}
+    for (_, bkey), t in builds.items():
+        n, _t = kinds.get(bkey[0], (0, 0.0))
+        kinds[bkey[0]] = (n + 1, t)
+    parts += [f"{n} {kind} build(s) of ~{t:.2g} s" for kind, (n, t) in kinds.items()]
+    return f"estimated {total:.3g} s ({', '.join(parts)})"
+
+
 def _solve_chunks(cfg: Config, todo: list, settings, reuse: bool, meta: dict, pdir: Path, results: dict,
                   report: RunReport, *, workers: int, executor_kind: str, scheduler, quiet: bool) -> None:
     """Solve the chunks still to do on the executor, checkpointing each as it finishes."""
     n_todo = sum(len(c) for _, c in todo)
     if not quiet:
+        est = estimate(cfg, [k for _, c in todo for k in c], settings, workers)
         print(f"[{cfg.name}] {n_todo} solves in {len(todo)} chunks on {workers} {executor_kind}"
               f" worker(s)" + (f", {report.n_from_checkpoint} from checkpoints" if report.n_from_checkpoint
-                               else ""), file=sys.stderr, flush=True)
+                               else "") + f"; {est}", file=sys.stderr, flush=True)
     prog = _Progress(n_todo, quiet, cfg.name)
     with executor(executor_kind, workers, scheduler) as ex:
         # Smallest lambdas first: they cost the most, and starting the longest jobs

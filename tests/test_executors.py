@@ -250,7 +250,8 @@ def test_scheduler_without_workers_is_refused(tmp_path):
     """A reachable scheduler with no worker would take the run and never solve it: refused
     in one line after the connect timeout."""
     distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None, processes=False)
+    cluster = distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None, processes=False,
+                                       protocol="tcp")
     try:
         cfg = tmp_path / "c.toml"
         cfg.write_text("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0]\n")

@@ -219,9 +219,14 @@ def test_nu_zero_is_solved_and_continuous():
 def _pin_reaction(spec):
     """The top pole's reaction at the coupled solution (reference path), relative to the
     weight, and the solver's deflection h_center - h0 [delta_H]."""
+    from leidensweep.film import newton
+    from leidensweep.settings import SolverSettings
+
     lam, rc, nu = 1.648e-5, 0.148, 0.5
-    fp = fem.FemProblem(lam, rc, nu, spec)
-    sol = fem.solve_fem(lam, rc, nu, spec)
+    fp = fem.FemProblem(lam, rc, nu, spec)   # one FE build: the solve below uses its problem
+    st = SolverSettings()
+    res = newton(fp.prob, fp.prob.from_solution(solve_halfspace(lam)), lam, st, float("inf"))
+    sol = fp.prob.solution(res, lam, 0.0, {}, "fem", cls=fem.FemSolution, field=fp.field(res.state.P))
     f = fem.hertzian_factors(rc, nu)
     el = fp.el
     F = el.traction_loads(el.film_r[fp.keep]) @ (sol.p * f["PH"]) + el.gravity_load(f["grav"])

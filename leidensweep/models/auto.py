@@ -32,6 +32,13 @@ def stale() -> bool:
     return table().get("presets_digest") != presets_digest()
 
 
+def rung_cost_s(rung: str) -> float:
+    """A rung's median measured cost per solve [s] (the ladder table); 0.02 s for a rung the
+    table does not hold (a custom mesh)."""
+    costs = table()["cost_s"]
+    return float(np.median(costs[rung])) if rung in costs else 0.02
+
+
 def measured_error(rung: str, lam: float) -> float:
     t = table()
     lams = np.asarray(t["lam"])

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 from .. import regimes, validity
 from ..errors import ParameterError
 from ..film import FilmProblem
-from ..mesh import make_mesh
+from ..mesh import band, make_mesh
 from ..geometry import SPHERE, Geometry
 from ..geometry import get as get_geometry
 from ..scales import Material, Scales, check_lambda
@@ -217,6 +217,14 @@ class Model:
         (:class:`leidensweep.film.FilmProblem`), or None for a closed form."""
         return None
 
+    def cost(self, point: Point, scene, settings: SolverSettings) -> tuple[str, float, tuple | None, float]:
+        """(rung label, seconds per point in a sweep, key of a build it shares or None (its
+        first entry names the kind: "operator", "FE"), seconds of that build): the estimate a
+        sweep prints before it starts.  From the ladder's measured median cost of the rung
+        (docs/benchmarks_models.md)."""
+        label = self.label(scene, settings)
+        return label, ladder.rung_cost_s(label), None, 0.0
+
     def measured_errors(self, raw: Solution, point: Point, preset: str | None, nu: float) -> dict:
         """The measured relative error per quantity of this rung's result (benchmarks'
         tables, :mod:`leidensweep.models.auto`); empty where nothing was measured."""
@@ -274,6 +282,14 @@ class Halfspace(Model):
     def solve(self, point, scene, settings, guess):
         return solve_halfspace(point.lam, settings, guess=guess, geometry=scene.geo)
 
+    #: seconds to build the film operator of one mesh band (a cold solve, docs/benchmarks_fem.md)
+    BUILD_S = 0.1
+
+    def cost(self, point, scene, settings):
+        label = self.label(scene, settings)
+        lam_band = band(point.lam, settings.mesh.band_decades)   # one operator per mesh band
+        return label, ladder.rung_cost_s(label), ("operator", scene.geo.name, lam_band), self.BUILD_S
+
     def measured_errors(self, raw, point, preset, nu):
         return ladder.with_model_errors(ladder.halfspace_errors(preset, raw.lam), raw.lam, point.lH_over_R, nu)
 
@@ -303,6 +319,16 @@ class Fem(Model):
             return fem_model.solve_fem_deformed(point.lam, lr, point.get("nu", 0.5), settings=st)[0]
         spec = fem_model.REFERENCE if scene.preset == "reference" else fem_model.FAST
         return fem_model.solve_fem(point.lam, lr, point.get("nu", 0.5), spec=spec, settings=st, start=None)
+
+    #: seconds: one FE build of the corrected path's correction, a point that reuses it,
+    #: a reference-path solve, a deformed-surface solve (docs/benchmarks_fem.md, docs/fem.md)
+    COSTS = {"build": 2.0, "point": 0.025, "reference": 15.0, "deformed": 40.0}
+
+    def cost(self, point, scene, settings):
+        if scene.preset in ("reference", "deformed"):
+            return self.name, self.COSTS[scene.preset], None, 0.0
+        lam_band = band(point.lam, settings.mesh.band_decades)
+        return self.name, self.COSTS["point"], ("FE", lam_band, point.lH_over_R, point.get("nu", 0.5)), self.COSTS["build"]
 
     def measured_errors(self, raw, point, preset, nu):
         path = (raw.settings.get("fem") or {}).get("path")
@@ -343,6 +369,11 @@ class Auto(Model):
         res = self.resolve(point, scene, settings)
         return res.model.solve(point, scene, res.settings, guess if res.model.continues else None)
 
+    def cost(self, point, scene, settings):
+        res = self.resolve(point, scene, settings)
+        _, per, key, build = res.model.cost(point, scene, res.settings)
+        return res.model.label(scene, res.settings, res.preset), per, key, build
+
 
 def _free(name, allowed, low=0.0, high=math.inf, default=None, low_open=True, high_open=True):
     return Param(name, allowed, low, high, low_open, high_open, default, free=True)
@@ -368,6 +399,9 @@ class Drop(Model):
         _free("stop_at_apex", "0 (decide a float when settled) or 1 (at the first apex)", 0.0, 1.0, 0.0,
               low_open=False, high_open=False),
     )
+
+    def cost(self, point, scene, settings):
+        return self.name, 1.0, None, 0.0   # about 1 s a run (docs/dynamics.md)
 
     def params(self, geometry):
         return self.PARAMS
