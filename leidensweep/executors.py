@@ -147,10 +147,11 @@ def _connect(scheduler: str):
 
     th = threading.Thread(target=connect, name="leidensweep-dask-connect", daemon=True)
     th.start()
-    th.join(timeout + 5.0)
+    grace = min(5.0, max(2.0, timeout))   # the handshake after the connect
+    th.join(timeout + grace)
     if th.is_alive():
         raise ParameterError("scheduler", scheduler, allowed,
-                             hint=f"it accepted the connection but did not answer within {timeout + 5:g} s")
+                             hint=f"it accepted the connection but did not answer within {timeout + grace:g} s")
     e = box.get("error")
     if e is not None:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__

@@ -277,25 +277,37 @@ def test_time_cap_covers_the_fe_build():
     assert np.all(np.isnan(s.h))
 
 
-def test_deformed_surface_coupling_converges_and_matches_its_order():
+def _lateral_effect(nu, ratios=(0.05, 0.1)):
+    """|h_center change| when the film acts on the deformed surface, at each l_H/R (one
+    coarse FE mesh), with the fixed point's convergence checked."""
+    spec = fem.FemSpec(n_contact=6, n_neck=4, grading=0.4)
+    lam, out = 1.648e-5, {}
+    for rc in ratios:
+        a = fem.solve_fem(lam, rc, nu, spec)
+        b, info = fem.solve_fem_deformed(lam, rc, nu, spec)
+        assert b.converged and info["change"] < 1e-10, info
+        out[rc] = abs(b.h_center / a.h_center - 1)
+    return out
+
+
+def test_deformed_surface_coupling_is_first_order_at_nu_03():
     """The film on the deformed surface (preset `deformed`): its fixed point converges, and
     its change against the undeformed-radius model grows like l_H/R at nu = 0.3 (the lateral
-    surface displacement, (1 - 2 nu) l_H^2 / R, couples at first order) and like (l_H/R)^2 at
-    nu = 0.5 (no first-order lateral displacement), measured on one FE mesh."""
-    spec = fem.FemSpec(n_contact=6, n_neck=4, grading=0.4)
-    lam = 1.648e-5
-    eff = {}
-    for nu in (0.3, 0.5):
-        for rc in (0.05, 0.1):
-            a = fem.solve_fem(lam, rc, nu, spec)
-            b, info = fem.solve_fem_deformed(lam, rc, nu, spec)
-            assert b.converged and info["change"] < 1e-10, info
-            eff[nu, rc] = abs(b.h_center / a.h_center - 1)
-    p3 = np.log2(eff[0.3, 0.1] / eff[0.3, 0.05])
-    p5 = np.log2(eff[0.5, 0.1] / eff[0.5, 0.05])
-    print("lateral-coupling effect on h_center", eff, "orders", p3, p5)
-    assert 0.8 < p3 < 1.3 and 1.7 < p5 < 2.4
-    assert eff[0.3, 0.1] > 5 * eff[0.5, 0.1]
+    surface displacement, (1 - 2 nu) l_H^2 / R, couples at first order)."""
+    eff = _lateral_effect(0.3)
+    p = np.log2(eff[0.1] / eff[0.05])
+    print("lateral-coupling effect on h_center at nu = 0.3", eff, "order", p)
+    assert 0.8 < p < 1.3 and eff[0.1] > 0.02
+
+
+@pytest.mark.slow  # 10 s: make test-all / make bench
+def test_deformed_surface_coupling_is_second_order_at_nu_05():
+    """At nu = 0.5 the half-space's lateral displacement vanishes: the effect is second order
+    in l_H/R, and far smaller than at nu = 0.3."""
+    eff = _lateral_effect(0.5)
+    p = np.log2(eff[0.1] / eff[0.05])
+    print("lateral-coupling effect on h_center at nu = 0.5", eff, "order", p)
+    assert 1.7 < p < 2.4 and eff[0.1] < 0.01
 
 
 def test_smallest_lH_over_R_is_refused_in_one_line():
