@@ -423,6 +423,9 @@ def _text(sol) -> str:
             f"   (l_H = {sol.l_H * 1e3:.4g} mm, delta_H = {sol.delta_H * 1e6:.4g} um,"
             f" P_H = {sol.P_H:.4g} Pa, l_H/R = {sol.scales.lH_over_R:.3g})"
         )
+    if sol.accuracy:
+        lines.append("  measured error: " + ", ".join(f"{k} {v:.1e}" for k, v in sol.accuracy.items())
+                     + " (relative; docs/physics.md)")
     lines += [f"  warning: {w}" for w in sol.warnings]
     return "\n".join(lines)
 

@@ -93,3 +93,20 @@ def test_infer_worked_example_halfspace_row():
     doc = (ROOT / "docs" / "infer.md").read_text()
     assert row in doc, row
     json.dumps(res.asdict())  # serialisable as the CLI writes it
+
+
+def _worked(model_args, capsys):
+    assert main(["solve", "--R", "7e-3", "--E", "50e3", *model_args]) == 0
+    m = re.search(r"contact height ([\d.]+) um, neck height ([\d.]+) um", capsys.readouterr().out)
+    return f"{float(m.group(1)):.3f} / {float(m.group(2)):.3f} um"
+
+
+def test_readme_finite_sphere_numbers(capsys):
+    claim = re.search(r"finite sphere gives ([\d.]+ / [\d.]+ um)", README)
+    assert claim and _worked(["--model", "fem"], capsys) == claim.group(1)
+
+
+@pytest.mark.slow  # 40 s: the deformed-surface solve
+def test_readme_deformed_surface_numbers(capsys):
+    claim = re.search(r"deformed surface, as the paper's FE model has it, it\s+gives ([\d.]+ / [\d.]+ um)", README)
+    assert claim and _worked(["--model", "fem", "--preset", "deformed"], capsys) == claim.group(1)
