@@ -22,7 +22,7 @@ from .infer import MAX_TIME_S as MAX_INFER_S, infer
 from .api import drop, solve
 from .config import ConfigError
 from .errors import ParameterError
-from .executors import check_workers
+from .executors import check_workers, workers_killed
 from .models import drop as drop_model
 from .models import registry
 from .scales import Material
@@ -228,7 +228,12 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
         how = "terminated" if isinstance(e, _Terminated) else "interrupted"
         click.echo(f"leidensweep: {how}; finished chunks are kept beside {out}:"
                    " re-run the same command (or add --resume) to continue", err=True)
-        sys.exit(143 if isinstance(e, _Terminated) else 130)
+        code = 143 if isinstance(e, _Terminated) else 130
+        if workers_killed():  # the interpreter's exit could hang on the killed pool
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+        sys.exit(code)
     finally:
         signal.signal(signal.SIGTERM, previous)
         signal.signal(signal.SIGINT, previous_int)

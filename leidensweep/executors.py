@@ -108,7 +108,21 @@ def _worker_init(parent: int) -> None:
         importlib.import_module(m)
 
 
+#: Set when a pool's workers were killed (an interrupt): see :func:`workers_killed`.
+_KILLED = threading.Event()
+
+
+def workers_killed() -> bool:
+    """Whether this process killed a pool's workers.  Its interpreter exit may then hang:
+    the pool's manager thread can be blocked reading a result a killed worker half wrote,
+    on a pipe this process still holds open, and the exit joins that thread (seen once in
+    ten interrupts on a loaded machine).  The CLI then leaves with os._exit after
+    flushing; everything worth keeping (the checkpoints) is fsynced already."""
+    return _KILLED.is_set()
+
+
 def _terminate(pool: ProcessPoolExecutor) -> None:
+    _KILLED.set()
     procs = list((getattr(pool, "_processes", None) or {}).values())
     # The queue feeding tasks to the workers is joined at interpreter exit; with its readers
     # killed, a pending put never drains and the exit hangs (seen on a loaded machine after
