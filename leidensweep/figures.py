@@ -418,7 +418,7 @@ def crossover(ds, outdir):
         ax.set_ylabel(ylab)
     # log: the rigid end grows like lambda^(1/4) here, so a linear axis around the 6^(1/4)
     # plateau would clip it; every point stays inside
-    top = float(np.nanmax(np.where(ok, y, np.nan))) if ok.any() else 2.2
+    top = float(np.nanmax(np.where(ok, hc / lam**0.25, np.nan))) if ok.any() else 2.2
     axs[1].set_ylim(1.2, 1.3 * top)
     axs[1].axhline(6**0.25, color=C_CONTACT, lw=0.5)
     axs[0].legend(fontsize=7, loc="upper left")

@@ -36,6 +36,7 @@ import json
 import math
 import os
 import shutil
+import stat
 import sys
 import tempfile
 import time
@@ -244,9 +245,7 @@ def _remove_entry(path: Path) -> None:
 
 def _check_chunk(fh, z, n_keys: int) -> None:
     """Bound and type a checkpoint before decoding it (ValueError says why)."""
-    import stat as _stat
-
-    if not _stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+    if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
         raise ValueError("not a regular file")
     limit = MAX_CHUNK_BYTES + n_keys * _CHUNK_BYTES_PER_POINT
     if sum(i.file_size for i in z.zip.infolist()) > limit:
@@ -371,8 +370,6 @@ def check_writable(path: Path, what: str = "output", *, overwrite: bool = True, 
     """Refuse, before any work, an output that cannot or must not be replaced: a folder,
     a device, FIFO, socket or symbolic link (never replaced), one of the command's own
     inputs, an existing file without `overwrite`, or one whose folder cannot be written."""
-    import stat as _stat
-
     path = Path(path)
     if str(path) in ("", "."):
         raise ParameterError(what, str(path), "a file name")
@@ -385,8 +382,8 @@ def check_writable(path: Path, what: str = "output", *, overwrite: bool = True, 
     except OSError as e:
         raise ParameterError(what, str(path), "a file in a writable folder", hint=e.strerror or str(e)) from None
     if st is not None:
-        if not _stat.S_ISREG(st.st_mode):
-            kind = "a symbolic link" if _stat.S_ISLNK(st.st_mode) else "not a regular file"
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
             raise ParameterError(what, str(path), "a regular file or a new name", hint=f"it is {kind}")
         for src in inputs:
             try:

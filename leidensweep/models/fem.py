@@ -224,6 +224,13 @@ class SphereElasticity:
             X[self.free, j:j + 32] = self.lu.solve(np.ascontiguousarray(F[self.free, j:j + 32]))
         return X
 
+    def field(self, X: np.ndarray, lH_over_R: float, nu: float) -> "FemField":
+        """The displacement field of these dofs on the mesh's vertices (plain arrays)."""
+        ub = self.ub
+        return FemField(r=self.mesh.p[0].copy(), z=self.mesh.p[1].copy(), u_r=X[ub.nodal_dofs[0]].copy(),
+                        u_z=X[ub.nodal_dofs[1]].copy(), triangles=self.mesh.t.T.astype(np.int32),
+                        lH_over_R=lH_over_R, nu=nu)
+
     def uz_film(self, X: np.ndarray) -> np.ndarray:
         return X[self.ub.nodal_dofs[1, self.film_vertices]]
 
@@ -326,11 +333,7 @@ class FemProblem:
 
     def field(self, P: np.ndarray) -> "FemField":
         """The displacement field of the unit sphere under film pressure P~ (plain arrays)."""
-        X = self.displacement(P)
-        ub = self.el.ub
-        return FemField(r=self.mesh.p[0].copy(), z=self.mesh.p[1].copy(), u_r=X[ub.nodal_dofs[0]].copy(),
-                        u_z=X[ub.nodal_dofs[1]].copy(), triangles=self.mesh.t.T.astype(np.int32),
-                        lH_over_R=self.rho_c, nu=self.nu)
+        return self.el.field(self.displacement(P), self.rho_c, self.nu)
 
 
 @dataclass(frozen=True)
@@ -582,12 +585,7 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     msg = (f"{res.message} (reference fem, film on the deformed surface: {n_outer} outer passes,"
            f" last change {change:.1e})")
     res = type(res)(state=res.state, iterations=res.iterations, residual=res.residual, converged=ok, message=msg)
-    field = None
-    if X is not None:
-        ub = el.ub
-        field = FemField(r=el.mesh.p[0].copy(), z=el.mesh.p[1].copy(), u_r=X[ub.nodal_dofs[0]].copy(),
-                         u_z=X[ub.nodal_dofs[1]].copy(), triangles=el.mesh.t.T.astype(np.int32),
-                         lH_over_R=lH_over_R, nu=nu)
+    field = el.field(X, lH_over_R, nu) if X is not None else None
     sol = prob.solution(res, lam, t0, {"fem": {"path": "deformed", **spec.__dict__}, **st.asdict()},
                         "fem", message=msg, cls=FemSolution, field=field)
     contact = rv <= 1.5 * lH_over_R
