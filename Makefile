@@ -28,8 +28,8 @@ install: $(STAMP)
 example: $(STAMP)
 	$(LS) solve --R 7e-3 --E 50e3
 
-## The unit tests, on two processes (pytest-xdist: about 1.5 minutes on 2 cores); test-all
-## adds the slow convergence studies.
+## The unit tests, on two processes (pytest-xdist; docs/times.md: what it takes on 2 cores);
+## test-all adds the slow convergence studies and every slow documented command.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2
 
@@ -54,12 +54,14 @@ data/deposition_ablation.nc: $(PKG) $(STAMP)
 
 figures: $(STAMP) $(DATA) $(FEM_DATA) $(DROP_DATA) $(FIGS:%=results/%_fit.md) results/power.md
 	$(LS) figures --data data -o figures
+	$(BIN)/python scripts/docs_tables.py
 	@echo "figures/ and results/ are up to date"
 
 results/power.md: data/figS2.nc
 	$(LS) power $< -o results --figdir figures
 
-## Slow convergence studies (pytest -m slow) and the benchmarks (docs/benchmarks*.md).
+## Slow convergence studies (pytest -m slow), the benchmarks (docs/benchmarks*.md) and the
+## README's times from a clean clone (docs/times.md; run it on a quiet machine).
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow || test $$? -eq 5
 	$(BIN)/python scripts/bench_solver.py
@@ -73,6 +75,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_infer.py
 	$(BIN)/python scripts/bench_drop.py
 	$(BIN)/python scripts/stability_map.py
+	$(BIN)/python scripts/readme_times.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -86,7 +86,7 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
          t_end: float = 1.0, contact_height: float = 1e-6, compliance: str = "halfspace",
          preset: str = "default", rtol: float = 1e-4, stop_at: str = "settle", inertia: bool | None = None,
          evaporation: bool = True, max_time_s: float = 300.0, settle_tol: float = 1e-5,
-         **material) -> "drop_model.DropRun":
+         progress=None, **material) -> "drop_model.DropRun":
     """The sphere in time (docs/dynamics.md): released at `height` [m] (of its lowest point)
     moving down at `velocity` [m/s], optionally carried in part by a constant support
     (`support_fraction` of its weight) or lowered on a string (`string_speed` [m/s],
@@ -97,7 +97,8 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
     "rigid" (no deflection); preset: the film mesh ("fast", "default", "fine"); rtol: the
     local error per step; stop_at: "settle" or "apex" (a float is decided at the first
     rebound apex: later compressions carry less energy); inertia: the sphere's inertia (None:
-    on for a free drop, off on a string, docs/dynamics.md).  **material: as :func:`solve`.
+    on for a free drop, off on a string, docs/dynamics.md).  progress: a callable(str) told
+    the simulated time every few seconds of a long run.  **material: as :func:`solve`.
     """
     comp = drop_model.compliance_of(compliance)
     if stop_at not in ("settle", "apex"):
@@ -114,7 +115,8 @@ def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float
     if comp is drop_model.FEM_COMPLIANCE:  # the finite sphere's range
         registry.LH_OVER_R.check(pt.scales.lH_over_R)
     dset = drop_model.DropSettings(rtol=rtol, stop_at=stop_at, max_time_s=max_time_s, settle_tol=settle_tol)
-    return drop_model.run_scene(pt.material, pt.scales, scene, compliance, Scene(preset=preset).settings(), dset)
+    return drop_model.run_scene(pt.material, pt.scales, scene, compliance, Scene(preset=preset).settings(), dset,
+                                progress=progress)
 
 
 __all__ = ["solve", "drop", "scene_point", "MODELS", "GEOMETRIES", "PRESET_NAMES", "PRESETS", "Material", "scales",

@@ -145,8 +145,9 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write the time series and profiles (netCDF, SI units) here")
 @click.option("--overwrite", is_flag=True, help="replace an existing --save file")
+@click.option("--quiet", is_flag=True, help="no progress lines on stderr (a long run tells its time every 5 s)")
 def drop_cmd(height, velocity, support_fraction, string_speed, string_stiffness, ablation, t_end, contact_height,
-             compliance, preset, rtol, stop_at, settle_tol, fmt, save, overwrite, **mat):
+             compliance, preset, rtol, stop_at, settle_tol, fmt, save, overwrite, quiet, **mat):
     """The sphere in time: released (or lowered on a string) above the plate, until it
     touches, settles on its film, or --t-end (docs/dynamics.md).  Exit status: 0 float, touch
     or running (--t-end came first), 2 bad input, 3 the integration failed."""
@@ -156,6 +157,7 @@ def drop_cmd(height, velocity, support_fraction, string_speed, string_stiffness,
     run = drop(height=height, velocity=velocity, support_fraction=support_fraction, string_speed=string_speed,
                string_stiffness=string_stiffness, ablation=ablation, t_end=t_end, contact_height=contact_height,
                compliance=compliance, preset=preset, rtol=rtol, stop_at=stop_at, settle_tol=settle_tol,
+               progress=None if quiet else (lambda msg: click.echo(f"leidensweep drop: {msg}", err=True)),
                **material)
     if save:
         _saved(save, lambda: store.write_atomic(store.drop_dataset(run), save))
@@ -270,11 +272,14 @@ def _terminated(signum, frame):
 @click.option("--no-mesh-check", is_flag=True,
               help="skip re-solving the regimes on another mesh preset (the mesh part of the"
                    " asymptotic rows' systematic error)")
-def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check):
+@click.option("--quiet", is_flag=True, help="no progress lines on stderr")
+def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check, quiet):
     """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
     stem = Path(data).stem
+    progress = None if quiet else (lambda msg: click.echo(f"leidensweep fit {stem}: {msg}", err=True))
     md, note = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle,
-                                  include_invalid=include_invalid, mesh_check=not no_mesh_check)
+                                  include_invalid=include_invalid, mesh_check=not no_mesh_check,
+                                  progress=progress)
     if note:
         click.echo(f"leidensweep: notice: {note}", err=True)
     click.echo(md)
@@ -286,8 +291,7 @@ def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check):
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default="figures", show_default=True)
 def figures_cmd(datadir, outdir):
     """Draw every paper figure whose dataset exists in DATA (run the configs first)."""
-    for p in reports.draw_figures(datadir, outdir):
-        click.echo(f"wrote {p}")
+    reports.draw_figures(datadir, outdir, progress=lambda p: click.echo(f"wrote {p}"))
 
 
 @cli.command("power")
@@ -298,7 +302,8 @@ def figures_cmd(datadir, outdir):
 @click.option("--seed", type=int, default=0, show_default=True)
 def power_cmd(data, outdir, figdir, n_sims, seed):
     """Fig S2: Monte-Carlo power to tell the neck law R^(43/96) from the contact law R^(7/12)."""
-    lines = reports.power_report(reports.open_dataset(data), outdir, figdir, n_sims=n_sims, seed=seed)
+    lines = reports.power_report(reports.open_dataset(data), outdir, figdir, n_sims=n_sims, seed=seed,
+                                 progress=lambda msg: click.echo(f"leidensweep power: {msg}", err=True))
     click.echo("\n".join(lines))
     click.echo(f"wrote {outdir}/power.csv, {outdir}/power.md, {figdir}/figS2.png")
 

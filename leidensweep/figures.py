@@ -479,18 +479,28 @@ def cylinder(ds, outdir, rows):
     fits = {(r.quantity, r.fit): r for r in rows if r.regime == "hertz"}
 
     def extra(ax, x):
-        c = fits.get(("h_center_m", "line"))
-        n = fits.get(("h_neck_m", "corrected")) or fits.get(("h_neck_m", "line"))
         ok = ds.converged.values.astype(bool)
         i = int(np.argmax(x * ok))
         h_end = ds.h_center_m.values[i] * 1e6
         ax.plot(x, h_end * 3 * (x / x[i]) ** exponents.CYLINDER_CONTACT_R, "-", color="tab:green", lw=1.5,
                 label=r"$R^{5/8}$ (SM, shifted up x3)")
-        # the fitted slopes and the symbols go into the legend (beside the axes), not over the data
-        if c is not None:
-            ax.plot([], [], " ", label=f"fitted contact slope {c.exponent:.4f} ± {c.stderr:.4f} (5/8 = 0.625)")
-        if n is not None:
-            ax.plot([], [], " ", label=f"fitted neck slope ({n.fit}) {n.exponent:.4f} ± {n.stderr:.4f} (29/64 = 0.4531)")
+        # the fitted slopes and the symbols go into the legend (beside the axes), not over the data;
+        # the row to compare with theory is the extrapolated limit with its total error, and a
+        # finite-window fit many sigma off its law is labelled as the pre-asymptotic bias it is
+        for q, law, name in (("h_center_m", "5/8 = 0.625", "contact"), ("h_neck_m", "29/64 = 0.4531", "neck")):
+            a = fits.get((q, "asymptotic"))
+            if a is not None and np.isfinite(a.exponent):
+                ax.plot([], [], " ", label=f"{name} slope, limit {a.exponent:.4f} ± {a.stderr:.4f} "
+                                           f"({law}, {a.deviation_sigma:+.1f}σ)")
+            w = fits.get((q, "corrected")) or fits.get((q, "line"))
+            if w is not None and abs(w.deviation_sigma) > 3:
+                ax.plot([], [], " ", label=f"  {w.fit} fit over R = {w.window} m: {w.exponent:.4f} ± {w.stderr:.4f}, "
+                                           f"{w.deviation_sigma:+.0f}σ: pre-asymptotic")
+        valid = ok & ds.valid.values.astype(bool)
+        if valid.any() and not valid[np.argmax(x)]:
+            j = int(np.argmax(x * valid))
+            ax.plot([], [], " ", label=f"valid points end at R = {x[j]:.3g} mm ($l_H/R$ = {float(ds.lH_over_R.values[j]):.2f}):"
+                                       " the window stops before the laws are reached")
         ax.plot([], [], " ", label=r"$\Lambda$: the cylinder's Leidenfrost number; $\delta_c = b^2/R$, $b$ the Hertz half-width")
 
     return height_vs_axis(ds, outdir, "cylinder", "R", "R [mm]", xscale=1e3,

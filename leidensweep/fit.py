@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import re
+import time
 import warnings
 from dataclasses import asdict, dataclass, field, replace
 
@@ -397,9 +398,10 @@ class _Sweep:
     other_preset: str
     mesh_check: bool          # re-solve on another preset (halfspace-model data only)
     other: dict = field(default_factory=dict)  # those re-solves, by (regime, lambdas)
+    progress: object = None   # callable(str) told of the re-solves, the slow part of a fit
 
 
-def _prepare(ds, window, settle, include_invalid, mesh_check) -> _Sweep:
+def _prepare(ds, window, settle, include_invalid, mesh_check, progress=None) -> _Sweep:
     geometry = get_geometry(ds.attrs.get("geometry", "sphere"))
     dims = [d for d in ds.h_center.dims]
     if len(dims) != 1:
@@ -421,18 +423,19 @@ def _prepare(ds, window, settle, include_invalid, mesh_check) -> _Sweep:
                   ddel=chain_factor(ds, axis, "delta_H") if dimensional else 0.0,
                   window=window, override=parse_window(window) if window else None, settle=settle,
                   preset=preset, other_preset="default" if preset == "fine" else "fine",
-                  mesh_check=mesh_check and film_mesh)
+                  mesh_check=mesh_check and film_mesh, progress=progress)
 
 
 def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
-                include_invalid: bool = False, mesh_check: bool = True) -> list[FitRow]:
+                include_invalid: bool = False, mesh_check: bool = True, progress=None) -> list[FitRow]:
     """Every (quantity, regime) fit of a 1-D sweep dataset.  Points outside the validity of
     their model (`valid = 0`, :mod:`leidensweep.validity`) are left out unless include_invalid.
 
     mesh_check: the asymptotic rows' systematic error includes the change of the limit when
     the regime's lambdas are solved again on another mesh preset ("fast", or "default" for a
-    fast sweep; halfspace-model sweeps only)."""
-    sw = _prepare(ds, window, settle, include_invalid, mesh_check)
+    fast sweep; halfspace-model sweeps only).  progress, a callable(str), is told when each
+    re-solve starts (with the sweep's own time for those points) and how long it took."""
+    sw = _prepare(ds, window, settle, include_invalid, mesh_check, progress)
     rows: list[FitRow] = []
     for regime, (lo, hi) in REGIMES.items():
         in_reg = sw.ok & (sw.lam >= lo) & (sw.lam <= hi)
@@ -518,7 +521,14 @@ def _asymptotic_row(sw: _Sweep, base: str, name: str, regime: str, full, theory:
     if sw.mesh_check and np.isfinite(asy.exponent):
         key = (regime, tuple(lam[full]))
         if key not in sw.other:
+            t0 = time.perf_counter()
+            if sw.progress:
+                took = (np.nansum(sw.ds.wall_time_s.values[full]) if "wall_time_s" in sw.ds else float("nan"))
+                sw.progress(f"mesh check: re-solving the {int(full.sum())} {regime} points on the {sw.other_preset}"
+                            f" preset (the sweep solved them in {took:.1f} s on {sw.preset})")
             sw.other[key] = _other_preset(lam[full], sw.geometry, sw.other_preset)
+            if sw.progress:
+                sw.progress(f"mesh check: {regime} done in {time.perf_counter() - t0:.1f} s")
         o = sw.other[key]
         alt = asymptotic_exponent(o["lam"], o[base], regime) if o["lam"].size else None
         if alt is not None and np.isfinite(alt.exponent):

@@ -52,10 +52,12 @@ def open_dataset(path):
 
 
 def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float = 0.02,
-               include_invalid: bool = False, mesh_check: bool = True) -> tuple[str, str]:
+               include_invalid: bool = False, mesh_check: bool = True, progress=None) -> tuple[str, str]:
     """Exponent table of a 1-D sweep as CSV, JSON and Markdown, and its overview figure.
-    Returns (the Markdown table, a note on the points left out as invalid)."""
-    rows = fit_dataset(ds, window=window, settle=settle, include_invalid=include_invalid, mesh_check=mesh_check)
+    Returns (the Markdown table, a note on the points left out as invalid); progress, a
+    callable(str), hears of the mesh check's re-solves."""
+    rows = fit_dataset(ds, window=window, settle=settle, include_invalid=include_invalid, mesh_check=mesh_check,
+                       progress=progress)
     n_bad = invalid_points(ds)
     note = ""
     if n_bad:
@@ -123,8 +125,9 @@ CATALOGUE = [
 ]
 
 
-def draw_figures(datadir, outdir) -> list[Path]:
-    """Every figure of the catalogue whose dataset is in datadir."""
+def draw_figures(datadir, outdir, progress=None) -> list[Path]:
+    """Every figure of the catalogue whose dataset is in datadir; progress, a callable(Path),
+    hears of each file as it is written (the whole catalogue takes ~15 s)."""
     d = Path(datadir)
 
     def dataset(name, required=True):
@@ -137,7 +140,7 @@ def draw_figures(datadir, outdir) -> list[Path]:
     for name, draw in CATALOGUE:
         if (d / f"{name}.nc").exists():
             try:
-                made += draw(dataset, outdir)
+                new = draw(dataset, outdir)
             except ParameterError:
                 raise
             except (KeyError, IndexError, ValueError, TypeError) as e:
@@ -145,13 +148,17 @@ def draw_figures(datadir, outdir) -> list[Path]:
                 raise ParameterError(f"{d / name}.nc", "not the dataset of this figure",
                                      f"the sweep configs/{name}.toml makes (leidensweep run configs/{name}.toml"
                                      f" -o {d / name}.nc)", hint=f"{type(e).__name__}: {str(e)[:120]}") from None
+            made += new
+            for p in new if progress else ():
+                progress(p)
     if not made:
         raise ParameterError("data", str(datadir), "a folder holding sweep datasets (run `make figures`)")
     return made
 
 
-def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0) -> list[str]:
-    """Fig S2 and results/power.{csv,md} from a dimensional R sweep; returns the summary lines."""
+def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0, progress=None) -> list[str]:
+    """Fig S2 and results/power.{csv,md} from a dimensional R sweep; returns the summary lines.
+    progress, a callable(str), hears when the Monte-Carlo starts (once the inputs are checked)."""
     if not (100 <= n_sims <= 1_000_000):
         raise ParameterError("n-sims", n_sims, "100 <= n-sims <= 1000000")
     if seed < 0:
@@ -161,6 +168,9 @@ def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0) -> list
     R, h = power.truth_from_dataset(ds)
     power.check_coverage(R)
     ns, sigmas = POWER_NS, POWER_SIGMAS
+    if progress is not None:
+        progress(f"{n_sims} synthetic datasets for each of {ns.size} x {sigmas.size} (n, sigma) cells"
+                 f" (about {12 * n_sims / 20000:.0f} s on 2 cores: 12 s per 20000)")
     res = power.power_grid(R, h, ns, sigmas, n_sims=n_sims, seed=seed)
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,14 +1,13 @@
 """The README's numbers and the shipped results/ are regression tests: regenerated here from
 the same commands, they must print the same digits (the way scikit-fem runs its docs)."""
 
+import os
 import re
 from pathlib import Path
 
 import pytest
 
 from leidensweep.cli import main
-from leidensweep.config import load
-from leidensweep.sweep import run
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
@@ -35,11 +34,18 @@ def test_make_example_prints_the_readme_numbers(capsys):
 
 @pytest.fixture(scope="module")
 def fig2c_table(tmp_path_factory):
+    """The README's two commands, as typed, in a scratch folder (tests/test_docs.py runs the
+    README's other commands)."""
     tmp = tmp_path_factory.mktemp("fig2c")
-    rep = run(load(ROOT / "configs" / "fig2c.toml"), tmp / "fig2c.nc", workers=2, quiet=True)
-    assert rep.exit_code == 0
-    assert main(["fit", str(tmp / "fig2c.nc"), "-o", str(tmp)]) == 0
-    return (tmp / "fig2c_fit.md").read_text()
+    (tmp / "configs").symlink_to(ROOT / "configs")
+    here = os.getcwd()
+    os.chdir(tmp)
+    try:
+        assert main(["run", "configs/fig2c.toml", "--workers", "2"]) == 0
+        assert main(["fit", "data/fig2c.nc", "-o", "out"]) == 0
+    finally:
+        os.chdir(here)
+    return (tmp / "out" / "fig2c_fit.md").read_text()
 
 
 def _cells(table: str):

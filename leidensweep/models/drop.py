@@ -56,6 +56,8 @@ from ..solution import Solution, neck_of
 
 #: the quasi-static elasticity needs the film's time scale >= this many elastic transit times
 MIN_QUASI_STATIC_RATIO = 10.0
+#: A long run tells its progress this often [s of wall time].
+PROGRESS_EVERY_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -481,8 +483,9 @@ class _Integrator:
             return "float", "settled on the film"
         return None
 
-    def run(self, x: _State, t0w: float):
+    def run(self, x: _State, t0w: float, progress=None):
         st, t_end = self.st, self.nd["t_end"]
+        told = t0w
         self.rate_prev = float(np.sum(self.sp.e * self.sp.lam * self.sp.area[: self.sp.m] / x.h[: self.sp.m]))
         self.record(x, 0.0)
         dt = self.fixed_dt if self.fixed_dt is not None else st.dt_first * min(1.0, max(x.h[0], 1e-6))
@@ -493,6 +496,9 @@ class _Integrator:
                 return x, "failed", f"step cap of {st.max_steps} reached at t = {x.t:.4g} T"
             if x.t >= t_end * (1 - 1e-12):
                 return x, "running", "t_end reached before touchdown or settling"
+            if progress is not None and time.perf_counter() - told > PROGRESS_EVERY_S:
+                told = time.perf_counter()
+                progress(x.t, self.steps, float(np.min(x.h)))
             dt = min(dt, t_end - x.t)
             new, hdot, shrink = self.try_step(x, dt)
             if new is None:
@@ -513,13 +519,15 @@ class _Integrator:
 
 def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict, y_start: dict,
               st: DropSettings = DropSettings(), fixed_dt: float | None = None,
-              sag: np.ndarray | None = None) -> DropResult:
+              sag: np.ndarray | None = None, progress=None) -> DropResult:
     """Integrate the drop system from y_start = {h0, V, t, optionally P} (Hertzian units) to
     nd["t_end"].
 
     nd holds the non-dimensional scene: height, string_speed, string_stiffness,
     support_fraction, contact_height, t_end, inertia, evaporation, ablation, v_scale.
     fixed_dt: constant steps (no error control), for convergence studies.
+    progress: callable(t, steps, min gap) (Hertzian units), told every PROGRESS_EVERY_S of
+    wall time, so that a long run is not silent.
     """
     t0w = time.perf_counter()
     sp = _Stepper(prob, lam, Gamma, eps, nd, st, sag)
@@ -530,7 +538,7 @@ def integrate(prob: FilmProblem, lam: float, Gamma: float, eps: float, nd: dict,
     x = _State(t, P, h0, V, a, sp.gap(P, h0, a, t), (np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n)),
                sp.force(P), sp.support(t, h0)[0])
     it = _Integrator(sp, nd, st, fixed_dt)
-    x, outcome, msg = it.run(x, t0w)
+    x, outcome, msg = it.run(x, t0w, progress)
     if not it.frames["t"] or it.frames["t"][-1] != x.t:  # the last state as a frame
         it.frame(x)
     H = {k: np.asarray(v, dtype=float) for k, v in it.hist.items()}
@@ -623,9 +631,11 @@ def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float
 
 
 def run(material: Material, scale: Scales, scene: DropScene, compliance: str = "halfspace",
-        settings=None, drop_settings: DropSettings = DropSettings(), fixed_dt: float | None = None) -> DropResult:
+        settings=None, drop_settings: DropSettings = DropSettings(), fixed_dt: float | None = None,
+        progress=None) -> DropResult:
     """One drop (dimensional scene; see the module docstring).  Returns a DropResult in
-    Hertzian units with its Units attached (times in T, lengths in delta_H and l_H)."""
+    Hertzian units with its Units attached (times in T, lengths in delta_H and l_H).
+    progress: callable(str), told the simulated time, steps and gap every few seconds."""
     st = settings or SolverSettings()
     u = Units.of(material, scale)
     lam = scale.lam
@@ -642,8 +652,13 @@ def run(material: Material, scale: Scales, scene: DropScene, compliance: str = "
           "t_end": max(scene.t_end / T - t_fall / T, 0.0), "inertia": scene.with_inertia,
           "evaporation": scene.evaporation, "ablation": scene.ablation,
           "v_scale": max(v * T / dH, 1e-3 * h_est * omega)}
+    tell = None
+    if progress is not None:
+        def tell(t, steps, gap):
+            progress(f"t = {(t * T + t_fall) * 1e3:.4g} ms of {scene.t_end * 1e3:.4g} ms, {steps} steps,"
+                     f" min gap {gap * dH * 1e6:.4g} um")
     res = integrate(prob, lam, u.Gamma, u.eps, nd, {"h0": D / dH, "V": -v * T / dH}, drop_settings, fixed_dt,
-                    sag)
+                    sag, tell)
     return replace(res, units=u, t_start=t_fall / T)
 
 
@@ -805,11 +820,12 @@ def sphere_mode(prob: FilmProblem, lam: float, Gamma: float, P: np.ndarray, h0: 
 
 
 def run_scene(material: Material, scale: Scales, scene: DropScene, compliance: str = "halfspace",
-              settings: SolverSettings | None = None, drop_settings: DropSettings = DropSettings()) -> DropRun:
+              settings: SolverSettings | None = None, drop_settings: DropSettings = DropSettings(),
+              progress=None) -> DropRun:
     """One drop, judged: the run with the warnings of its assumptions -- quasi-static
     elasticity (the film time scale against the elastic transit time, >= 10), the
     compliance's l_H/R range, and a thin film at the closest approach."""
-    res = run(material, scale, scene, compliance, settings, drop_settings)
+    res = run(material, scale, scene, compliance, settings, drop_settings, progress=progress)
     out = DropRun(res, scene, compliance)
     warns = []
     if out.quasi_static_ratio < MIN_QUASI_STATIC_RATIO:

@@ -1,0 +1,82 @@
+"""The exponent tables that docs/ quote, generated from the shipped fits (results/*_fit.json).
+
+`make figures` runs this after the fits, so a doc never quotes a slope the results no longer
+give; `python scripts/docs_tables.py --check` (tests/test_docs.py) fails when a block differs.
+A block in a Markdown file is
+
+    <!-- slopes results/crossover_fit.json h_center:hertz h_neck:hertz -->
+    (the generated table)
+    <!-- /slopes -->
+
+naming the fit file and the (quantity:regime) rows, in the table's order.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = [ROOT / "docs" / "fitting.md", ROOT / "docs" / "cylinder.md"]
+BLOCK = re.compile(r"(<!-- slopes (\S+)((?: [\w:]+)+) -->\n)(.*?)(<!-- /slopes -->)", re.S)
+LABELS = {"h_center": "contact h(0)", "h_center_m": "contact h(0) [m]", "h_neck": "neck height",
+          "h_neck_m": "neck height [m]", "neck_offset": "neck offset", "p_neck": "neck pressure"}
+
+
+def _pm(row, digits=5) -> str:
+    if row is None or row.get("exponent") is None:
+        return ""
+    return f"{row['exponent']:.{digits}f} +- {row['stderr']:.{digits}f}"
+
+
+def table(fit_json: Path, wanted: list[str]) -> str:
+    """The Markdown table of the straight-line, corrected and extrapolated exponents of the
+    named (quantity:regime) rows of one fit file."""
+    rows = json.loads(Path(fit_json).read_text())
+    by = {(r["quantity"], r["regime"], r["fit"]): r for r in rows}
+    out = ["| law | axis, window | straight line | with correction | limit (compare) | theory |",
+           "|---|---|---|---|---|---|"]
+    for item in wanted:
+        q, regime = item.split(":") if ":" in item else (item, "hertz")
+        line, corr, lim = (by.get((q, regime, f)) for f in ("line", "corrected", "asymptotic"))
+        ref = line or lim
+        if ref is None:
+            raise SystemExit(f"{fit_json}: no {q} row in the {regime} regime")
+        axis = "lambda" if ref["axis"] == "lam" else ref["axis"]
+        limit = _pm(lim)
+        if limit:
+            limit += f" ({lim['deviation_sigma']:+.1f} sigma)"
+        out.append(f"| {LABELS.get(q, q)}, {regime} | {axis} {ref['window']} | {_pm(line)} | {_pm(corr)} | {limit}"
+                   f" | {ref['theory']:.5f} |")
+    return "\n".join(out) + "\n"
+
+
+def sync(path: Path, check: bool) -> bool:
+    """Regenerate the blocks of one doc; with check, only say whether they are current."""
+    text = path.read_text()
+
+    def render(m):
+        return m.group(1) + table(ROOT / m.group(2), m.group(3).split()) + m.group(5)
+
+    new = BLOCK.sub(render, text)
+    if new != text and not check:
+        path.write_text(new)
+    return new == text
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="fail if a doc differs from the results")
+    args = ap.parse_args(argv)
+    stale = [p for p in DOCS if not sync(p, args.check)]
+    for p in stale:
+        print(f"{p.relative_to(ROOT)}: " + ("quotes slopes the results do not give (run make figures)"
+                                             if args.check else "slope tables regenerated"), file=sys.stderr)
+    return 1 if (stale and args.check) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
