@@ -95,7 +95,7 @@ def main(argv=None) -> int:
     cores = os.cpu_count()
     header = (f"Measured by `python scripts/readme_times.py` (run by `make bench`) on {date.today():%Y-%m-%d},"
               f" commit {commit}, a clean clone on {cores} cores, out of the box (one after the other, in this"
-              " order).")
+              " order" + ("; commands only: make test and make figures not run" if args.skip_make else "") + ").")
     write(table(rows, header))
     print("wrote docs/times.md and the README's times block", file=sys.stderr)
     return 0

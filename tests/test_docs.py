@@ -237,8 +237,10 @@ def test_readme_times_are_the_measured_table():
     measured = (ROOT / "docs" / "times.md").read_text()
     assert block.strip() and block in measured
     timed = re.findall(r"^\| [^|]+ \| `([^`]+)` \| (\d+(?:\.\d+)? s|\d+ min \d+ s) \|", block, re.M)
-    assert {c for c, _ in timed} >= {"make test", "make figures"}
-    assert {c for c, _ in timed} == {"make test", "make figures"} | {c for _, c in readme_times["COMMANDS"]}
+    # every command the script times; `make test` and `make figures` too unless the table says
+    # it was a commands-only run (--skip-make; the table is always of an earlier commit)
+    made = {"make test", "make figures"} if "commands only" not in block else set()
+    assert {c for c, _ in timed} == made | {c for _, c in readme_times["COMMANDS"]}
     documented = {shlex.join(a) for _, a in ALL}
     for cmd, _ in timed:
         bare = re.sub(r" -o \S+$", "", cmd)
