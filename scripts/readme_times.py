@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -45,10 +46,18 @@ def load() -> str:
 def timed(cmd: str, cwd: Path, env: dict) -> tuple[float, str, str]:
     before = load()
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, shell=True, cwd=cwd, env=env, capture_output=True, text=True)
+    # its own process group, killed with this script (Ctrl-C, kill): no orphaned make or pytest
+    p = subprocess.Popen(cmd, shell=True, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, start_new_session=True)
+    try:
+        _, err = p.communicate()
+    except BaseException:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+        raise
     wall = time.perf_counter() - t0
-    if r.returncode != 0:
-        raise SystemExit(f"{cmd}: exit {r.returncode}\n{r.stderr[-3000:]}")
+    if p.returncode != 0:
+        raise SystemExit(f"{cmd}: exit {p.returncode}\n{err[-3000:]}")
     return wall, before, load()
 
 
@@ -102,4 +111,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # a kill cleans up like Ctrl-C
     sys.exit(main())
