@@ -125,3 +125,26 @@ def test_small_strain_limit_is_the_linear_sphere_at_second_order():
     order = np.log2(diffs[2] / diffs[1])
     assert diffs[0] < 0.05, diffs
     assert 0.8 < order < 1.2, (diffs, order)  # the relative difference is first order in the load
+
+
+@pytest.mark.slow  # 70 s: three contact solves on meshes graded to a/R = 0.01-0.04
+def test_plate_compression_reproduces_hertz_at_small_loads():
+    """A neo-Hookean sphere (nu = 0.5) squeezed between frictionless rigid plates, each moved in
+    by delta: the plate force against Hertz's F = (4/3) E* R^(1/2) delta^(3/2)
+    (E* = E / (1 - nu^2)), and the contact radius against a = (3 F R / (4 E*))^(1/3).
+    Within 1 % at a/R <= 0.02; the excess grows in proportion to a/R (the finite sphere's
+    bulk compliance, absent from the half-space theory), doubling with each doubling of a."""
+    from leidensweep.models.neohookean import compress_between_plates
+
+    nu = 0.5
+    Es = 1.0 / (1.0 - nu**2)
+    dev, arat = [], []
+    for delta in (1e-4, 4e-4, 1.6e-3):  # a/R = 0.01, 0.02, 0.04
+        pc = compress_between_plates(delta, nu, n_contact=8)
+        assert pc.report.converged, pc
+        dev.append(pc.force / (4.0 / 3.0 * Es * delta**1.5) - 1.0)
+        arat.append(pc.contact_radius / (3.0 * pc.force / (4.0 * Es)) ** (1.0 / 3.0))
+    assert abs(dev[0]) < 0.01 and abs(dev[1]) < 0.01, dev
+    assert np.all(np.abs(np.array(arat) - 1.0) < 0.01), arat
+    ratios = np.array(dev[1:]) / np.array(dev[:-1])
+    assert np.all((ratios > 1.7) & (ratios < 2.3)), (dev, ratios)

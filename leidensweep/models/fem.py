@@ -104,23 +104,37 @@ def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec(), deadline: f
     m = MeshTri(pts.T.copy(), Delaunay(pts).simplices.T.copy())
     d_neck = neck_width(lam) * rho_c
     rim = np.array([rho_c, -np.sqrt(max(1.0 - rho_c**2, 0.0))])
-    for _ in range(60):
-        _check(deadline, "meshing the sphere")
-        c = m.p[:, m.t].mean(axis=1)
-        size = np.max([np.linalg.norm(m.p[:, m.t[i]] - m.p[:, m.t[(i + 1) % 3]], axis=0) for i in range(3)], axis=0)
+
+    def target(c):
         d = np.hypot(c[0], c[1] + 1.0)
-        target = rho_c / spec.n_contact + spec.grading * np.maximum(d - 1.5 * rho_c, 0.0)
+        t = rho_c / spec.n_contact + spec.grading * np.maximum(d - 1.5 * rho_c, 0.0)
         if spec.neck and d_neck < 0.5 * rho_c:
             dr = np.hypot(c[0] - rim[0], c[1] - rim[1])
-            target = np.minimum(target, d_neck / spec.n_neck + spec.grading * np.maximum(dr - 2 * d_neck, 0.0))
-        target = np.minimum(target, 0.2)
-        mark = np.nonzero(size > target)[0]
+            t = np.minimum(t, d_neck / spec.n_neck + spec.grading * np.maximum(dr - 2 * d_neck, 0.0))
+        return np.minimum(t, 0.2)
+
+    return refine_meridian(m, target, lambda: _check(deadline, "meshing the sphere"), max_rounds=60)
+
+
+def refine_meridian(m, target, check=None, max_rounds: int = 80):
+    """Refine a meridian mesh of the unit sphere (r >= 0) until every element is no larger
+    than target(centroids), snapping the new vertices on the arc (r > 0, |x| > 1/2, not on a
+    hemisphere's flat side z = 0) back onto the circle each round."""
+    from skfem import MeshTri
+
+    for _ in range(max_rounds):
+        if check is not None:
+            check()
+        c = m.p[:, m.t].mean(axis=1)
+        size = np.max([np.linalg.norm(m.p[:, m.t[i]] - m.p[:, m.t[(i + 1) % 3]], axis=0) for i in range(3)], axis=0)
+        mark = np.nonzero(size > target(c))[0]
         if mark.size == 0:
             break
         m = m.refined(mark)
         p = m.p.copy()
         bv = np.unique(m.facets[:, m.boundary_facets()])
-        arc = bv[(p[0, bv] > 1e-12) & (np.hypot(p[0, bv], p[1, bv]) > 0.5)]
+        on_equator = (np.abs(p[1, bv]) < 1e-12) & (p[0, bv] < 1.0 - 1e-12)  # a hemisphere's flat side
+        arc = bv[(p[0, bv] > 1e-12) & (np.hypot(p[0, bv], p[1, bv]) > 0.5) & ~on_equator]
         p[:, arc] /= np.hypot(p[0, arc], p[1, arc])
         m = MeshTri(p, m.t)
     return m

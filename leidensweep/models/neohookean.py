@@ -226,7 +226,7 @@ class NeoHookeanBody:
         """Equilibrium internal(X) = load with X[fixed] = values, by Newton with load (and
         prescribed-displacement) continuation in `steps` equal increments; a step whose
         Newton fails is halved, at most max_halvings times.  tol: residual norm relative to
-        the load's (or 1 when there is no load)."""
+        the load's, or the reactions' when there is no load (a prescribed displacement)."""
         fixed = np.asarray(fixed, int)
         values = np.zeros(fixed.size) if values is None else np.asarray(values, float)
         free = np.setdiff1d(np.arange(self.n), fixed)
@@ -255,7 +255,9 @@ class NeoHookeanBody:
                     continue
                 if k == 0:
                     R = R + K[:, fixed] @ step_fixed
-                res = np.linalg.norm(R[free]) / scale
+                # relative to the load, or to the reactions where the loading is a prescribed
+                # displacement (no load at all)
+                res = np.linalg.norm(R[free]) / max(scale, np.linalg.norm(R[fixed]))
                 if k > 0 and res < tol:
                     ok = True
                     break
@@ -283,3 +285,84 @@ class NeoHookeanBody:
     def displacement(self, X):
         """Nodal (u_r, u_z) at the mesh vertices."""
         return X[self.ub.nodal_dofs[0]], X[self.ub.nodal_dofs[1]]
+
+
+def hemisphere_mesh(rho_c: float, n_contact: float = 12.0, grading: float = 0.25, max_size: float = 0.2):
+    """The lower half of the unit sphere's meridian (r >= 0, z <= 0: a quarter disk), graded
+    towards the bottom pole: element size rho_c / n_contact within 1.5 rho_c of it, growing
+    by `grading` per unit distance beyond.  Arc vertices are snapped to the circle."""
+    from scipy.spatial import Delaunay
+    from skfem import MeshTri
+
+    from .fem import refine_meridian
+
+    ang = np.linspace(-np.pi / 2, 0.0, 9)
+    pts = np.vstack([[0.0, 0.0], np.c_[np.cos(ang), np.sin(ang)], [[0.0, -0.5], [0.5, 0.0]]])
+    m = MeshTri(pts.T.copy(), Delaunay(pts).simplices.T.copy())
+    return refine_meridian(m, lambda c: np.minimum(rho_c / n_contact + grading
+                                                   * np.maximum(np.hypot(c[0], c[1] + 1.0) - 1.5 * rho_c, 0.0),
+                                                   max_size))
+
+
+@dataclass
+class PlateCompression:
+    """A sphere squeezed between two frictionless rigid plates, each moved in by `delta`
+    (units of R; forces in E R^2)."""
+
+    delta: float
+    force: float               # plate force (2 pi int of the contact reactions)
+    contact_radius: float      # reference radius of the outermost contact dof
+    active: int                # contact dofs in contact
+    report: NewtonReport
+    active_set_iterations: int
+
+
+def compress_between_plates(delta: float, nu: float, mesh=None, n_contact: float = 12.0,
+                            steps: int = 1, max_active_iter: int = 30) -> PlateCompression:
+    """Frictionless contact of the neo-Hookean unit sphere with a rigid plate, by symmetry on
+    the lower hemisphere: u_z = 0 on the equator, u_r = 0 on the axis, and on the lower arc
+    the unilateral condition z + u_z >= -1 + delta, solved by a primal active set on the
+    arc's (vertex and mid-edge) dofs: a dof in contact is held on the plate, released when
+    its reaction pulls, added when it penetrates."""
+    if mesh is None:
+        mesh = hemisphere_mesh(np.sqrt(max(delta, 1e-12)), n_contact)
+    body = NeoHookeanBody(mesh, nu)
+    ub = body.ub
+    eq = ub.get_dofs(mesh.facets_satisfying(lambda x: np.abs(x[1]) < 1e-12, boundaries_only=True))
+    ax = ub.get_dofs(mesh.facets_satisfying(lambda x: np.abs(x[0]) < 1e-12, boundaries_only=True))
+    arc_f = mesh.facets_satisfying(lambda x: (x[1] < -1e-12) & (np.hypot(x[0], x[1]) > 0.999), boundaries_only=True)
+    arc = ub.get_dofs(arc_f)
+    base = np.unique(np.concatenate([eq.nodal["u^2"], eq.facet["u^2"], ax.nodal["u^1"], ax.facet["u^1"]]))
+    cz = np.concatenate([arc.nodal["u^2"], arc.facet["u^2"]])
+    xz = ub.doflocs[:, cz]
+    order = np.argsort(xz[0])
+    cz, xz = cz[order], xz[:, order]
+    plate = -1.0 + delta
+    # start from the geometric overlap (the undeformed arc below the plate), pole included
+    active = xz[1] <= plate
+    active[0] = True
+    X = np.zeros(body.n)
+    load = np.zeros(body.n)
+    its = 0
+    rep = NewtonReport(False, 0, np.inf, 0, "not started")
+    for k in range(max_active_iter):
+        fixed = np.concatenate([base, cz[active]])
+        values = np.concatenate([np.zeros(base.size), plate - xz[1, active]])
+        X, rep = body.solve(load, fixed, values=values, X0=X, steps=steps, tol=1e-8)
+        its += rep.iterations
+        if not rep.converged:
+            break
+        R, _ = body.internal(X)
+        reaction = R[cz]
+        gap = xz[1] + X[cz] - plate
+        new = active.copy()
+        new[active & (reaction < 0)] = False
+        new[~active & (gap < -1e-12 * max(delta, 1e-300))] = True
+        if np.array_equal(new, active):
+            break
+        active = new
+    R, _ = body.internal(X)
+    force = 2.0 * np.pi * float(np.sum(R[cz[active]]))
+    return PlateCompression(delta=delta, force=force,
+                            contact_radius=float(xz[0, active].max()) if active.any() else 0.0,
+                            active=int(active.sum()), report=rep, active_set_iterations=k + 1)
