@@ -148,3 +148,20 @@ def test_plate_compression_reproduces_hertz_at_small_loads():
     assert np.all(np.abs(np.array(arat) - 1.0) < 0.01), arat
     ratios = np.array(dev[1:]) / np.array(dev[:-1])
     assert np.all((ratios > 1.7) & (ratios < 2.3)), (dev, ratios)
+
+
+@pytest.mark.slow  # 40 s: a linear and a neo-Hookean deformed-surface solve
+def test_film_coupled_neohookean_sphere_is_near_the_linear_one_at_small_strain():
+    """The film on the neo-Hookean sphere (fem.solve_fem_deformed(neohookean=True)) converges
+    to its fixed point and, at l_H/R = 0.05 (strains of ~5 %), differs from the linear sphere
+    on the same mesh by less than the strain: heights within 1 %."""
+    from leidensweep.models.fem import FemSpec, solve_fem_deformed
+
+    spec = FemSpec(n_contact=8)
+    lin, _ = solve_fem_deformed(1e-4, 0.05, 0.5, spec=spec)
+    nh, info = solve_fem_deformed(1e-4, 0.05, 0.5, spec=spec, neohookean=True)
+    assert lin.converged and nh.converged and info["change"] < 1e-10
+    assert info["neohookean_iterations"] > 0
+    for q in ("h_center", "h_neck", "r_neck"):
+        d = getattr(nh, q) / getattr(lin, q) - 1.0
+        assert 0 < abs(d) < 0.01, (q, d)

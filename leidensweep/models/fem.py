@@ -40,7 +40,7 @@ from ..cache import Cache
 from ..film import FilmProblem, State, newton
 from ..geometry import SPHERE
 from ..kernels import DeadlineExceeded
-from ..mesh import band, make_mesh, neck_width
+from ..mesh import band, make_mesh, neck_width, refine_meridian
 from ..settings import SolverSettings
 from .halfspace import solve_halfspace
 from ..solution import Solution
@@ -114,30 +114,6 @@ def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec(), deadline: f
         return np.minimum(t, 0.2)
 
     return refine_meridian(m, target, lambda: _check(deadline, "meshing the sphere"), max_rounds=60)
-
-
-def refine_meridian(m, target, check=None, max_rounds: int = 80):
-    """Refine a meridian mesh of the unit sphere (r >= 0) until every element is no larger
-    than target(centroids), snapping the new vertices on the arc (r > 0, |x| > 1/2, not on a
-    hemisphere's flat side z = 0) back onto the circle each round."""
-    from skfem import MeshTri
-
-    for _ in range(max_rounds):
-        if check is not None:
-            check()
-        c = m.p[:, m.t].mean(axis=1)
-        size = np.max([np.linalg.norm(m.p[:, m.t[i]] - m.p[:, m.t[(i + 1) % 3]], axis=0) for i in range(3)], axis=0)
-        mark = np.nonzero(size > target(c))[0]
-        if mark.size == 0:
-            break
-        m = m.refined(mark)
-        p = m.p.copy()
-        bv = np.unique(m.facets[:, m.boundary_facets()])
-        on_equator = (np.abs(p[1, bv]) < 1e-12) & (p[0, bv] < 1.0 - 1e-12)  # a hemisphere's flat side
-        arc = bv[(p[0, bv] > 1e-12) & (np.hypot(p[0, bv], p[1, bv]) > 0.5) & ~on_equator]
-        p[:, arc] /= np.hypot(p[0, arc], p[1, arc])
-        m = MeshTri(p, m.t)
-    return m
 
 
 #: Seconds of one sparse LU of the stiffness at 75,000 dofs on one core (the cap's estimate).
@@ -505,7 +481,8 @@ def _solve_fem(lam, lH_over_R, nu, spec, st, start, correction, t0, t_end) -> Fe
 
 def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemSpec = REFERENCE,
                        settings: SolverSettings | None = None, tol: float = 1e-10,
-                       max_outer: int = 80, tangential: bool = True) -> tuple[FemSolution, dict]:
+                       max_outer: int = 80, tangential: bool = True,
+                       neohookean: bool = False) -> tuple[FemSolution, dict]:
     """The reference path with the film acting on the *deformed* surface (lateral coupling).
 
     The models above evaluate the gap at the undeformed radius, h(r) = h0 + s(r) + u_z(r)
@@ -522,6 +499,11 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     force is applied to the material points it touches (reference radius r(rho)).  u_r and
     u_z come from the same FE operator; the map is applied by a fixed point on an extra gap
     term, each pass one FE solve and one Newton solve of the film from the last state.
+
+    neohookean: each pass solves the neo-Hookean sphere (models/neohookean.py, the same FE
+    spaces and dofs) under those loads by Newton from the last pass, instead of the linear
+    operator; the film Newton keeps the linear compliance as its Jacobian and the extra gap
+    term carries the difference, so the fixed point is the finite-strain solution.
 
     Used to measure what the lateral coupling changes (`scripts/bench_fem.py`,
     docs/fem.md).  Returns the solution (r its plate coordinate) and a dict: the largest
@@ -561,6 +543,11 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     extra = np.zeros(prob0.n)
     change, n_outer, ur = np.inf, 0, np.zeros_like(rv)
     X = None
+    nh, nh_its = None, 0
+    if neohookean:
+        from .neohookean import NeoHookeanBody
+
+        nh = NeoHookeanBody(el.mesh, nu, mixed=el.mixed)
     while n_outer < max_outer and res.converged:
         n_outer += 1
         P = res.state.P * f["PH"]                       # plate pressure at the film nodes [E]
@@ -572,7 +559,15 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
         Pz = np.interp(rho, rho_n, P, right=0.0) * ratio * jac   # per unit reference (r dr) area
         Pr = -np.interp(rho, rho_n, P * slope, right=0.0) * ratio * jac * tangential
         Pz[-1] = Pr[-1] = 0.0
-        X = el.solve(film_load(Pz, Pr) + Fg)[:, 0]
+        if nh is None:
+            X = el.solve(film_load(Pz, Pr) + Fg)[:, 0]
+        else:
+            X, nh_rep = nh.solve(film_load(Pz, Pr) + Fg, el.fixed, X0=X, steps=4 if X is None else 1)
+            nh_its += nh_rep.iterations
+            if not nh_rep.converged:
+                res = type(res)(state=res.state, iterations=res.iterations, residual=res.residual, converged=False,
+                                message=f"neo-Hookean sphere: {nh_rep.message}")
+                break
         ur = X[ir]
         z = (sv + X[iz]) / f["deltaH"]                  # deformed surface above the pole [delta_H]
         gap_def = np.interp(rho_n, rv + ur, z)
@@ -604,7 +599,7 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
                         "fem", message=msg, cls=FemSolution, field=field)
     contact = rv <= 1.5 * lH_over_R
     info = {"max_ur_over_lH": float(np.max(np.abs(ur[contact])) / lH_over_R), "outer": n_outer,
-            "change": change}
+            "change": change, "neohookean_iterations": nh_its}
     return sol, info
 
 

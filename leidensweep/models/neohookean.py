@@ -40,6 +40,9 @@ import scipy.sparse.linalg as spla
 
 #: At or below this Poisson ratio the displacement form is used (as in models/fem.py).
 MIXED_NU_MIN = 0.1
+#: Newton refactorises the tangent when a step with the kept factorisation reduced the
+#: residual by less than this factor (modified Newton otherwise).
+REFACTOR_RATIO = 0.2
 
 
 def lame(nu: float) -> tuple[float, float]:
@@ -108,6 +111,7 @@ class NeoHookeanBody:
         self.pb = Basis(mesh, ElementTriP1(), intorder=intorder) if self.mixed else None
         self.nu_dofs = self.ub.N
         self.n = self.ub.N + (self.pb.N if self.mixed else 0)
+        self._lu, self._lu_key = None, None   # the kept factorisation of the free tangent
 
     # -- the discrete equations ------------------------------------------------------------
     def _fields(self, X):
@@ -118,8 +122,9 @@ class NeoHookeanBody:
     def _pressure(self, pk, lnJ):
         return pk if self.mixed else self.lam_L * lnJ
 
-    def internal(self, X) -> tuple[np.ndarray, sp.csr_matrix]:
-        """Internal force vector (dPi_int/dX) and its exact Jacobian at dofs X."""
+    def internal(self, X, tangent: bool = True) -> tuple[np.ndarray, sp.csr_matrix | None]:
+        """Internal force vector (dPi_int/dX) and (unless tangent=False) its exact Jacobian at
+        dofs X."""
         from skfem import BilinearForm, LinearForm, asm
 
         mu, lam_L, mixed = self.mu, self.lam_L, self.mixed
@@ -156,9 +161,9 @@ class NeoHookeanBody:
         if mixed:
             kw["pk"] = pk
         Ru = asm(res_u, self.ub, **kw)
-        Kuu = asm(tan_uu, self.ub, **kw)
+        Kuu = asm(tan_uu, self.ub, **kw) if tangent else None
         if not mixed:
-            return Ru, Kuu.tocsr()
+            return Ru, (Kuu.tocsr() if tangent else None)
 
         @LinearForm
         def res_p(q, w):
@@ -180,15 +185,17 @@ class NeoHookeanBody:
             return -c * dp * q * w.x[0]
 
         Rp = asm(res_p, self.pb, **kw)
+        if not tangent:
+            return np.concatenate([Ru, Rp]), None
         B = asm(tan_pu, self.ub, self.pb, **kw)
         C = asm(tan_pp, self.pb)
         K = sp.bmat([[Kuu, B.T], [B, C]], format="csr")
         return np.concatenate([Ru, Rp]), K
 
-    def _equations(self, X, load):
+    def _equations(self, X, load, tangent=True):
         """internal(X) - load, with an inverted element (J <= 0) giving nan, not an error."""
         with np.errstate(invalid="ignore", divide="ignore"):
-            R, K = self.internal(X)
+            R, K = self.internal(X, tangent)
         return R - load, K
 
     def body_load(self, force) -> np.ndarray:
@@ -230,6 +237,7 @@ class NeoHookeanBody:
         fixed = np.asarray(fixed, int)
         values = np.zeros(fixed.size) if values is None else np.asarray(values, float)
         free = np.setdiff1d(np.arange(self.n), fixed)
+        key = hash(fixed.tobytes())
         X = np.zeros(self.n) if X0 is None else np.array(X0, float)
         start = X[fixed].copy()
         scale = max(np.linalg.norm(load[free]), 1e-300)
@@ -241,9 +249,9 @@ class NeoHookeanBody:
             # the prescribed increment enters through the tangent (a predictor): imposed on the
             # boundary alone it would invert the elements next to it
             step_fixed = start + t * (values - start) - X[fixed]
-            ok, k, prev, dY, backtracks = False, 0, None, None, 0
+            ok, k, prev, dY, backtracks, res_prev = False, 0, None, None, 0, np.inf
             while k < max_iter:
-                R, K = self._equations(Y, t * load)
+                R, _ = self._equations(Y, t * load, tangent=False)
                 if not np.isfinite(R[free]).all():
                     # the step inverted an element (J <= 0: ln J undefined): halve it
                     if prev is None or backtracks >= 12:
@@ -253,7 +261,9 @@ class NeoHookeanBody:
                     Y = prev.copy()
                     Y[free] += dY
                     continue
-                if k == 0:
+                K = None
+                if k == 0 and np.any(step_fixed != 0):
+                    K = self._equations(Y, t * load)[1]
                     R = R + K[:, fixed] @ step_fixed
                 # relative to the load, or to the reactions where the loading is a prescribed
                 # displacement (no load at all)
@@ -261,10 +271,18 @@ class NeoHookeanBody:
                 if k > 0 and res < tol:
                     ok = True
                     break
-                try:
-                    dY = spla.spsolve(K[free][:, free].tocsc(), -R[free])
-                except RuntimeError:
-                    break
+                # modified Newton: the kept factorisation (from an earlier iterate, step or
+                # call) while it contracts the residual by REFACTOR_RATIO per step; a
+                # factorisation costs ~50 of its solves
+                if K is not None or self._lu is None or self._lu_key != key or res > REFACTOR_RATIO * res_prev:
+                    if K is None:
+                        K = self._equations(Y, t * load)[1]
+                    try:
+                        self._lu, self._lu_key = spla.splu(K[free][:, free].tocsc()), key
+                    except RuntimeError:
+                        break
+                res_prev = res
+                dY = self._lu.solve(-R[free])
                 if not np.all(np.isfinite(dY)):
                     break
                 if k == 0:
@@ -294,7 +312,7 @@ def hemisphere_mesh(rho_c: float, n_contact: float = 12.0, grading: float = 0.25
     from scipy.spatial import Delaunay
     from skfem import MeshTri
 
-    from .fem import refine_meridian
+    from ..mesh import refine_meridian
 
     ang = np.linspace(-np.pi / 2, 0.0, 9)
     pts = np.vstack([[0.0, 0.0], np.c_[np.cos(ang), np.sin(ang)], [[0.0, -0.5], [0.5, 0.0]]])
