@@ -119,9 +119,6 @@ class NeoHookeanBody:
         pk = self.pb.interpolate(X[self.nu_dofs:]) if self.mixed else None
         return uk, pk
 
-    def _pressure(self, pk, lnJ):
-        return pk if self.mixed else self.lam_L * lnJ
-
     def internal(self, X, tangent: bool = True) -> tuple[np.ndarray, sp.csr_matrix | None]:
         """Internal force vector (dPi_int/dX) and (unless tangent=False) its exact Jacobian at
         dofs X."""
@@ -129,13 +126,12 @@ class NeoHookeanBody:
 
         mu, lam_L, mixed = self.mu, self.lam_L, self.mixed
         uk, pk = self._fields(X)
-        pressure = self._pressure
 
         @LinearForm
         def res_u(v, w):
             r = w.x[0]
             F, F22, G, G22, lnJ = _kinematics(w["uk"], r)
-            p = pressure(w["pk"] if mixed else None, lnJ)
+            p = w["pk"] if mixed else lam_L * lnJ
             S = tuple(mu * F[i] + (p - mu) * G[i] for i in range(4))
             S22 = mu * F22 + (p - mu) * G22
             dF, dF22 = _dF(v, r)
@@ -147,15 +143,12 @@ class NeoHookeanBody:
             F, F22, G, G22, lnJ = _kinematics(w["uk"], r)
             A, A22 = _dF(du, r)
             B, B22 = _dF(v, r)
-            if mixed:
-                p = w["pk"]
-                M, M22 = _GdFtG(G, G22, A, A22)
-                return (mu * _dot(A, A22, B, B22) - (p - mu) * _dot(M, M22, B, B22)) * r
-            p = lam_L * lnJ
             M, M22 = _GdFtG(G, G22, A, A22)
-            # the displacement form: p = lam_L ln J, dp = lam_L F^-T : dF
-            return (mu * _dot(A, A22, B, B22) - (p - mu) * _dot(M, M22, B, B22)
-                    + lam_L * _dot(G, G22, A, A22) * _dot(G, G22, B, B22)) * r
+            p = w["pk"] if mixed else lam_L * lnJ
+            out = mu * _dot(A, A22, B, B22) - (p - mu) * _dot(M, M22, B, B22)
+            if not mixed:  # the displacement form: p = lam_L ln J, dp = lam_L F^-T : dF
+                out = out + lam_L * _dot(G, G22, A, A22) * _dot(G, G22, B, B22)
+            return out * r
 
         kw = {"uk": uk}
         if mixed:
@@ -361,16 +354,13 @@ def compress_between_plates(delta: float, nu: float, mesh=None, n_contact: float
     active[0] = True
     X = np.zeros(body.n)
     load = np.zeros(body.n)
-    its = 0
-    rep = NewtonReport(False, 0, np.inf, 0, "not started")
     for k in range(max_active_iter):
         fixed = np.concatenate([base, cz[active]])
         values = np.concatenate([np.zeros(base.size), plate - xz[1, active]])
         X, rep = body.solve(load, fixed, values=values, X0=X, steps=steps, tol=1e-8)
-        its += rep.iterations
+        R, _ = body.internal(X, tangent=False)  # the reactions at the contact dofs
         if not rep.converged:
             break
-        R, _ = body.internal(X)
         reaction = R[cz]
         gap = xz[1] + X[cz] - plate
         new = active.copy()
@@ -379,7 +369,6 @@ def compress_between_plates(delta: float, nu: float, mesh=None, n_contact: float
         if np.array_equal(new, active):
             break
         active = new
-    R, _ = body.internal(X)
     force = 2.0 * np.pi * float(np.sum(R[cz[active]]))
     return PlateCompression(delta=delta, force=force,
                             contact_radius=float(xz[0, active].max()) if active.any() else 0.0,
