@@ -35,6 +35,8 @@ SLOW = {
     "leidensweep drop --velocity 0.1 --stop-at apex": "5 s",
     "leidensweep drop --support-fraction 0.3": "5 s",
     "leidensweep drop --stop-at apex --save run.nc": "5 s",
+    "leidensweep run configs/fig2c.toml": "3 s; the README's form of it runs in tests/test_readme.py",
+    "leidensweep fit data/fig2c.nc -o out --include-invalid": "4 s with the sweep it reads",
 }
 #: Commands run by tests/test_readme.py, which also checks the numbers they print.
 ELSEWHERE = {

@@ -66,7 +66,9 @@ def _solve_manufactured(n, nu, mixed, ms, start_exact=False):
     return float(np.sqrt(asm(err2, ub, uh=ub.interpolate(X[: body.nu_dofs])))), rep
 
 
-@pytest.mark.parametrize("nu,mixed,start_exact", [(0.3, False, False), (0.3, True, False), (0.45, True, True)])
+@pytest.mark.parametrize("nu,mixed,start_exact", [(0.3, False, False),
+                                                   pytest.param(0.3, True, False, marks=pytest.mark.slow),
+                                                   (0.45, True, True)])
 def test_manufactured_finite_strain_solution_converges_at_third_order(nu, mixed, start_exact):
     """From rest (load and boundary displacement in two increments), or at nu = 0.45 from the
     interpolated solution: proportional loading of this manufactured field passes a limit
