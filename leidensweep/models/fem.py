@@ -481,8 +481,7 @@ def _solve_fem(lam, lH_over_R, nu, spec, st, start, correction, t0, t_end) -> Fe
 
 def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemSpec = REFERENCE,
                        settings: SolverSettings | None = None, tol: float = 1e-10,
-                       max_outer: int = 80, tangential: bool = True,
-                       neohookean: bool = False) -> tuple[FemSolution, dict]:
+                       max_outer: int = 80, tangential: bool = True) -> tuple[FemSolution, dict]:
     """The reference path with the film acting on the *deformed* surface (lateral coupling).
 
     The models above evaluate the gap at the undeformed radius, h(r) = h0 + s(r) + u_z(r)
@@ -499,11 +498,6 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     force is applied to the material points it touches (reference radius r(rho)).  u_r and
     u_z come from the same FE operator; the map is applied by a fixed point on an extra gap
     term, each pass one FE solve and one Newton solve of the film from the last state.
-
-    neohookean: each pass solves the neo-Hookean sphere (models/neohookean.py, the same FE
-    spaces and dofs) under those loads by Newton from the last pass, instead of the linear
-    operator; the film Newton keeps the linear compliance as its Jacobian and the extra gap
-    term carries the difference, so the fixed point is the finite-strain solution.
 
     Used to measure what the lateral coupling changes (`scripts/bench_fem.py`,
     docs/fem.md).  Returns the solution (r its plate coordinate) and a dict: the largest
@@ -543,11 +537,6 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     extra = np.zeros(prob0.n)
     change, n_outer, ur = np.inf, 0, np.zeros_like(rv)
     X = None
-    nh, nh_its = None, 0
-    if neohookean:
-        from .neohookean import NeoHookeanBody
-
-        nh = NeoHookeanBody(el.mesh, nu, mixed=el.mixed)
     while n_outer < max_outer and res.converged:
         n_outer += 1
         P = res.state.P * f["PH"]                       # plate pressure at the film nodes [E]
@@ -559,15 +548,7 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
         Pz = np.interp(rho, rho_n, P, right=0.0) * ratio * jac   # per unit reference (r dr) area
         Pr = -np.interp(rho, rho_n, P * slope, right=0.0) * ratio * jac * tangential
         Pz[-1] = Pr[-1] = 0.0
-        if nh is None:
-            X = el.solve(film_load(Pz, Pr) + Fg)[:, 0]
-        else:
-            X, nh_rep = nh.solve(film_load(Pz, Pr) + Fg, el.fixed, X0=X, steps=4 if X is None else 1)
-            nh_its += nh_rep.iterations
-            if not nh_rep.converged:
-                res = type(res)(state=res.state, iterations=res.iterations, residual=res.residual, converged=False,
-                                message=f"neo-Hookean sphere: {nh_rep.message}")
-                break
+        X = el.solve(film_load(Pz, Pr) + Fg)[:, 0]
         ur = X[ir]
         z = (sv + X[iz]) / f["deltaH"]                  # deformed surface above the pole [delta_H]
         gap_def = np.interp(rho_n, rv + ur, z)
@@ -599,7 +580,7 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
                         "fem", message=msg, cls=FemSolution, field=field)
     contact = rv <= 1.5 * lH_over_R
     info = {"max_ur_over_lH": float(np.max(np.abs(ur[contact])) / lH_over_R), "outer": n_outer,
-            "change": change, "neohookean_iterations": nh_its}
+            "change": change}
     return sol, info
 
 

@@ -1,6 +1,6 @@
-"""Finite-strain elasticity of a neo-Hookean axisymmetric body: the FE core of the
-large-deformation sphere (issue: `model = "neohookean"`).  Not yet a registered model: the
-film coupling, `auto`'s map and the figures are built on this core next.
+"""`model = "neohookean"`: the large-deformation sphere on its vapour film
+(docs/neohookean.md).  The finite-strain FE core (:class:`NeoHookeanBody`), its checks without
+a film (:func:`compress_between_plates`) and the film coupling (:func:`solve_neohookean`).
 
 Axisymmetric, total Lagrangian, lengths in R and stresses in E.  Deformation gradient,
 components (r, z, theta), of the displacement u = (u_r, u_z) on reference coordinates (r, z):
@@ -26,8 +26,9 @@ S = mu F + (p - mu) F^-T, and its exact linearisation
 
 is Newton's tangent.  For small strains S reduces to the linear elasticity of
 :mod:`leidensweep.models.fem` (tests/test_neohookean.py measures the order of the difference).
-Loads here are dead loads: a body force per reference volume and a traction per reference
-area (the film's follower pressure is added with the coupling).
+Loads: dead loads (a body force per reference volume, a traction per reference area) and
+follower loads (the film's pressure on the deformed surface, :class:`FilmLoad`), whose
+stiffness enters the tangent.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ MIXED_NU_MIN = 0.1
 #: Newton refactorises the tangent when a step with the kept factorisation reduced the
 #: residual by less than this factor (modified Newton otherwise).
 REFACTOR_RATIO = 0.2
+#: l_H/R above which the coupled solve is continued in l_H/R from this value, in steps
+CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.1
 
 
 def lame(nu: float) -> tuple[float, float]:
@@ -185,10 +188,16 @@ class NeoHookeanBody:
         K = sp.bmat([[Kuu, B.T], [B, C]], format="csr")
         return np.concatenate([Ru, Rp]), K
 
-    def _equations(self, X, load, tangent=True):
-        """internal(X) - load, with an inverted element (J <= 0) giving nan, not an error."""
+    def _equations(self, X, load, tangent=True, follower=None, t=1.0):
+        """internal(X) - load - t follower(X), with an inverted element (J <= 0) giving nan, not
+        an error; the tangent includes the follower load's stiffness -t dF/dX."""
         with np.errstate(invalid="ignore", divide="ignore"):
             R, K = self.internal(X, tangent)
+            if follower is not None:
+                Fl, D = follower(X, tangent)
+                R = R - t * Fl
+                if tangent:
+                    K = (K - t * D).tocsr()
         return R - load, K
 
     def body_load(self, force) -> np.ndarray:
@@ -222,18 +231,23 @@ class NeoHookeanBody:
     # -- solving ---------------------------------------------------------------------------
     def solve(self, load: np.ndarray, fixed: np.ndarray, values: np.ndarray | None = None,
               X0: np.ndarray | None = None, steps: int = 1, tol: float = 1e-10, max_iter: int = 25,
-              max_halvings: int = 6) -> tuple[np.ndarray, NewtonReport]:
+              max_halvings: int = 6, follower=None) -> tuple[np.ndarray, NewtonReport]:
         """Equilibrium internal(X) = load with X[fixed] = values, by Newton with load (and
         prescribed-displacement) continuation in `steps` equal increments; a step whose
         Newton fails is halved, at most max_halvings times.  tol: residual norm relative to
-        the load's, or the reactions' when there is no load (a prescribed displacement)."""
+        the load's, or the reactions' when there is no load (a prescribed displacement).
+        follower: a configuration-dependent load, follower(X, tangent) -> (F, dF/dX or None),
+        scaled with the continuation like `load`."""
         fixed = np.asarray(fixed, int)
         values = np.zeros(fixed.size) if values is None else np.asarray(values, float)
         free = np.setdiff1d(np.arange(self.n), fixed)
         key = hash(fixed.tobytes())
         X = np.zeros(self.n) if X0 is None else np.array(X0, float)
         start = X[fixed].copy()
-        scale = max(np.linalg.norm(load[free]), 1e-300)
+        scale = np.linalg.norm(load[free])
+        if follower is not None:
+            scale = np.hypot(scale, np.linalg.norm(follower(X, False)[0][free]))
+        scale = max(scale, 1e-300)
         its, done, s, ds, halvings = 0, 0.0, 0, 1.0 / steps, 0
         res = np.inf
         while done < 1.0 - 1e-12:
@@ -244,7 +258,7 @@ class NeoHookeanBody:
             step_fixed = start + t * (values - start) - X[fixed]
             ok, k, prev, dY, backtracks, res_prev = False, 0, None, None, 0, np.inf
             while k < max_iter:
-                R, _ = self._equations(Y, t * load, tangent=False)
+                R, _ = self._equations(Y, t * load, False, follower, t)
                 if not np.isfinite(R[free]).all():
                     # the step inverted an element (J <= 0: ln J undefined): halve it
                     if prev is None or backtracks >= 12:
@@ -256,7 +270,7 @@ class NeoHookeanBody:
                     continue
                 K = None
                 if k == 0 and np.any(step_fixed != 0):
-                    K = self._equations(Y, t * load)[1]
+                    K = self._equations(Y, t * load, True, follower, t)[1]
                     R = R + K[:, fixed] @ step_fixed
                 # relative to the load, or to the reactions where the loading is a prescribed
                 # displacement (no load at all)
@@ -269,7 +283,7 @@ class NeoHookeanBody:
                 # factorisation costs ~50 of its solves
                 if K is not None or self._lu is None or self._lu_key != key or res > REFACTOR_RATIO * res_prev:
                     if K is None:
-                        K = self._equations(Y, t * load)[1]
+                        K = self._equations(Y, t * load, True, follower, t)[1]
                     try:
                         self._lu, self._lu_key = spla.splu(K[free][:, free].tocsc()), key
                     except RuntimeError:
@@ -373,3 +387,362 @@ def compress_between_plates(delta: float, nu: float, mesh=None, n_contact: float
     return PlateCompression(delta=delta, force=force,
                             contact_radius=float(xz[0, active].max()) if active.any() else 0.0,
                             active=int(active.sum()), report=rep, active_set_iterations=k + 1)
+
+
+# -- the film on the neo-Hookean sphere ------------------------------------------------------
+
+@dataclass(frozen=True)
+class NeoHookeanSpec:
+    """FE mesh and coupling settings of `model = "neohookean"` (sizes as :class:`fem.FemSpec`:
+    elements per contact radius l_H/R, per neck width; the film truncated at reference radius
+    film_max R, which must reach past the flattened contact at large l_H/R)."""
+
+    n_contact: float = 8.0
+    n_neck: float = 6.0
+    grading: float = 0.25
+    film_max: float = 0.97
+    tol: float = 1e-8          # outer convergence: max |gap - h0 - deformed surface| / gap
+    max_outer: int = 30
+
+    def fem_spec(self):
+        from .fem import FemSpec
+
+        return FemSpec(n_contact=self.n_contact, n_neck=self.n_neck, grading=self.grading,
+                       film_max=self.film_max, mixed=True, neck=True)
+
+
+def hermite(x_new: np.ndarray, x_old: np.ndarray, y: np.ndarray, outside: float | None = None) -> np.ndarray:
+    """C1 piecewise-cubic interpolation of y (axis 0) on x_old at x_new, the nodal slopes by
+    np.gradient (so linear in y); beyond x_old the value `outside`, or extrapolated.
+
+    Why not np.interp: the film's plate nodes are the film vertices' reference radii, so a
+    material point sits a tiny u_r away from a node, exactly where a piecewise-linear
+    interpolant's derivative jumps; Newton on the coupling then converges only linearly."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    f = CubicHermiteSpline(x_old, y, np.gradient(y, x_old, axis=0), axis=0, extrapolate=outside is None)
+    out = f(x_new)
+    if outside is not None:
+        out = np.where(np.isnan(out), outside, out)
+    return out
+
+
+def hermite_matrix(x_new: np.ndarray, x_old: np.ndarray, outside: float | None = None) -> np.ndarray:
+    """The (len(x_new), len(x_old)) weights of :func:`hermite`: A @ y = hermite(x_new, x_old, y)."""
+    return hermite(x_new, x_old, np.eye(x_old.size), outside)
+
+
+def principal_stretches(body: NeoHookeanBody, X: np.ndarray) -> tuple[float, float]:
+    """(largest, smallest) principal stretch over the quadrature points: the singular values of
+    F's in-plane block and the hoop stretch 1 + u_r / r."""
+    uk = body.ub.interpolate(X[: body.nu_dofs])
+    r = np.asarray(body.ub.global_coordinates())[0]
+    F, F22, *_ = _kinematics(uk, r)
+    a, b, c, d = (f.ravel() for f in F)
+    # singular values of [[a, b], [c, d]]
+    s1 = np.hypot(a + d, c - b)
+    s2 = np.hypot(a - d, c + b)
+    hi, lo = 0.5 * (s1 + s2), 0.5 * np.abs(s1 - s2)
+    return float(max(hi.max(), F22.max())), float(min(lo.min(), F22.min()))
+
+
+DEFAULT = NeoHookeanSpec()
+#: the FE mesh of each accuracy preset (the mesh study of docs/neohookean.md)
+SPECS = {"fast": NeoHookeanSpec(n_contact=6.0, n_neck=4.5), "default": DEFAULT,
+         "fine": NeoHookeanSpec(n_contact=12.0, n_neck=9.0)}
+
+
+def _film_load_matrices(el, vertices):
+    """(Mz, Mr): load vectors of unit per-reference-plate-area tractions, vertical and radial,
+    in hats (linear in r) on the lower-arc film vertices: int phi_j v r dr on the reference
+    lower surface (a straight facet's dr is -n_z ds)."""
+    from skfem import BilinearForm, ElementTriP1, FacetBasis, asm
+
+    mesh = el.mesh
+    lowf = mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
+                                  boundaries_only=True)
+    fu = FacetBasis(mesh, el.ub.elem, facets=lowf, intorder=6)
+    fp = FacetBasis(mesh, ElementTriP1(), facets=lowf, intorder=6)
+
+    def form(k):
+        @BilinearForm
+        def m(phi, v, w):
+            return phi * v[k] * (-w.n[1]) * w.x[0]
+        return m
+
+    # a P1 vertex hat restricted to a straight lower facet is linear in r there: the same hat
+    # np.interp builds on the film vertices
+    Mz = asm(form(1), fp, fu).tocsc()[:, vertices]
+    Mr = asm(form(0), fp, fu).tocsc()[:, vertices]
+    pad = el.K.shape[0] - el.nu_dofs
+    if pad:
+        Mz, Mr = (sp.vstack([M, sp.csc_matrix((pad, M.shape[1]))]).tocsc() for M in (Mz, Mr))
+    return Mz, Mr
+
+
+class FilmLoad:
+    """The film's load on the sphere as a function of its configuration (a follower load).
+
+    At film vertex k (reference radius r_k, height z_k above the pole) the surface sits at
+    rho_k = r_k + u_r, Z_k = z_k + u_z; the plate pressure there acts, per unit plate area, as
+    (F_r, F_z) = (-P Z', P), carried to reference area by (rho / r) d rho / d r.  Its derivative
+    in the vertex displacements (for Newton's tangent) is by central differences: each
+    vertex moves only its own and its neighbours' loads."""
+
+    def __init__(self, rv, sv, ir, iz, rho_n, Mz, Mr, n, fd_step):
+        self.rv, self.sv, self.ir, self.iz, self.rho_n = rv, sv, ir, iz, rho_n
+        self.M = sp.hstack([Mz, Mr]).tocsr()
+        self.n, self.eps = n, fd_step
+        self.axis = rv < 1e-12           # the pole vertex (its r is round-off, not 0)
+        k = rv.size
+        self.S = sp.csr_matrix((np.ones(2 * k), (np.arange(2 * k), np.r_[iz, ir])), shape=(2 * k, n))
+
+    def _geometry(self, ur, uz):
+        rho, Z = self.rv + ur, self.sv + uz
+        jac = np.gradient(rho, self.rv)
+        c = jac * np.divide(rho, self.rv, out=jac.copy(), where=~self.axis)
+        c[-1] = 0.0                                # the truncation: no load on the last vertex
+        return rho, c, np.gradient(Z, rho)
+
+    def _q(self, ur, uz, P):
+        rho, c, slope = self._geometry(ur, uz)
+        pz = hermite(rho, self.rho_n, P, 0.0) * c
+        return np.r_[pz, -slope * pz]
+
+    def per_pressure(self, X) -> np.ndarray:
+        """d F / d P: the load of each plate pressure hat (dense, columns)."""
+        rho, c, slope = self._geometry(X[self.ir], X[self.iz])
+        A = hermite_matrix(rho, self.rho_n, 0.0) * c[:, None]
+        return self.M @ np.vstack([A, -slope[:, None] * A])
+
+    def follower(self, P):
+        def f(X, tangent):
+            ur, uz = X[self.ir], X[self.iz]
+            F = self.M @ self._q(ur, uz, P)
+            if not tangent:
+                return F, None
+            k, e = ur.size, self.eps
+            dq = np.zeros((2 * k, 2 * k))
+            for j in range(k):              # columns: u_z of each vertex, then u_r
+                # (u_r on the axis is held at 0: not a variable)
+                for col, (a, b) in ((j, (0.0, e)),) + (((k + j, (e, 0.0)),) if not self.axis[j] else ()):
+                    up, dn = ur.copy(), uz.copy()
+                    up[j] += a
+                    dn[j] += b
+                    qp = self._q(up, dn, P)
+                    up[j] -= 2 * a
+                    dn[j] -= 2 * b
+                    dq[:, col] = (qp - self._q(up, dn, P)) / (2 * e)
+            return F, (self.M @ sp.csr_matrix(dq)) @ self.S
+        return f
+
+
+def _quiet_newton(prob, state, lam, st, t_end):
+    """The film's Newton on a blended trial problem: a trial that fails is halved by the
+    caller and reported if it stays failed, so its singular-matrix and overflow warnings on
+    the way are not the user's."""
+    import warnings
+
+    from scipy.linalg import LinAlgWarning
+
+    from ..film import newton
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", LinAlgWarning)
+        return newton(prob, state, lam, st, t_end)
+
+
+def solve_neohookean(lam: float, lH_over_R: float, nu: float = 0.5, spec: NeoHookeanSpec = DEFAULT,
+                     settings=None, deadline: float | None = None):
+    """Steady floating state of the neo-Hookean sphere at (lambda, l_H/R, nu); returns a
+    :class:`leidensweep.models.fem.FemSolution` whose ``extras`` carry the evidence of the
+    coupling and the strain measures (docs/neohookean.md).
+
+    The film equation (Reynolds, Eq. 2) is solved on the plate's coordinate rho, on the
+    reference radii of the FE film vertices read as plate radii.  The gap at rho is the
+    height above the plate of the deformed surface point that sits at rho:
+
+        h(rho) = h0 + z(r) + u_z(r)   where   r + u_r(r) = rho   (z the undeformed height),
+
+    and the film's force on the material point of reference radius r is the pressure at its
+    current rho acting on the deformed surface: per unit plate area (F_r, F_z) = (-P Z', P),
+    Z'(rho) the deformed slope, carried to reference area by (rho / r) d rho / d r.
+
+    Coupling: Newton on the film with the sphere's *tangent* surface compliance.  Each pass
+    (1) solves the neo-Hookean sphere under the film's current pressure, the load following
+    the surface (Newton from the last pass, the follower load's stiffness in its tangent);
+    (2) factorises that tangent and solves for the Eulerian gap change per plate pressure hat,
+    G_T = d h(rho) / d P = B (du_z - Z' du_r); (3) solves the film problem
+    h = h0 + h_def + G_T (P - P_now) by the film's Newton (the new surface blended in by
+    halved steps when a full one fails).  G_T is the exact derivative of the deformed gap, so
+    the passes converge quadratically (3-5 passes to a gap mismatch of 1e-8).  Started from the
+    linear finite sphere on the same mesh, whose solution is returned alongside (extras:
+    linear_h_center, linear_h_neck); above l_H/R = CONTINUE_FROM continued in l_H/R on this
+    mesh from CONTINUE_FROM in steps of CONTINUE_STEP (halved when one fails).
+
+    Not converged (time cap, a failed FE Newton, a folded surface, the pass cap): returned
+    with converged = False and the reason in ``message``.
+    """
+    import time
+
+    from ..kernels import DeadlineExceeded
+    from ..settings import SolverSettings
+    from . import fem
+
+    if not (-1.0 < nu <= 0.5):
+        raise ValueError(f"nu = {nu}: allowed -1 < nu <= 0.5")
+    st = settings or SolverSettings()
+    t0 = time.perf_counter()
+    t_end = deadline if deadline is not None else t0 + st.max_time_s
+    try:
+        return _solve(lam, lH_over_R, nu, spec, st, t0, t_end)
+    except DeadlineExceeded as e:   # the FE build or a pre-solve ran past the cap
+        nan = np.full(2, np.nan)
+        return fem.FemSolution(lam=lam, r=np.array([0.0, 1.0]), h=nan, p=nan.copy(), h0=float("nan"),
+                               model="neohookean", converged=False, iterations=0, residual=float("nan"),
+                               force_error=float("nan"), wall_time_s=time.perf_counter() - t0, settings=st.asdict(),
+                               message=f"time cap of {st.max_time_s:g} s: {e} (raise max_time_s)")
+
+
+def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
+    import time
+    from dataclasses import replace
+
+    from ..film import FilmProblem, State, newton
+    from ..geometry import SPHERE
+    from . import fem
+    from .halfspace import solve_halfspace
+
+    fp = fem.FemProblem(lam, lH_over_R, nu, spec.fem_spec(), t_end)
+    prob0, el, keep = fp.prob, fp.el, fp.keep
+    verts = el.film_vertices[keep]
+    rv = el.film_r[keep]
+    sv = 1.0 - np.sqrt(1.0 - rv**2)
+    iz, ir = el.ub.nodal_dofs[1, verts], el.ub.nodal_dofs[0, verts]
+    rho_n = prob0.r * lH_over_R                     # the plate nodes [R]
+    Mz, Mr = _film_load_matrices(el, verts)
+    body = NeoHookeanBody(el.mesh, nu, mixed=el.mixed)
+    free = el.free
+    load = FilmLoad(rv, sv, ir, iz, rho_n, Mz, Mr, body.n, fd_step=1e-6 * lH_over_R**2)
+    ug1 = (prob0.base - sv / lH_over_R**2) / lH_over_R   # gravity sag per (l_H/R)^3, in R, / l_H/R^2
+
+    def linear_problem(lr):
+        """The linear finite sphere on this mesh at l_H/R = lr (its compliance and sag rescaled)."""
+        return FilmProblem(rho_n / lr, prob0.G * (lH_over_R / lr), sv / lr**2 + ug1 * lr, SPHERE)
+
+    def couple(lr, state, X):
+        """The coupled passes at l_H/R = lr from a film state and sphere dofs (None: at rest)."""
+        f = fem.hertzian_factors(lr, nu)
+        Fg = el.gravity_load(f["grav"])
+        res, passes, its, err = state, 0, 0, np.inf
+        while res.converged:
+            # (1) the sphere under the film's pressure, the load following the deformed surface
+            follower = load.follower(res.state.P * f["PH"])
+            X1, rep = body.solve(Fg, el.fixed, X0=X, steps=4 if X is None else 1, follower=follower)
+            its += rep.iterations
+            if not rep.converged:
+                return res, X, passes, its, err, f"neo-Hookean sphere: {rep.message}"
+            X = X1
+            passes += 1
+            rho_v, z_v = rv + X[ir], sv + X[iz]
+            if np.any(np.diff(rho_v) <= 0):
+                return res, X, passes, its, err, "the deformed lower surface folds over (rho not increasing with r)"
+            B = hermite_matrix(rho_n, rho_v)
+            h_def = B @ z_v / f["deltaH"]          # deformed surface above the pole at the plate nodes
+            s = res.state
+            err = float(np.max(np.abs(s.h0 + h_def - s.h) / s.h))
+            if err < spec.tol:
+                return res, X, passes, its, err, ""
+            if passes >= spec.max_outer or time.perf_counter() > t_end:
+                return res, X, passes, its, err, f"coupling not converged after {passes} passes (gap mismatch {err:.1e})"
+            # (2) the tangent surface compliance at this state: follower stiffness included, so
+            # G_T is the exact derivative of the deformed gap in the plate pressure
+            K = body._equations(X, Fg, True, follower)[1]
+            lu = spla.splu(K[free][:, free].tocsc())
+            L = load.per_pressure(X) * f["PH"]
+            dX = np.zeros((body.n, L.shape[1]))
+            dX[free] = lu.solve(np.ascontiguousarray(L[free]))
+            slope = np.gradient(z_v, rho_v)
+            G_T = B @ (dX[iz] - slope[:, None] * dX[ir]) / f["deltaH"]
+            # (3) the film with the linearised sphere about this state.  The new deformed
+            # surface is blended in, gap = (h - h0) + w (h_def - h + h0) + G_T (P - P_now), w up
+            # to 1 in halved steps when a full one fails: at small lambda the surface moves by
+            # more than the gap (from the linear sphere's to the neo-Hookean's)
+            done_w, dw, gap_now = 0.0, 1.0, s.h - s.h0
+            while done_w < 1.0:
+                w = min(1.0, done_w + dw)
+                prob = FilmProblem(rho_n / lr, G_T, gap_now + w * (h_def - gap_now) - G_T @ s.P, SPHERE)
+                s1 = res.state
+                # started on the consistent gap: the film's Newton tests Reynolds and the force only
+                trial = _quiet_newton(prob, State(P=s1.P, h=np.maximum(prob.gap(s1.P, s1.h0), 1e-300), h0=s1.h0),
+                                      lam, st, t_end)
+                if trial.converged:
+                    res, done_w = trial, w
+                elif dw < 1.0 / 64 or time.perf_counter() > t_end:
+                    res = trial
+                    break
+                else:
+                    dw *= 0.5
+        return res, X, passes, its, err, res.message
+
+    hs = solve_halfspace(lam, replace(st, max_time_s=max(t_end - time.perf_counter(), 1e-3)))
+    lin = newton(prob0, prob0.from_solution(hs), lam, st, t_end)
+    lin_sol = prob0.solution(lin, lam, t0, {}, "fem")
+    # continuation in l_H/R on this mesh past CONTINUE_FROM: each step starts from the last
+    # (the film state in Hertzian units at the same plate radius), halved when it fails
+    lr, step = min(lH_over_R, CONTINUE_FROM), CONTINUE_STEP
+    state = lin if lr == lH_over_R else newton(linear_problem(lr), linear_problem(lr).from_solution(hs), lam, st, t_end)
+    X, passes, nh_its, err, message, steps = None, 0, 0, np.inf, "", []
+    while True:
+        res, X1, p_, i_, err, message = couple(lr, state, X)
+        passes, nh_its = passes + p_, nh_its + i_
+        ok_step = not message and err < spec.tol
+        if ok_step:
+            steps.append(lr)
+            X, state = X1, res
+            if lr >= lH_over_R:
+                break
+            prev, lr = lr, min(lH_over_R, lr + step)
+        else:
+            if not steps or step < CONTINUE_STEP / 16 or time.perf_counter() > t_end:
+                X = X1 if X is None else X
+                break
+            step *= 0.5
+            lr = steps[-1] + step
+            prev = steps[-1]
+        # the film state carried to the next l_H/R in Hertzian units (similar profiles)
+        s = state.state
+        P = np.interp(rho_n / lr, rho_n / prev, s.P, right=0.0)
+        h = np.interp(rho_n / lr, rho_n / prev, s.h)
+        pr = linear_problem(lr)
+        state = type(state)(state=State(P=pr.balanced(P), h=h, h0=s.h0), iterations=0, residual=np.nan,
+                            converged=True, message="")
+    ok = bool(res.converged and err < spec.tol and not message and steps and steps[-1] == lH_over_R)
+    if not message:
+        message = res.message if not res.converged else "converged"
+    if steps and steps[-1] < lH_over_R:
+        message += f" (continuation in l_H/R stopped: converged up to {steps[-1]:.3g})"
+    fin = res.state
+    prob = FilmProblem(prob0.r, prob0.G, fin.h - fin.h0 - prob0.G @ fin.P, SPHERE)
+    lam_max, lam_min = principal_stretches(body, X) if X is not None else (np.nan, np.nan)
+    loaded_slope = np.nan
+    if X is not None:
+        # the steepest deformed surface inside the radius that carries 99 % of the film force:
+        # lubrication's premise, a near-horizontal surface where the film carries the load
+        rho_v, z_v = rv + X[ir], sv + X[iz]
+        slope_n = np.abs(hermite(rho_n, rho_v, np.gradient(z_v, rho_v)))
+        force = np.concatenate([[0.0], np.cumsum(0.5 * (fin.P[1:] * rho_n[1:] + fin.P[:-1] * rho_n[:-1])
+                                                 * np.diff(rho_n))])
+        if force[-1] > 0:
+            loaded = rho_n <= rho_n[np.searchsorted(force, 0.99 * force[-1])]
+            loaded_slope = float(np.max(slope_n[loaded]))
+    extras = {"outer_passes": passes, "continuation_steps": len(steps), "neohookean_iterations": nh_its, "coupling_error": err,
+              "max_stretch": lam_max, "min_stretch": lam_min, "loaded_slope": loaded_slope,
+              "linear_h_center": lin_sol.h_center, "linear_h_neck": lin_sol.h_neck,
+              "fe_dofs": int(body.n), "film_nodes": int(prob0.n)}
+    msg = (f"{message} (neo-Hookean sphere: {passes} coupling passes, gap mismatch {err:.1e},"
+           f" {nh_its} FE Newton iterations, {body.n} FE dofs, stretches {lam_min:.3f}..{lam_max:.3f})")
+    out = type(res)(state=fin, iterations=res.iterations, residual=res.residual, converged=ok, message=msg)
+    return prob.solution(out, lam, t0, {"neohookean": dict(spec.__dict__), **st.asdict()}, "neohookean",
+                         message=msg, cls=fem.FemSolution, field=el.field(X, lH_over_R, nu) if X is not None else None,
+                         extras=extras)
