@@ -84,7 +84,7 @@ def _material_options(f):
               help="under-relaxation of --method picard (default 0.5: converges for lambda >= 0.1;"
                    " 0.05 reaches 1e-4)")
 @click.option("--lH-over-R", "lh_over_r", type=float, default=None,
-              help="finite-size parameter l_H/R for a non-dimensional --model fem solve")
+              help="finite-size parameter l_H/R for a non-dimensional --model fem or neohookean solve")
 @click.option("--support-fraction", "support_fraction", type=float, default=0.0, show_default=True,
               help="a support carries this fraction of the weight (0 <= F < 1): the steady float under (1 - F) W")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
@@ -433,6 +433,11 @@ def _text(sol) -> str:
             f"   (l_H = {sol.l_H * 1e3:.4g} mm, delta_H = {sol.delta_H * 1e6:.4g} um,"
             f" P_H = {sol.P_H:.4g} Pa, l_H/R = {sol.scales.lH_over_R:.3g})"
         )
+    x = sol.extras
+    if "max_stretch" in x:   # a finite-strain solve: its strains and the linear sphere beside it
+        lines.append(f"  principal stretches {num(x['min_stretch'], '.4f')}..{num(x['max_stretch'], '.4f')},"
+                     f" deformed slope under the load {num(x['loaded_slope'], '.3f')}; linear sphere on the same"
+                     f" mesh: h~(0) = {num(x['linear_h_center'], '.6g')}, h~_neck = {num(x['linear_h_neck'], '.6g')}")
     if sol.accuracy:
         lines.append("  measured error: " + ", ".join(f"{k} {v:.1e}" for k, v in sol.accuracy.items())
                      + " (relative; docs/physics.md)")

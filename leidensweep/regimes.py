@@ -38,3 +38,11 @@ MAX_FILM_EXTENT = FEM_MAX_LH_OVER_R
 #: below it the half-space model is the finite sphere to its own accuracy, and the mesh
 #: sizes underflow).
 FEM_MIN_LH_OVER_R = 1e-4
+#: The neo-Hookean sphere's range (models/neohookean.py): measured to converge from 0.01 up to
+#: 0.9, a sphere flattened to principal stretches 0.52..1.39 (docs/neohookean.md).
+NH_MIN_LH_OVER_R = 0.01
+NH_MAX_LH_OVER_R = 0.9
+#: Largest slope of the deformed surface inside the radius that carries 99 % of the film
+#: force: the slope of the undeformed sphere at the linear models' film-extent limit, 0.6 R
+#: (0.6 / 0.8).
+MAX_LOADED_SLOPE = 0.75

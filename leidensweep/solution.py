@@ -146,6 +146,9 @@ class Solution:
             "valid": bool(self.valid),
             "accuracy": dict(self.accuracy),
         }
+        if self.extras:   # a model's own per-point results (neohookean: stretches, coupling)
+            out["extras"] = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                             for k, v in self.extras.items()}
         if self.scales is not None:
             out.update(
                 l_H=self.l_H,

@@ -59,6 +59,17 @@ VARIABLES = {
     "supported_fraction": ("1", "drop: share of the weight the film carries at the end"),
     "quasi_static_ratio": ("1", "drop: film time scale / elastic transit time (quasi-static elasticity needs >= 10)"),
     "energy_error": ("1", "drop: energy balance error of the run"),
+    "outer_passes": ("1", "neohookean: coupling passes (film Newton on the sphere's tangent compliance)"),
+    "continuation_steps": ("1", "neohookean: l_H/R continuation steps (1: solved directly)"),
+    "neohookean_iterations": ("1", "neohookean: FE Newton iterations over all passes"),
+    "coupling_error": ("1", "neohookean: max |h0 + deformed surface - h| / h at the end"),
+    "max_stretch": ("1", "neohookean: largest principal stretch in the sphere"),
+    "min_stretch": ("1", "neohookean: smallest principal stretch in the sphere"),
+    "loaded_slope": ("1", "neohookean: steepest deformed surface slope inside the radius carrying 99 % of the film force"),
+    "linear_h_center": ("1", "neohookean: h_center of the linear finite sphere on the same mesh [delta_H]"),
+    "linear_h_neck": ("1", "neohookean: h_neck of the linear finite sphere on the same mesh [delta_H]"),
+    "fe_dofs": ("1", "neohookean: FE unknowns (P2 displacement, P1 solid pressure)"),
+    "film_nodes": ("1", "neohookean: film nodes (the FE film vertices)"),
     **{f"error_{q}": ("1", f"measured relative error of {q} for the rung used at this point (discretisation,"
                            " finite size, lateral coupling; NaN: not measured)")
        for q in ("h_center", "h_neck", "r_neck", "p_max")},

@@ -3,7 +3,8 @@
 Every model here assumes a thin film (lubrication: gap / lateral film scale <=
 MAX_SLENDERNESS).  The half-space models (rigid, hertz, halfspace) also assume a contact
 small against the sphere, l_H/R <= MAX_LH_OVER_R; the finite sphere (fem) is built for
-l_H/R < FEM_MAX_LH_OVER_R (:mod:`leidensweep.regimes`).  A non-dimensional result (lambda
+l_H/R < FEM_MAX_LH_OVER_R, the neo-Hookean sphere for l_H/R <= NH_MAX_LH_OVER_R, with the
+film's extent judged on its deformed surface (:mod:`leidensweep.regimes`).  A non-dimensional result (lambda
 only) has no l_H/R and is valid.  Used for single solves (`Solution.valid`, `warnings`)
 and for every point of a sweep (`valid`, `warning`, `slenderness` in the dataset), through
 each model's :meth:`~leidensweep.models.registry.Model.validity`, which composes these.
@@ -34,14 +35,37 @@ def halfspace_warnings(lH_over_R: float | None) -> list[str]:
             " sphere, so the half-space elasticity of this model is not physical here")
     if lH_over_R < regimes.FEM_MAX_LH_OVER_R:
         return [head + " (use model = fem)"]
-    return [head + f" (nor is any model here: fem is built for l_H/R < {regimes.FEM_MAX_LH_OVER_R})"]
+    if lH_over_R <= regimes.NH_MAX_LH_OVER_R:
+        return [head + " (use model = neohookean, the large-deformation sphere)"]
+    return [head + f" (nor is any model here: neohookean handles l_H/R <= {regimes.NH_MAX_LH_OVER_R})"]
 
 
 def fem_warnings(lH_over_R: float | None) -> list[str]:
     """The finite sphere (fem): built for l_H/R < FEM_MAX_LH_OVER_R."""
     if _known(lH_over_R) and lH_over_R >= regimes.FEM_MAX_LH_OVER_R:
+        if lH_over_R <= regimes.NH_MAX_LH_OVER_R:
+            return [f"l_H/R = {lH_over_R:.3g} >= {regimes.FEM_MAX_LH_OVER_R}: past the linear finite sphere's"
+                    " limit (use model = neohookean, the large-deformation sphere)"]
         return [f"l_H/R = {lH_over_R:.3g} >= {regimes.FEM_MAX_LH_OVER_R}: past the finite sphere's limit;"
-                " no model here is valid for this scene (the sphere is squashed flat)"]
+                f" no model here is valid for this scene (neohookean handles l_H/R <= {regimes.NH_MAX_LH_OVER_R})"]
+    return []
+
+
+def neohookean_warnings(lH_over_R: float | None) -> list[str]:
+    """The neo-Hookean sphere: l_H/R within the range its coupled solve handles."""
+    if _known(lH_over_R) and lH_over_R > regimes.NH_MAX_LH_OVER_R:
+        return [f"l_H/R = {lH_over_R:.3g} > {regimes.NH_MAX_LH_OVER_R}: past the neo-Hookean sphere's range;"
+                " no model here is valid for this scene"]
+    return []
+
+
+def loaded_slope_warnings(slope: float) -> list[str]:
+    """A model on the deformed surface: the film's load must act where that surface is near
+    horizontal (lubrication), slope <= MAX_LOADED_SLOPE inside the radius carrying 99 % of
+    the film force."""
+    if math.isfinite(slope) and slope > regimes.MAX_LOADED_SLOPE:
+        return [f"the deformed surface's slope where the film carries load is {slope:.3g} >"
+                f" {regimes.MAX_LOADED_SLOPE}: the film is not under a near-horizontal surface (lubrication)"]
     return []
 
 

@@ -36,12 +36,14 @@ def test_shipped_table_matches_the_presets():
 # -- auto over (lambda, l_H/R, nu): the finite sphere exactly where the scene needs it ------
 def test_auto_picks_fem_where_the_finite_size_error_is_too_large():
     soft = dict(R=23.6e-3, E=10e3)  # l_H/R = 0.38, Fig S4's softest sphere
-    s = solve(model="auto", accuracy=1e-2, **soft)
+    # (at 1e-2 the linear sphere's finite-strain error, ~4 %, is too large: the neo-Hookean
+    # sphere, test_auto_picks_the_neohookean_sphere_where_the_linear_one_is_off)
+    s = solve(model="auto", accuracy=6e-2, **soft)
     assert s.rung == "fem" and s.model == "fem" and s.valid and not s.warnings
     s = solve(model="auto", accuracy=0.2, **soft)
     assert s.rung != "fem" and s.model != "fem"
     # the worked sphere at a loose target stays on the cheap half-space ladder
-    assert solve(R=7e-3, E=50e3, model="auto", accuracy=2e-2).rung.startswith(("halfspace", "hertz"))
+    assert solve(R=7e-3, E=50e3, model="auto", accuracy=3e-2).rung.startswith(("halfspace", "hertz"))
 
 
 def test_finite_size_map_matches_the_reference_fem():
@@ -51,6 +53,25 @@ def test_finite_size_map_matches_the_reference_fem():
     assert auto.finite_size_error(1e-4, 0.05, 0.5) == pytest.approx(6e-4, rel=0.3)
     assert 0.040 <= auto.finite_size_error(1e-4, 0.38, 0.5) <= 0.055
     assert auto.finite_size_error(1e-4, 0.38, 0.3) > auto.finite_size_error(1e-4, 0.38, 0.5)
+
+
+def test_auto_picks_the_neohookean_sphere_where_the_linear_one_is_off():
+    """The measured finite-strain map decides: the linear rungs where their error with the
+    finite strain meets the accuracy, the neo-Hookean sphere where it does not, always past
+    the linear sphere's limit, and no model past the neo-Hookean range.  The map's error
+    is first order in l_H/R (halved with l_H/R) and vanishes at small strain."""
+    from leidensweep import regimes
+
+    e1, e2 = (auto.finite_strain_error(1e-4, lr, 0.5)["h_center"] for lr in (0.05, 0.1))
+    assert 0 < e1 < 0.01 and e2 / e1 == pytest.approx(2.0, rel=0.3)
+    assert auto.choose(1e-4, 5e-2, 0.38, 0.5)[0] == "fem"
+    rung, err, note = auto.choose(1e-4, 1e-2, 0.38, 0.5)
+    assert rung == "neohookean" and err <= 1e-2 and "finite-strain error" in note
+    assert auto.choose(1e-4, 0.5, 0.7, 0.5)[0] == "neohookean"       # past the linear limit: always
+    rung, _, note = auto.choose(1e-4, 1e-2, 0.95, 0.5, regimes.FEM_MAX_LH_OVER_R, regimes.NH_MAX_LH_OVER_R)
+    assert "no model is valid here" in note
+    # a lambda sweep (no l_H/R) never needs it
+    assert auto.choose(1e-4, 1e-3)[0] != "neohookean"
 
 
 def test_no_valid_model_is_said_not_recommended():
@@ -79,12 +100,15 @@ def test_results_carry_their_measured_accuracy():
 
 
 def test_auto_says_when_no_rung_meets_the_accuracy():
-    """R 18.46 mm, E 22.7 kPa, nu 0.35 at accuracy 1e-4: the finite sphere's own error there
-    (3.4e-4 measured against a 1.5x finer reference) and the lateral coupling exceed it;
-    auto says so in the result instead of claiming the accuracy."""
-    s = solve(model="auto", accuracy=1e-4, R=18.46e-3, E=22.7e3, nu=0.35)
-    assert s.rung == "fem"
-    assert "no rung reaches 0.0001" in s.message
-    assert max(s.accuracy["h_center"], s.accuracy["h_neck"]) > 1e-4
+    """R 18.46 mm, E 22.7 kPa, nu 0.35 at accuracy 1e-4: the linear spheres' errors there
+    (the finite sphere's own 3.4e-4, measured against a 1.5x finer reference, plus the
+    finite strain) and the neo-Hookean sphere's own 3e-4 exceed it; auto says so instead of
+    claiming the accuracy, and takes the most accurate."""
+    from leidensweep.models import registry
+
+    pt = registry.AUTO.point(material=dict(R=18.46e-3, E=22.7e3, nu=0.35))
+    rung, err, note = auto.choose(pt.lam, 1e-4, pt.lH_over_R, 0.35)
+    assert rung == "neohookean" and err > 1e-4
+    assert "no rung reaches 0.0001" in note and "most accurate" in note
     loose = solve(model="auto", accuracy=0.2, R=18.46e-3, E=22.7e3, nu=0.35)
     assert "no rung reaches" not in loose.message

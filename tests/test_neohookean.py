@@ -1,8 +1,10 @@
-"""The neo-Hookean FE core (leidensweep/models/neohookean.py) against independent references:
+"""The neo-Hookean sphere (leidensweep/models/neohookean.py) against independent references:
 a manufactured finite-strain solution (its body force and traction derived symbolically with
-sympy) converging at the element's order, the exactness of the Newton tangent, and the
-small-strain limit, where the linear elasticity of models/fem.py must be recovered with a
-difference of second order in the load."""
+sympy) converging at the element's order, the exactness of the Newton tangent and of the
+film's follower load, the small-strain limit (the linear elasticity of models/fem.py, without
+and with the film), Hertz between plates, and the registered model's bad input and evidence."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -152,18 +154,133 @@ def test_plate_compression_reproduces_hertz_at_small_loads():
     assert np.all((ratios > 1.7) & (ratios < 2.3)), (dev, ratios)
 
 
-@pytest.mark.slow  # 40 s: a linear and a neo-Hookean deformed-surface solve
-def test_film_coupled_neohookean_sphere_is_near_the_linear_one_at_small_strain():
-    """The film on the neo-Hookean sphere (fem.solve_fem_deformed(neohookean=True)) converges
-    to its fixed point and, at l_H/R = 0.05 (strains of ~5 %), differs from the linear sphere
-    on the same mesh by less than the strain: heights within 1 %."""
-    from leidensweep.models.fem import FemSpec, solve_fem_deformed
+def _coarse_film_sphere(rho_c=0.5):
+    """A coarse FE sphere with its film vertices and load matrices (a second to build)."""
+    from leidensweep.models import fem
+    from leidensweep.models.neohookean import DEFAULT, FilmLoad, _film_load_matrices
 
-    spec = FemSpec(n_contact=8)
-    lin, _ = solve_fem_deformed(1e-4, 0.05, 0.5, spec=spec)
-    nh, info = solve_fem_deformed(1e-4, 0.05, 0.5, spec=spec, neohookean=True)
-    assert lin.converged and nh.converged and info["change"] < 1e-10
-    assert info["neohookean_iterations"] > 0
-    for q in ("h_center", "h_neck", "r_neck"):
-        d = getattr(nh, q) / getattr(lin, q) - 1.0
-        assert 0 < abs(d) < 0.01, (q, d)
+    spec = replace(DEFAULT, n_contact=3.0, n_neck=2.0).fem_spec()
+    el = fem.SphereElasticity(fem.sphere_mesh(rho_c, 1e-2, spec), 0.5, True)
+    keep = el.film_r <= spec.film_max
+    verts, rv = el.film_vertices[keep], el.film_r[keep]
+    iz, ir = el.ub.nodal_dofs[1, verts], el.ub.nodal_dofs[0, verts]
+    body = NeoHookeanBody(el.mesh, 0.5)
+    load = FilmLoad(rv, 1 - np.sqrt(1 - rv**2), ir, iz, rv, *_film_load_matrices(el, verts), body.n, 1e-7)
+    return el, body, load, rv
+
+
+def test_film_load_is_the_plate_pressure_and_its_tangent_is_exact():
+    """The follower load of the film (FilmLoad): on the undeformed sphere its vertical total is
+    the film force 2 pi int P rho d rho (an independent quadrature), and the derivative the FE
+    Newton uses matches central differences of the load in the surface displacements."""
+    el, body, load, rv = _coarse_film_sphere()
+    P = np.where(rv < 0.6, 1.0 - (rv / 0.6) ** 2, 0.0)
+    f = load.follower(P)
+    X = np.zeros(body.n)
+    F, D = f(X, True)
+    rr = np.linspace(0, 0.6, 20001)
+    exact = trapezoid(np.interp(rr, rv, P) * rr, rr)   # the hats the film's nodal P stands for
+    assert np.isclose(np.sum(F[body.ub.nodal_dofs[1]]) + np.sum(F[body.ub.facet_dofs[1]]), exact, rtol=2e-2)
+    rng = np.random.default_rng(3)
+    X = np.zeros(body.n)
+    X[load.iz] = 0.05 * rv**2          # a smooth finite deformation of the surface
+    X[load.ir] = 0.02 * rv * (1 - rv)
+    _, D = f(X, True)
+    d = np.zeros(body.n)
+    d[load.iz] = rng.standard_normal(rv.size)
+    d[load.ir[rv > 1e-12]] = rng.standard_normal(int(np.sum(rv > 1e-12)))   # u_r = 0 on the axis
+    h = 1e-6
+    fd = (f(X + h * d, False)[0] - f(X - h * d, False)[0]) / (2 * h)
+    assert np.linalg.norm(fd - D @ d) < 1e-6 * np.linalg.norm(fd)
+
+
+def test_hermite_weights_reproduce_the_interpolant():
+    """hermite_matrix is the linear map of hermite (C1 cubic, slopes by np.gradient): it
+    reproduces a cubic's values to its interpolation error and extends by the `outside` value."""
+    from leidensweep.models.neohookean import hermite, hermite_matrix
+
+    x = np.sort(np.r_[0.0, np.random.default_rng(0).uniform(0, 1, 30), 1.0])
+    y = np.sin(3 * x)
+    xn = np.linspace(-0.1, 1.2, 57)
+    A = hermite_matrix(xn, x, 0.0)
+    assert np.allclose(A @ y, hermite(xn, x, y, 0.0), atol=1e-13)
+    inside = (xn >= 0) & (xn <= 1)
+    assert np.max(np.abs((A @ y)[inside] - np.sin(3 * xn[inside]))) < 2e-3
+    assert np.all((A @ y)[~inside] == 0.0)
+
+
+def test_neohookean_bad_input_is_one_line_naming_the_limit(capsys):
+    """nu outside (-1, 0.5], l_H/R outside the model's range, or no l_H/R: exit 2, one line on
+    stderr naming the field and the allowed range."""
+    from leidensweep import regimes
+    from leidensweep.cli import main
+
+    for args, field, allowed in ((["--lH-over-R", "0.95"], "lH_over_R", f"<= {regimes.NH_MAX_LH_OVER_R:g}"),
+                                 (["--lH-over-R", "0.005"], "lH_over_R", f"{regimes.NH_MIN_LH_OVER_R:g} <="),
+                                 (["--lH-over-R", "0.3", "--nu", "0.6"], "nu", "-1 < nu <= 0.5"),
+                                 (["--lH-over-R", "0.3", "--nu", "-1"], "nu", "-1 < nu <= 0.5"),
+                                 ([], "lH_over_R", "neo-Hookean")):
+        assert main(["solve", "--lambda", "1e-4", "--model", "neohookean", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and field in err and allowed in err, err
+
+
+def test_neohookean_time_cap_is_reported_not_a_number():
+    """A solve stopped by its wall-time cap says so and carries no heights."""
+    from leidensweep.models.neohookean import solve_neohookean
+    from leidensweep.settings import SolverSettings
+
+    s = solve_neohookean(1e-4, 0.3, settings=SolverSettings(max_time_s=0.05))
+    assert not s.converged and "time cap" in s.message and np.isnan(s.h_center)
+
+
+def test_neohookean_is_registered_with_its_validity():
+    """The registry knows the model; its range and the other models' warnings point at it."""
+    from leidensweep import regimes, validity
+    from leidensweep.models import registry
+
+    m = registry.get("neohookean")
+    assert m.takes("lH_over_R") and m.takes("nu") and m.requires("sphere") == ("lH_over_R",)
+    assert m.validity(0.8) == [] and m.validity(0.95)
+    assert "neohookean" in validity.fem_warnings(0.7)[0]
+    assert "no model" in validity.fem_warnings(0.95)[0]
+    assert validity.loaded_slope_warnings(regimes.MAX_LOADED_SLOPE * 1.1)
+    assert not validity.loaded_slope_warnings(regimes.MAX_LOADED_SLOPE * 0.9)
+
+
+@pytest.mark.slow  # 30 s: two neo-Hookean solves (each with the linear sphere on its mesh)
+def test_neohookean_approaches_the_linear_sphere_at_first_order_in_lH_over_R():
+    """Small-strain limit: the strains are of order l_H/R, so the neo-Hookean heights differ
+    from the linear finite sphere's (same FE mesh) by O(l_H/R): halving l_H/R halves the
+    difference (measured order 1 +- 0.3), and at l_H/R = 0.05 it is below 1 %.  Each coupled
+    solve converges in a few passes to a gap mismatch of 1e-8."""
+    from leidensweep.models.neohookean import solve_neohookean
+
+    d = {}
+    for lr in (0.05, 0.1):
+        s = solve_neohookean(1e-4, lr)
+        assert s.converged and s.extras["outer_passes"] <= 6 and s.extras["coupling_error"] < 1e-8
+        d[lr] = {q: getattr(s, q) / s.extras[f"linear_{q}"] - 1.0 for q in ("h_center", "h_neck")}
+    for q in ("h_center", "h_neck"):
+        order = np.log(d[0.1][q] / d[0.05][q]) / np.log(2.0)
+        assert 0.7 < order < 1.3, (q, d, order)
+        assert 0 < d[0.05][q] < 0.01
+
+
+@pytest.mark.slow  # 40 s: a dimensional sweep of two neo-Hookean points, through the CLI
+def test_neohookean_sweep_stores_its_evidence(tmp_path):
+    """`run` with model = "neohookean": every point converged, valid, with its strain
+    measures and the linear sphere's heights as dataset variables (units and long names)."""
+    import xarray as xr
+
+    from leidensweep.cli import main
+
+    cfg = tmp_path / "nh.toml"
+    cfg.write_text('[scene]\nmodel = "neohookean"\npreset = "fast"\n[material]\nR = "40 mm"\n'
+                   '[grid]\nE = { log = ["30 kPa", "40 kPa"], num = 2 }\n')
+    assert main(["run", str(cfg), "-o", str(tmp_path / "nh.nc"), "--quiet"]) == 0
+    with xr.open_dataset(tmp_path / "nh.nc") as ds:
+        assert ds.converged.all() and ds.valid.all()
+        assert np.all(ds.max_stretch > 1.0) and np.all(ds.min_stretch < 1.0)
+        assert np.all(ds.h_center > ds.linear_h_center)   # the stiffer large-strain sphere floats higher
+        assert ds.max_stretch.attrs["long_name"].startswith("neohookean")

@@ -17,18 +17,20 @@ from leidensweep.models import registry
 
 #: a scene point inside each model's domain (lambda, point parameters)
 INSIDE = {"rigid": (1e3, {}), "hertz": (1e-10, {}), "halfspace": (1e-3, {}), "auto": (1e-4, {}),
-          "fem": (1e-4, {"lH_over_R": 0.1}),
+          "fem": (1e-4, {"lH_over_R": 0.1}), "neohookean": (1e-4, {"lH_over_R": 0.1}),
           # a time-dependent scene: dimensional; its result is the final state of a run
           "drop": (None, {"R": 7e-3, "E": 50e3, "height": 50e-6, "string_speed": 1e-3, "string_stiffness": 50.0,
                           "t_end": 1.0})}
 CASES = [(m, g) for m, model in registry.REGISTRY.items() for g in model.geometries]
+#: the neo-Hookean sphere's contract case costs ~10 s (tests/test_neohookean.py covers it fast)
+SOLVE_CASES = [pytest.param(m, g, marks=pytest.mark.slow) if m == "neohookean" else (m, g) for m, g in CASES]
 
 
 def test_every_model_has_a_case():
     assert set(INSIDE) == set(registry.NAMES)
 
 
-@pytest.mark.parametrize("name,geometry", CASES)
+@pytest.mark.parametrize("name,geometry", SOLVE_CASES)
 def test_result_is_frozen_complete_and_balanced(name, geometry):
     lam, params = INSIDE[name]
     sol = solve(lam, model=name, geometry=geometry, preset="fast", **params)
@@ -100,10 +102,11 @@ def test_newton_direction_matches_finite_differences(name):
 
 def test_one_point_rule_for_api_cli_and_configs():
     # a point parameter the model does not take is refused, naming the models that do
-    with pytest.raises(ParameterError, match="only with model auto | fem"):
+    with pytest.raises(ParameterError, match=r"only with model auto \| fem \| neohookean"):
         solve(1e-4, model="halfspace", lH_over_R=0.2)
-    # lambda with the finite sphere's parameters: accepted for fem and auto alike
-    a = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2, accuracy=1e-3)
+    # lambda with the finite sphere's parameters: accepted for fem and auto alike (at an
+    # accuracy the linear sphere meets: its finite-strain error at l_H/R = 0.2 is ~2 %)
+    a = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2, accuracy=5e-2)
     assert registry.family(a.rung) is registry.FEM
     with pytest.raises(ParameterError, match="either lambda or dimensional"):
         solve(1e-4, model="fem", E=1e4)
@@ -130,7 +133,7 @@ def test_cli_accepts_what_the_api_accepts():
     from leidensweep.cli import cli
 
     out = CliRunner().invoke(cli, ["solve", "--lambda", "1e-4", "--model", "auto", "--nu", "0.3",
-                                   "--lH-over-R", "0.2", "--format", "json"])
+                                   "--lH-over-R", "0.2", "--accuracy", "5e-2", "--format", "json"])
     assert out.exit_code == 0, out.output
-    api = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2)
+    api = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2, accuracy=5e-2)
     assert json.loads(out.output)["h_center"] == pytest.approx(api.h_center, rel=1e-12)

@@ -17,6 +17,7 @@ from importlib import resources
 
 import numpy as np
 
+from ..regimes import NH_MIN_LH_OVER_R
 from ..settings import presets_digest
 
 
@@ -111,7 +112,7 @@ def finite_size_error(lam: float, lH_over_R: float, nu: float) -> float:
 
 
 def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: float = 0.5,
-           fem_max: float = 0.6) -> tuple[str, float, str]:
+           fem_max: float = 0.6, nh_max: float = 0.9) -> tuple[str, float, str]:
     """(rung, its measured error, a note) for the requested relative accuracy.
 
     The choice is by each rung's own error (max over h_center and h_neck): the ladder's
@@ -127,8 +128,12 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
     warn = "; measured with other presets (stale ladder table)" if stale() else ""
     dim = lH_over_R is not None
     fs = finite_size_error(lam, lH_over_R, nu) if dim else 0.0
-    lat = lateral_error(lam, lH_over_R, nu) if dim else {q: 0.0 for q in QUANTITIES}
-    lat_h = max(lat["h_center"], lat["h_neck"])
+    fse = finite_strain_error(lam, lH_over_R, nu) if dim else {"h_center": 0.0, "h_neck": 0.0}
+    lat_h = max(fse["h_center"], fse["h_neck"]) if dim else 0.0   # the map includes the lateral coupling
+    nh_err = neohookean_error(lH_over_R) if dim else np.inf
+    if dim and fem_max <= lH_over_R <= nh_max:
+        return "neohookean", nh_err, (f"auto: neohookean (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the linear"
+                                      f" finite sphere's limit; measured error {nh_err:.1e})")
     rungs = sorted(t["error"], key=lambda k: float(np.median(t["cost_s"][k])))
     own = [(k, measured_error(k, lam) + fs, f"finite size {fs:.1e}, " if dim else "") for k in rungs]
     fem_ok = dim and lH_over_R < fem_max
@@ -137,12 +142,20 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
         own.append(("fem", max(fe["h_center"], fe["h_neck"]), ""))
     if dim and not fem_ok:
         k, e, _ = min(own, key=lambda x: x[1])
-        return k, e + lat_h, (f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the"
-                              f" finite sphere's limit); {k} solved it, its result is marked invalid")
-    met = [x for x in own if x[1] <= accuracy]
+        return k, e + lat_h, (f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} > {nh_max}, past the"
+                              f" neo-Hookean sphere's range); {k} solved it, its result is marked invalid")
+    met = [x for x in own if x[1] + lat_h <= accuracy]
+    if dim and not met and lH_over_R >= NH_MIN_LH_OVER_R and lat_h > nh_err:
+        why = (f"the linear sphere's finite-strain error {lat_h:.1e} at l_H/R = {lH_over_R:.3g} with its own"
+               f" error exceeds {accuracy:g}")
+        if nh_err <= accuracy:
+            return "neohookean", nh_err, f"auto: neohookean ({why}; measured error {nh_err:.1e}{warn})"
+        return "neohookean", nh_err, (f"auto: no rung reaches {accuracy:g} here; using the most accurate,"
+                                      f" neohookean ({why}), measured error {nh_err:.1e}{warn}")
+    met = met or [x for x in own if x[1] <= accuracy]
     k, e, fs_part = met[0] if met else min(own, key=lambda x: x[1])
     total = e + lat_h
-    parts = f" ({fs_part}lateral coupling {lat_h:.1e})" if dim else ""
+    parts = f" ({fs_part}lateral coupling / finite strain {lat_h:.1e})" if dim else ""
     if met and total <= accuracy:
         why = (f"the half-space models' finite-size error {fs:.1e} at l_H/R = {lH_over_R:.3g} exceeds"
                f" {accuracy:g}; " if dim and k == own[-1][0] and fem_ok else "")
@@ -217,6 +230,64 @@ def lateral_error(lam: float, lH_over_R: float, nu: float) -> dict:
     return out
 
 
+@lru_cache(maxsize=1)
+def finite_strain_table() -> dict:
+    """scripts/neohookean_map.py: the neo-Hookean sphere against the linear one on the same
+    FE mesh, over (nu, lambda, l_H/R)."""
+    with resources.files("leidensweep").joinpath("data/neohookean.json").open() as fh:
+        return json.load(fh)
+
+
+#: The neo-Hookean sphere's own discretisation error on its default FE mesh, the larger of
+#: h_center's and h_neck's, at l_H/R = 0.5 and 0.9 (the mesh study of docs/neohookean.md:
+#: 1.4e-4 and 6.2e-3 on the mesh one step finer than the default, from the Richardson limit;
+#: h_center converges at first order at 0.9), linear in l_H/R between, 0.5's below.
+#: Per preset (elements per contact radius: fast 6, default 8, fine 12); fast is the study's
+#: coarsest mesh (4e-4, 9.8e-3), fine lies between its two finer ones.
+NEOHOOKEAN_ERROR_AT = {"fast": ((0.5, 0.9), (4e-4, 1e-2)), "default": ((0.5, 0.9), (3e-4, 8e-3)),
+                       "fine": ((0.5, 0.9), (1.5e-4, 6e-3))}
+
+
+def neohookean_error(lH_over_R: float, preset: str = "default") -> float:
+    """The neo-Hookean sphere's measured discretisation error (h_center, h_neck) at l_H/R."""
+    return float(np.interp(lH_over_R, *NEOHOOKEAN_ERROR_AT[preset]))
+
+
+def finite_strain_error(lam: float, lH_over_R: float, nu: float) -> dict:
+    """The finite-strain error of the linear models per height (h_center, h_neck): the
+    |relative change| to the neo-Hookean sphere measured by scripts/neohookean_map.py (it
+    includes the lateral coupling), interpolated linearly in l_H/R (below the smallest
+    measured l_H/R proportionally to l_H/R: the measured first order), the larger of the
+    bracketing lambda rows (log lambda clamped to the measured range), and linear in nu
+    between the measured nu (0.3, 0.5; clamped outside), with nu = 0.5's alone where the
+    nu = 0.3 rows do not reach this l_H/R."""
+    rows = [r for r in finite_strain_table()["rows"] if r["converged"]]
+    nus = sorted({r["nu"] for r in rows})
+    out = {}
+    for q in ("h_center", "h_neck"):
+        per_nu = {}
+        for n in nus:
+            vals = []
+            mine = [r for r in rows if r["nu"] == n]
+            lams = np.array(sorted({r["lam"] for r in mine}))
+            for b in _bracket(lams, lam):
+                row = sorted((r for r in mine if r["lam"] == lams[b]), key=lambda r: r["lH_over_R"])
+                lr = np.array([r["lH_over_R"] for r in row])
+                e = np.abs([r[f"effect_{q}"] for r in row])
+                if not (lr[0] <= lH_over_R <= lr[-1]) and n != nus[-1]:
+                    continue  # a partial nu row speaks only inside its range
+                x = min(lH_over_R, lr[-1])
+                vals.append(float(e[0] * x / lr[0]) if x < lr[0] else float(np.interp(x, lr, e)))
+            if vals:
+                per_nu[n] = max(vals)
+        known = sorted(per_nu)
+        if len(known) == 1:
+            out[q] = per_nu[known[0]]
+        else:
+            out[q] = float(np.interp(nu, known, [per_nu[k] for k in known]))
+    return out
+
+
 #: The error between the table's grid points exceeds the largest around it by up to 8 %
 #: (measured against refine-6 solves at lambda 20-35, 0.021, 2.7, 880): the claim carries 25 %.
 BETWEEN_GRID = 1.25
@@ -252,7 +323,13 @@ def with_model_errors(errs: dict, lam: float, lH_over_R: float | None, nu: float
     if not errs or lH_over_R is None:
         return errs
     add = dict.fromkeys(QUANTITIES, finite_size_error(lam, lH_over_R, nu) if finite_size else 0.0)
+    # the linear models against the neo-Hookean sphere (finite strain and the film on the
+    # deformed surface: the heights' measured map), the lateral coupling for r_neck and p_max;
+    # the deformed-surface path (lateral=False) lacks the finite strain alone
+    lat = lateral_error(lam, lH_over_R, nu)
+    fse = finite_strain_error(lam, lH_over_R, nu)
     if lateral:
-        lat = lateral_error(lam, lH_over_R, nu)
-        add = {q: add[q] + lat[q] for q in QUANTITIES}
+        add = {q: add[q] + (fse[q] if q in fse else lat[q]) for q in QUANTITIES}
+    else:
+        add = {q: add[q] + (abs(fse[q] - lat[q]) if q in fse else 0.0) for q in QUANTITIES}
     return {q: v + add[q] for q, v in errs.items()}

@@ -343,9 +343,70 @@ class Fem(Model):
         return fem_model.corrected_problem(point.lam, point.lH_over_R, point.get("nu", 0.5), settings)[0]
 
 
+#: the neo-Hookean sphere's point parameters: l_H/R over the range its coupled solve was
+#: measured to converge in, and the Poisson ratio
+NH_LH_OVER_R = Param("lH_over_R", f"{regimes.NH_MIN_LH_OVER_R:g} <= l_H/R <= {regimes.NH_MAX_LH_OVER_R:g}"
+                     " (the neo-Hookean sphere's range)", regimes.NH_MIN_LH_OVER_R, regimes.NH_MAX_LH_OVER_R,
+                     low_open=False, high_open=False, required=True)
+
+
+class Neohookean(Model):
+    """The large-deformation sphere: a compressible neo-Hookean solid, the film acting on its
+    deformed surface (:mod:`leidensweep.models.neohookean`, docs/neohookean.md)."""
+
+    name = "neohookean"
+    geometries = ("sphere",)
+    presets = MESH_PRESETS
+    reports_evidence = True
+    judges_itself = True     # one solve per point; its own result says where the film is loaded
+    own_extent = True        # the film-extent rule is measured on the deformed surface (finish)
+    #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~95 s on one core)
+    DEFAULT_CAP_S = 300.0
+    #: measured cold solve time [s] against l_H/R (docs/neohookean.md), for the sweep's estimate
+    COST_LR, COST_S = (0.05, 0.15, 0.3, 0.5, 0.7, 0.9), (13.0, 10.0, 19.0, 21.0, 49.0, 94.0)
+
+    def params(self, geometry):
+        return (NH_LH_OVER_R, NU) if geometry.name in self.geometries else ()
+
+    def label(self, scene, settings, chosen_preset=None):
+        return f"{self.name}:{scene.preset if scene.preset in self.presets else 'default'}"
+
+    def settings_for_scene(self, scene, settings):
+        return settings if scene.max_time_s is not None else replace(settings, max_time_s=self.DEFAULT_CAP_S)
+
+    def solve(self, point, scene, settings, guess):
+        from . import neohookean as nh
+
+        lr = NH_LH_OVER_R.check(point.lH_over_R)
+        st = replace(self.settings_for_scene(scene, settings), method="newton")
+        return nh.solve_neohookean(point.lam, lr, point.get("nu", 0.5), spec=nh.SPECS[scene.preset], settings=st)
+
+    def cost(self, point, scene, settings):
+        import numpy as np
+
+        scale = {"fast": 0.5, "default": 1.0, "fine": 2.5}.get(scene.preset, 1.0)
+        return (self.label(scene, settings), float(np.interp(point.lH_over_R, self.COST_LR, self.COST_S)) * scale,
+                None, 0.0)
+
+    def validity(self, lH_over_R, slender=math.nan):
+        return validity.neohookean_warnings(lH_over_R) + validity.film_warnings(slender)
+
+    def measured_errors(self, raw, point, preset, nu):
+        e = ladder.neohookean_error(point.lH_over_R, preset if preset in ladder.NEOHOOKEAN_ERROR_AT else "default")
+        return {"h_center": e, "h_neck": e}
+
+    def finish(self, raw, point, rung, note=""):
+        out = super().finish(raw, point, rung, note)
+        extra = validity.loaded_slope_warnings(raw.extras.get("loaded_slope", math.nan)) if raw.converged else []
+        if extra:
+            out = replace(out, warnings=out.warnings + tuple(extra), valid=False)
+        return out
+
+
 class Auto(Model):
     """The cheapest rung whose measured error meets the accuracy (:mod:`leidensweep.models.auto`);
-    on the sphere, the finite sphere where the half-space models' finite-size error is too large."""
+    on the sphere, the finite sphere where the half-space models' finite-size error is too large,
+    the neo-Hookean sphere where the linear sphere's finite-strain error is."""
 
     name = "auto"
     geometries = ("sphere",)  # the measured ladder and finite-size map are the sphere's
@@ -359,7 +420,7 @@ class Auto(Model):
     def resolve(self, point, scene, settings):
         lr = point.lH_over_R if self.params(scene.geo) else None
         choice, _, note = ladder.choose(point.lam, scene.accuracy, lr, point.get("nu", 0.5),
-                                        regimes.FEM_MAX_LH_OVER_R)
+                                        regimes.FEM_MAX_LH_OVER_R, regimes.NH_MAX_LH_OVER_R)
         rung, preset = split_rung(choice)
         if preset is not None:  # keep caps and tolerances, take the measured preset's mesh
             settings = replace(settings, mesh=PRESETS[preset])
@@ -440,8 +501,9 @@ class Drop(Model):
 
 
 RIGID, HERTZ, HALFSPACE, FEM, AUTO, DROP = Rigid(), Hertz(), Halfspace(), Fem(), Auto(), Drop()
+NEOHOOKEAN = Neohookean()
 #: every model, cheapest first (the order the CLI lists them)
-REGISTRY: dict[str, Model] = {m.name: m for m in (RIGID, HERTZ, HALFSPACE, AUTO, FEM, DROP)}
+REGISTRY: dict[str, Model] = {m.name: m for m in (RIGID, HERTZ, HALFSPACE, AUTO, FEM, NEOHOOKEAN, DROP)}
 NAMES = tuple(REGISTRY)
 
 
@@ -481,7 +543,8 @@ def assess(model: "Model | str", scales: Scales | None, h_center: float, lam: fl
     m = model if isinstance(model, Model) else family(model)
     lr = scales.lH_over_R if scales is not None else lH_over_R
     slender = validity.slenderness(h_center, lam, lr, geometry) if math.isfinite(h_center) else math.nan
-    return slender, m.validity(lr, slender) + validity.extent_warnings(lam, lr, geometry)
+    extent = [] if getattr(m, "own_extent", False) else validity.extent_warnings(lam, lr, geometry)
+    return slender, m.validity(lr, slender) + extent
 
 
 def accuracy_of(raw: Solution, point: Point, rung: str) -> dict:
