@@ -11,7 +11,7 @@ FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder figS4
 DROP_DATA := data/drop_phase.nc data/deposition.nc data/deposition_ablation.nc
 ## The slow deposition of the worked sphere on a string (from 0.3 mm at 1 mm/s, 50 N/m), run to 1.5 s.
 DEPOSITION := drop --height 300e-6 --string-speed 1e-3 --string-stiffness 50 --t-end 1.5 --settle-tol 0
-FEM_DATA := data/fig2b_fem.nc data/fig2c_fem.nc data/fig3_fem.nc
+FEM_DATA := data/fig2b_fem.nc data/fig2b_neohookean.nc data/fig2c_fem.nc data/fig3_fem.nc
 DATA := $(FIGS:%=data/%.nc)
 
 .PHONY: install example test test-all bench figures clean
@@ -71,6 +71,8 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_fem.py
 	$(BIN)/python scripts/finite_size_map.py
 	$(BIN)/python scripts/lateral_map.py
+	$(BIN)/python scripts/neohookean_map.py
+	$(BIN)/python scripts/bench_neohookean.py
 	$(BIN)/python scripts/accuracy_table.py
 	$(BIN)/python scripts/bench_infer.py
 	$(BIN)/python scripts/bench_drop.py

@@ -129,14 +129,15 @@ def _laws(ds):
 
 
 def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None, fem=None,
-                   legend_loc="best", rigid_from=0.0):
+                   legend_loc="best", rigid_from=0.0, nh=None):
     """Fig 2b / 2c (and the cylinder figure): contact and neck heights vs a dimensional axis
     with the rigid and Hertz laws; `extra(ax, x)` may draw more (slopes, fits).
 
     With `fem` (a finite-sphere sweep over the valid part of the axis), the paper's layout:
     finite-sphere markers, the halfspace solution as thin lines, halfspace markers only
     where the fem sweep does not reach (the rigid regime); points outside their model's
-    validity are hollow and grey."""
+    validity are hollow and grey.  With `nh` (a neo-Hookean sweep), its markers where the
+    linear sphere is past its validity or its sweep (the softest points)."""
     x = ds[axis].values * xscale
     ok = ds.converged.values.astype(bool)
     laws = _laws(ds)
@@ -166,6 +167,20 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
         marked = good & beyond
         bad_sets = [(xf, fem, fbad), (x, ds, bad & beyond)]
         suffix = " (halfspace, rigid regime)"
+        if nh is not None:
+            xn = nh[axis].values * xscale
+            okn = nh.converged.values.astype(bool)
+            ngood, nbad = valid_masks(nh, okn)
+            fem_valid_x = xf[fgood]
+            past = ~np.isin(np.round(xn, 12), np.round(fem_valid_x, 12)) if fem_valid_x.size else np.ones(xn.size, bool)
+            show = ngood & past
+            ax.plot(xn[show], nh.h_center_m.values[show] * 1e6, "D", color=C_CONTACT, ms=4, mfc="w",
+                    label="contact $h(0)$, neo-Hookean sphere")
+            ax.plot(xn[show], nh.h_neck_m.values[show] * 1e6, "d", color=C_NECK, ms=5, mfc="w",
+                    label="neck $h_{min}$, neo-Hookean sphere")
+            # the linear sphere's points the neo-Hookean one replaces are not drawn as invalid
+            covered = np.isin(np.round(xf, 12), np.round(xn[show], 12))
+            bad_sets = [(xf, fem, fbad & ~covered), (x, ds, bad & beyond), (xn, nh, nbad & past)]
     else:
         suffix = " (halfspace)"
     if marked.any():
@@ -187,6 +202,42 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     else:
         ax.legend(fontsize=7, loc=legend_loc)
+    return save(fig, outdir, name)
+
+
+def finite_strain(table: dict, outdir, name="neohookean", nu=0.5):
+    """The large-deformation sphere against the linear one: h_center and h_neck of the
+    neo-Hookean sphere relative to the linear finite sphere (same FE mesh) against l_H/R at
+    fixed lambda, from the measured map (scripts/neohookean_map.py), with the principal
+    stretches on a second panel."""
+    rows = [r for r in table["rows"] if r["nu"] == nu and r["converged"]]
+    lams = sorted({r["lam"] for r in rows})
+    fig, (ax, bx) = subplots(1, 2, figsize=(9.0, 3.8))
+    styles = {lams[0]: "-", lams[-1]: "--"}
+    for lam in lams:
+        rr = sorted((r for r in rows if r["lam"] == lam), key=lambda r: r["lH_over_R"])
+        x = np.array([r["lH_over_R"] for r in rr])
+        lab = rf"$\lambda$ = {lam:.0e}".replace("e-0", "e-")
+        ax.plot(x, [100 * r["effect_h_center"] for r in rr], styles.get(lam, "-") + "o", color=C_CONTACT, ms=4,
+                label=f"contact $h(0)$, {lab}")
+        ax.plot(x, [100 * r["effect_h_neck"] for r in rr], styles.get(lam, "-") + "^", color=C_NECK, ms=4,
+                label=f"neck $h_{{min}}$, {lab}")
+        if lam == lams[0]:
+            bx.plot(x, [r["max_stretch"] for r in rr], "-o", color="0.2", ms=4, label="largest principal stretch")
+            bx.plot(x, [r["min_stretch"] for r in rr], "-s", color="0.5", ms=4, label="smallest principal stretch")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.axvline(regimes.FEM_MAX_LH_OVER_R, color="0.6", lw=0.8, ls=":")
+    ax.text(regimes.FEM_MAX_LH_OVER_R * 1.02, ax.get_ylim()[1] * 0.9, "linear sphere's\nlimit", fontsize=7,
+            va="top", color="0.4")
+    ax.set_xlabel(r"$l_H / R$")
+    ax.set_ylabel("neo-Hookean / linear sphere - 1 [%]")
+    ax.set_title(rf"$\nu$ = {nu:g}: the film on the large-deformation sphere", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    bx.axhline(1.0, color="0.6", lw=0.8)
+    bx.set_xlabel(r"$l_H / R$")
+    bx.set_ylabel("principal stretch")
+    bx.set_title(rf"strains in the sphere ($\lambda$ = {lams[0]:.0e})".replace("e-0", "e-"), fontsize=10)
+    bx.legend(fontsize=7, loc="lower left")
     return save(fig, outdir, name)
 
 

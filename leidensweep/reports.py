@@ -16,6 +16,7 @@ import numpy as np
 from . import figures, power
 from .errors import ParameterError
 from .fit import fit_dataset, invalid_points, table_markdown
+from .models.auto import finite_strain_table
 from .store import open_result
 from .sweep import OutputError
 
@@ -110,7 +111,9 @@ def _exponents(d, out):
 CATALOGUE = [
     ("fig3", _fig2a_fig3),
     ("fig2b", lambda d, out: figures.height_vs_axis(d("fig2b"), out, "fig2b", "E", "E [Pa]", title="R = 40 mm",
-                                                    fem=d("fig2b_fem", required=False), legend_loc="outside")),
+                                                    fem=d("fig2b_fem", required=False), legend_loc="outside",
+                                                    nh=d("fig2b_neohookean", required=False))),
+    ("fig2b", lambda d, out: figures.finite_strain(finite_strain_table(), out)),
     ("fig2c", lambda d, out: figures.height_vs_axis(d("fig2c"), out, "fig2c", "R", "R [mm]", xscale=1e3,
                                                     title="E = 50 kPa", fem=d("fig2c_fem", required=False),
                                                     legend_loc="outside")),

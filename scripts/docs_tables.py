@@ -8,7 +8,9 @@ A block in a Markdown file is
     (the generated table)
     <!-- /slopes -->
 
-naming the fit file and the (quantity:regime) rows, in the table's order.
+naming the fit file and the (quantity:regime) rows, in the table's order.  docs/neohookean.md's
+measured tables are blocks of the same kind, `<!-- map|mesh|cost: written from FILE.json -->`
+(scripts/neohookean_map.py, scripts/bench_neohookean.py write the files).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-DOCS = [ROOT / "docs" / "fitting.md", ROOT / "docs" / "cylinder.md"]
+DOCS = [ROOT / "docs" / "fitting.md", ROOT / "docs" / "cylinder.md", ROOT / "docs" / "neohookean.md"]
+NH_BLOCK = re.compile(r"(<!-- (map|mesh|cost): written from (\S+) -->\n)(.*?)(<!-- /\2 -->)", re.S)
 BLOCK = re.compile(r"(<!-- slopes (\S+)((?: [\w:]+)+) -->\n)(.*?)(<!-- /slopes -->)", re.S)
 LABELS = {"h_center": "contact h(0)", "h_center_m": "contact h(0) [m]", "h_neck": "neck height",
           "h_neck_m": "neck height [m]", "neck_offset": "neck offset", "p_neck": "neck pressure"}
@@ -54,6 +57,50 @@ def table(fit_json: Path, wanted: list[str]) -> str:
     return "\n".join(out) + "\n"
 
 
+def _pct(v) -> str:
+    return f"{100 * v:+.2f} %"
+
+
+def nh_table(kind: str, data: dict) -> str:
+    """docs/neohookean.md's tables: the finite-strain map, the mesh study, the cost table."""
+    if kind == "map":
+        out = ["| nu | lambda | l_H/R | h_center | h_neck | principal stretches | solve |", "|---|---|---|---|---|---|---|"]
+        for r in data["rows"]:
+            out.append(f"| {r['nu']:g} | {r['lam']:g} | {r['lH_over_R']:g} | {_pct(r['effect_h_center'])} |"
+                       f" {_pct(r['effect_h_neck'])} | {r['min_stretch']:.3f}..{r['max_stretch']:.3f} |"
+                       f" {r['seconds']:.0f} s |")
+        return "\n".join(out) + f"\n\n(FE mesh: the default preset; {data['wall_time_s']:.0f} s in all.)\n"
+    if kind == "mesh":
+        out = ["| l_H/R | elements per contact radius | FE dofs | h_center | h_neck | solve |", "|---|---|---|---|---|---|"]
+        for st in data["mesh"]:
+            for m in st["meshes"]:
+                out.append(f"| {st['lH_over_R']:g} | {m['n_contact']:g} | {m['fe_dofs']} | {m['h_center']:.7f} |"
+                           f" {m['h_neck']:.7f} | {m['seconds']:.0f} s |")
+        out.append("")
+        for st in data["mesh"]:
+            for q in ("h_center", "h_neck"):
+                hs = [m[q] for m in st["meshes"]]
+                d12, d23 = hs[0] - hs[1], hs[1] - hs[2]
+                o = st[q]["order"]
+                ordtxt = (f"observed order {o:.2f}, extrapolated {st[q]['extrapolated']:.7f}, finest mesh"
+                          f" {st[q]['finest_error']:.1e} from it" if o == o else
+                          "the changes alternate in sign (no order)")
+                out.append(f"- l_H/R = {st['lH_over_R']:g}, {q}: changes {d12 / hs[2]:+.1e} and {d23 / hs[2]:+.1e}"
+                           f" (relative); {ordtxt}.")
+        return "\n".join(out) + "\n"
+    out = ["| l_H/R | model | cold solve | Newton iterations | h_center |", "|---|---|---|---|---|"]
+    for row in data["cost"]:
+        for name in ("neohookean", "fem_reference", "fem", "halfspace"):
+            r = row.get(name)
+            if r is None:
+                continue
+            its = (f"{r['outer_passes']} coupling passes ({r['continuation_steps']} l_H/R steps),"
+                   f" {r['neohookean_iterations']} FE" if "outer_passes" in r else f"{r['iterations']} film")
+            out.append(f"| {row['lH_over_R']:g} | {name.replace('_', ' ')} | {r['seconds']:.2f} s | {its} |"
+                       f" {r['h_center']:.6f} |")
+    return "\n".join(out) + "\n"
+
+
 def sync(path: Path, check: bool) -> bool:
     """Regenerate the blocks of one doc; with check, only say whether they are current."""
     text = path.read_text()
@@ -61,7 +108,10 @@ def sync(path: Path, check: bool) -> bool:
     def render(m):
         return m.group(1) + table(ROOT / m.group(2), m.group(3).split()) + m.group(5)
 
-    new = BLOCK.sub(render, text)
+    def render_nh(m):
+        return m.group(1) + nh_table(m.group(2), json.loads((ROOT / m.group(3)).read_text())) + m.group(5)
+
+    new = NH_BLOCK.sub(render_nh, BLOCK.sub(render, text))
     if new != text and not check:
         path.write_text(new)
     return new == text

@@ -37,6 +37,7 @@ SLOW = {
     "leidensweep drop --stop-at apex --save run.nc": "5 s",
     "leidensweep run configs/fig2c.toml": "3 s; the README's form of it runs in tests/test_readme.py",
     "leidensweep fit data/fig2c.nc -o out --include-invalid": "4 s with the sweep it reads",
+    "leidensweep solve --lambda 1e-4 --model neohookean": "10-25 s: the large-deformation sphere",
 }
 #: Commands run by tests/test_readme.py, which also checks the numbers they print.
 ELSEWHERE = {

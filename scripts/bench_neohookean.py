@@ -1,0 +1,99 @@
+"""The neo-Hookean sphere's benchmark and mesh study (docs/neohookean.md).
+
+Usage:  python scripts/bench_neohookean.py [--part mesh|cost|all] [-o results/neohookean_bench.json]
+
+mesh: h_center and h_neck at lambda = 1e-4, nu = 0.5, l_H/R = 0.5 and 0.9 on three FE meshes
+      refined by a constant factor 1.5 (elements per contact radius 6, 9, 13.5 and per neck
+      width 4.5, 6.75, 10.1), the observed order p = ln(d12 / d23) / ln 1.5 and the
+      Richardson-extrapolated value with the finest mesh's error estimate.
+cost: cold solve time and iterations at l_H/R = 0.15, 0.5 and 0.9 (default mesh) side by
+      side with the linear fem (corrected and reference paths) and halfspace models of the same
+      scene, in one run, BLAS threads as the product sets them (leidensweep.threads: one by default); the fem
+      correction is built cold (a first solve in this process).
+Both write to the JSON (merged with what is there) that docs/neohookean.md quotes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from leidensweep import __version__
+from leidensweep.models import fem
+from leidensweep.models.halfspace import solve_halfspace
+from leidensweep.models.neohookean import DEFAULT, solve_neohookean
+from leidensweep.settings import SolverSettings
+from leidensweep.threads import pinned
+
+LAM, NU = 1e-4, 0.5
+FACTORS = (1.0, 1.5, 2.25)
+ST = SolverSettings(max_time_s=1200.0)
+
+
+def mesh_study(lr: float) -> dict:
+    rows = []
+    for k in FACTORS:
+        spec = replace(DEFAULT, n_contact=6.0 * k, n_neck=4.5 * k)
+        t = time.perf_counter()
+        s = solve_neohookean(LAM, lr, NU, spec=spec, settings=ST)
+        rows.append({"n_contact": spec.n_contact, "n_neck": spec.n_neck, "h_center": s.h_center, "h_neck": s.h_neck,
+                     "converged": s.converged, "seconds": time.perf_counter() - t, **s.extras})
+        print(f"l_H/R {lr}: n_contact {spec.n_contact:g}: h_center {s.h_center:.7f} h_neck {s.h_neck:.7f}"
+              f" ({rows[-1]['seconds']:.1f} s, {s.extras['fe_dofs']} dofs, converged {s.converged})", flush=True)
+    out = {"lH_over_R": lr, "meshes": rows}
+    for q in ("h_center", "h_neck"):
+        f1, f2, f3 = (r[q] for r in rows)
+        d12, d23 = f1 - f2, f2 - f3
+        p = math.log(abs(d12 / d23)) / math.log(1.5) if d23 != 0 and d12 * d23 > 0 else math.nan
+        ext = f3 - d23 / (1.5**p - 1.0) if math.isfinite(p) else math.nan
+        out[q] = {"order": p, "extrapolated": ext, "finest_error": abs(f3 - ext) / abs(ext) if math.isfinite(ext) else math.nan,
+                  "default_like_error": abs(f2 - ext) / abs(ext) if math.isfinite(ext) else math.nan}
+        print(f"  {q}: observed order {p:.2f}, extrapolated {ext:.7f}", flush=True)
+    return out
+
+
+def cost(lr: float) -> dict:
+    row = {"lH_over_R": lr}
+    runs = {
+        "neohookean": lambda: solve_neohookean(LAM, lr, NU, settings=ST),
+        "fem_reference": lambda: fem.solve_fem(LAM, lr, NU, spec=fem.REFERENCE, settings=ST),
+        "fem": lambda: fem.solve_fem(LAM, lr, NU, settings=ST),
+        "halfspace": lambda: solve_halfspace(LAM, ST),
+    }
+    for name, fn in runs.items():
+        if name.startswith("fem") and lr >= 0.6:
+            continue  # past the linear finite sphere's range
+        t = time.perf_counter()
+        s = fn()
+        row[name] = {"seconds": time.perf_counter() - t, "iterations": s.iterations, "converged": s.converged,
+                     "h_center": s.h_center, "h_neck": s.h_neck, **({k: s.extras[k] for k in ("outer_passes",
+                     "continuation_steps", "neohookean_iterations", "fe_dofs")} if s.extras else {})}
+        print(f"l_H/R {lr}: {name}: {row[name]['seconds']:.2f} s, {s.iterations} iterations,"
+              f" h_center {s.h_center:.6f}", flush=True)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("mesh", "cost", "all"), default="all")
+    ap.add_argument("-o", default="results/neohookean_bench.json")
+    a = ap.parse_args()
+    path = Path(a.o)
+    data = json.loads(path.read_text()) if path.exists() else {}
+    data["version"] = __version__
+    with pinned():
+        if a.part in ("mesh", "all"):
+            data["mesh"] = [mesh_study(lr) for lr in (0.5, 0.9)]
+            path.write_text(json.dumps(data, indent=1))
+        if a.part in ("cost", "all"):
+            data["cost"] = [cost(lr) for lr in (0.15, 0.5, 0.9)]
+    path.write_text(json.dumps(data, indent=1))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
