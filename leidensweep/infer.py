@@ -268,7 +268,9 @@ class Forward:
         out = []
         for m in self.materials(theta):
             pt = self.model.point(material=m.asdict(), geometry=self.scene.geo)
-            rung = self.model.resolve(pt, self.auto, self.auto.settings()).model
+            # the linear rungs only: a neo-Hookean solve per sphere and pass would cost minutes
+            # (--model neohookean asks for it; docs/infer.md)
+            rung = self.model.resolve(pt, self.auto, self.auto.settings(), finite_strain=False).model
             out.append(rung.label(self.auto, self.auto.settings()) if rung.params(self.scene.geo) else table)
         return out
 

@@ -112,7 +112,7 @@ def finite_size_error(lam: float, lH_over_R: float, nu: float) -> float:
 
 
 def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: float = 0.5,
-           fem_max: float = 0.6, nh_max: float = 0.9) -> tuple[str, float, str]:
+           fem_max: float = 0.6, nh_max: float | None = 0.9) -> tuple[str, float, str]:
     """(rung, its measured error, a note) for the requested relative accuracy.
 
     The choice is by each rung's own error (max over h_center and h_neck): the ladder's
@@ -130,8 +130,10 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
     fs = finite_size_error(lam, lH_over_R, nu) if dim else 0.0
     fse = finite_strain_error(lam, lH_over_R, nu) if dim else {"h_center": 0.0, "h_neck": 0.0}
     lat_h = max(fse["h_center"], fse["h_neck"]) if dim else 0.0   # the map includes the lateral coupling
-    nh_err = neohookean_error(lH_over_R) if dim else np.inf
-    if dim and fem_max <= lH_over_R <= nh_max:
+    nh = nh_max is not None
+    nh_max = nh_max if nh else fem_max
+    nh_err = neohookean_error(lH_over_R) if dim and nh else np.inf
+    if dim and nh and fem_max <= lH_over_R <= nh_max:
         return "neohookean", nh_err, (f"auto: neohookean (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the linear"
                                       f" finite sphere's limit; measured error {nh_err:.1e})")
     rungs = sorted(t["error"], key=lambda k: float(np.median(t["cost_s"][k])))
@@ -142,10 +144,12 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
         own.append(("fem", max(fe["h_center"], fe["h_neck"]), ""))
     if dim and not fem_ok:
         k, e, _ = min(own, key=lambda x: x[1])
-        return k, e + lat_h, (f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} > {nh_max}, past the"
-                              f" neo-Hookean sphere's range); {k} solved it, its result is marked invalid")
+        past = (f"> {nh_max}, past the neo-Hookean sphere's range" if nh else
+                f">= {fem_max}, past the linear finite sphere's limit")
+        return k, e + lat_h, (f"auto: no model is valid here (l_H/R = {lH_over_R:.3g} {past}); {k} solved it,"
+                              " its result is marked invalid")
     met = [x for x in own if x[1] + lat_h <= accuracy]
-    if dim and not met and lH_over_R >= NH_MIN_LH_OVER_R and lat_h > nh_err:
+    if dim and nh and not met and lH_over_R >= NH_MIN_LH_OVER_R and lat_h > nh_err:
         why = (f"the linear sphere's finite-strain error {lat_h:.1e} at l_H/R = {lH_over_R:.3g} with its own"
                f" error exceeds {accuracy:g}")
         if nh_err <= accuracy:

@@ -201,8 +201,9 @@ class Model:
         return Point(float(key[0]), tuple((n, None if v is None else float(v)) for n, v in zip(names, key[1:])))
 
     # -- solving -------------------------------------------------------------------------
-    def resolve(self, point: Point, scene, settings: SolverSettings) -> "Resolution":
-        """The model that solves this point (a rung: itself) and its settings."""
+    def resolve(self, point: Point, scene, settings: SolverSettings, finite_strain: bool = True) -> "Resolution":
+        """The model that solves this point (a rung: itself) and its settings (finite_strain:
+        whether auto may take the neo-Hookean sphere)."""
         return Resolution(self, settings)
 
     def label(self, scene, settings: SolverSettings, chosen_preset: str | None = None) -> str:
@@ -417,10 +418,13 @@ class Auto(Model):
             return ()
         return (replace(LH_OVER_R, required=False), NU)
 
-    def resolve(self, point, scene, settings):
+    def resolve(self, point, scene, settings, finite_strain: bool = True):
+        """finite_strain False: the linear rungs only (infer: a neo-Hookean solve per sphere and
+        pass would cost minutes)."""
         lr = point.lH_over_R if self.params(scene.geo) else None
         choice, _, note = ladder.choose(point.lam, scene.accuracy, lr, point.get("nu", 0.5),
-                                        regimes.FEM_MAX_LH_OVER_R, regimes.NH_MAX_LH_OVER_R)
+                                        regimes.FEM_MAX_LH_OVER_R,
+                                        regimes.NH_MAX_LH_OVER_R if finite_strain else None)
         rung, preset = split_rung(choice)
         if preset is not None:  # keep caps and tolerances, take the measured preset's mesh
             settings = replace(settings, mesh=PRESETS[preset])
