@@ -284,3 +284,19 @@ def test_neohookean_sweep_stores_its_evidence(tmp_path):
         assert np.all(ds.max_stretch > 1.0) and np.all(ds.min_stretch < 1.0)
         assert np.all(ds.h_center > ds.linear_h_center)   # the stiffer large-strain sphere floats higher
         assert ds.max_stretch.attrs["long_name"].startswith("neohookean")
+
+
+def test_neohookean_failure_is_stored_as_failed_not_as_a_number(tmp_path):
+    """A sweep point the neo-Hookean sphere does not solve (here: its time cap) is stored with
+    converged = 0, NaN heights and the reason; the run exits 3 and keeps the dataset."""
+    import xarray as xr
+
+    from leidensweep.cli import main
+
+    cfg = tmp_path / "nh.toml"
+    cfg.write_text('[scene]\nmodel = "neohookean"\nmax_time_s = 0.05\n[material]\nR = "40 mm"\n'
+                   '[grid]\nE = ["30 kPa"]\n')
+    assert main(["run", str(cfg), "-o", str(tmp_path / "nh.nc"), "--quiet"]) == 3
+    with xr.open_dataset(tmp_path / "nh.nc") as ds:
+        assert int(ds.converged.values[0]) == 0 and np.isnan(ds.h_center.values[0])
+        assert "time cap" in str(ds.message.values[0])
