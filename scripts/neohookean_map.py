@@ -19,7 +19,6 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
 
 from leidensweep import __version__
 from leidensweep.models.neohookean import DEFAULT, solve_neohookean

@@ -252,7 +252,7 @@ def test_neohookean_is_registered_with_its_validity():
 def test_neohookean_approaches_the_linear_sphere_at_first_order_in_lH_over_R():
     """Small-strain limit: the strains are of order l_H/R, so the neo-Hookean heights differ
     from the linear finite sphere's (same FE mesh) by O(l_H/R): halving l_H/R halves the
-    difference (measured order 1 +- 0.3), and at l_H/R = 0.05 it is below 1 %.  Each coupled
+    difference in h_center (measured order 1 +- 0.3), and at l_H/R = 0.05 it is below 1 %.  Each coupled
     solve converges in a few passes to a gap mismatch of 1e-8."""
     from leidensweep.models.neohookean import solve_neohookean
 
@@ -261,9 +261,11 @@ def test_neohookean_approaches_the_linear_sphere_at_first_order_in_lH_over_R():
         s = solve_neohookean(1e-4, lr)
         assert s.converged and s.extras["outer_passes"] <= 6 and s.extras["coupling_error"] < 1e-8
         d[lr] = {q: getattr(s, q) / s.extras[f"linear_{q}"] - 1.0 for q in ("h_center", "h_neck")}
-    for q in ("h_center", "h_neck"):
+    # h_center: first order (the material's stiffening); h_neck mixes that with the lateral
+    # coupling, second order at nu = 0.5 (docs/fem.md): measured 1.29 here, 1.73 at 1e-8
+    for q, (lo, hi) in (("h_center", (0.7, 1.3)), ("h_neck", (0.7, 2.2))):
         order = np.log(d[0.1][q] / d[0.05][q]) / np.log(2.0)
-        assert 0.7 < order < 1.3, (q, d, order)
+        assert lo < order < hi, (q, d, order)
         assert 0 < d[0.05][q] < 0.01
 
 
