@@ -46,6 +46,9 @@ MIXED_NU_MIN = 0.1
 REFACTOR_RATIO = 0.2
 #: l_H/R above which the coupled solve is continued in l_H/R from this value, in steps
 CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.1
+#: Below this lambda that continuation runs at it, then lambda is continued down (by decades,
+#: halved when a step fails) at the target l_H/R
+LAM_CONTINUE = 1e-4
 
 
 def lame(nu: float) -> tuple[float, float]:
@@ -578,7 +581,8 @@ def solve_neohookean(lam: float, lH_over_R: float, nu: float = 0.5, spec: NeoHoo
     the passes converge quadratically (3-5 passes to a gap mismatch of 1e-8).  Started from the
     linear finite sphere on the same mesh, whose solution is returned alongside (extras:
     linear_h_center, linear_h_neck); above l_H/R = CONTINUE_FROM continued in l_H/R on this
-    mesh from CONTINUE_FROM in steps of CONTINUE_STEP (halved when one fails).
+    mesh from CONTINUE_FROM in steps of CONTINUE_STEP (halved when one fails), at
+    max(lambda, LAM_CONTINUE), then in lambda down to the target.
 
     Not converged (time cap, a failed FE Newton, a folded surface, the pass cap): returned
     with converged = False and the reason in ``message``.
@@ -630,8 +634,8 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
         """The linear finite sphere on this mesh at l_H/R = lr (its compliance and sag rescaled)."""
         return FilmProblem(rho_n / lr, prob0.G * (lH_over_R / lr), sv / lr**2 + ug1 * lr, SPHERE)
 
-    def couple(lr, state, X):
-        """The coupled passes at l_H/R = lr from a film state and sphere dofs (None: at rest)."""
+    def couple(lr, state, X, lam_k):
+        """The coupled passes at (lam_k, l_H/R = lr) from a film state and sphere dofs (None: at rest)."""
         f = fem.hertzian_factors(lr, nu)
         Fg = el.gravity_load(f["grav"])
         res, passes, its, err = state, 0, 0, np.inf
@@ -675,7 +679,7 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
                 s1 = res.state
                 # started on the consistent gap: the film's Newton tests Reynolds and the force only
                 trial = _quiet_newton(prob, State(P=s1.P, h=np.maximum(prob.gap(s1.P, s1.h0), 1e-300), h0=s1.h0),
-                                      lam, st, t_end)
+                                      lam_k, st, t_end)
                 if trial.converged:
                     res, done_w = trial, w
                 elif dw < 1.0 / 64 or time.perf_counter() > t_end:
@@ -689,12 +693,20 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
     lin = newton(prob0, prob0.from_solution(hs), lam, st, t_end)
     lin_sol = prob0.solution(lin, lam, t0, {}, "fem")
     # continuation in l_H/R on this mesh past CONTINUE_FROM: each step starts from the last
-    # (the film state in Hertzian units at the same plate radius), halved when it fails
+    # (the film state in Hertzian units at the same plate radius), halved when it fails.  At
+    # small lambda it runs at LAM_CONTINUE: the intermediate necks sit where this mesh (refined
+    # at the target's rim) is coarse, and there only a wide neck is resolved; lambda is then
+    # continued down at the target l_H/R, where the mesh resolves the neck.
     lr, step = min(lH_over_R, CONTINUE_FROM), CONTINUE_STEP
-    state = lin if lr == lH_over_R else newton(linear_problem(lr), linear_problem(lr).from_solution(hs), lam, st, t_end)
-    X, passes, nh_its, err, message, steps = None, 0, 0, np.inf, "", []
+    lam_c = lam if (lr == lH_over_R or lam >= LAM_CONTINUE) else LAM_CONTINUE
+    if lr == lH_over_R:
+        state = lin
+    else:
+        hs_c = hs if lam_c == lam else solve_halfspace(lam_c, replace(st, max_time_s=max(t_end - time.perf_counter(), 1e-3)))
+        state = newton(linear_problem(lr), linear_problem(lr).from_solution(hs_c), lam_c, st, t_end)
+    X, passes, nh_its, err, message, steps, lam_steps = None, 0, 0, np.inf, "", [], []
     while True:
-        res, X1, p_, i_, err, message = couple(lr, state, X)
+        res, X1, p_, i_, err, message = couple(lr, state, X, lam_c)
         passes, nh_its = passes + p_, nh_its + i_
         ok_step = not message and err < spec.tol
         if ok_step:
@@ -717,7 +729,24 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
         pr = linear_problem(lr)
         state = type(state)(state=State(P=pr.balanced(P), h=h, h0=s.h0), iterations=0, residual=np.nan,
                             converged=True, message="")
-    ok = bool(res.converged and err < spec.tol and not message and steps and steps[-1] == lH_over_R)
+    lam_k, decades = lam_c, 1.0
+    while steps and steps[-1] == lH_over_R and not message and lam_k > lam:
+        nxt = max(lam, lam_k * 10.0 ** -decades)
+        g = (nxt / lam_k) ** 0.25                # the contact gap's Hertzian law, h ~ lambda^(1/4)
+        s = state.state
+        guess = type(state)(state=State(P=s.P, h=s.h * g, h0=s.h0 + (g - 1.0) * s.h[0]), iterations=0,
+                            residual=np.nan, converged=True, message="")
+        res, X1, p_, i_, err, msg_k = couple(lH_over_R, guess, X, nxt)
+        passes, nh_its = passes + p_, nh_its + i_
+        if not msg_k and err < spec.tol:
+            X, state, lam_k = X1, res, nxt
+            lam_steps.append(nxt)
+        elif decades < 1.0 / 8 or time.perf_counter() > t_end:
+            message = f"{msg_k or res.message} (continuation in lambda stopped at {lam_k:.3g})"
+            break
+        else:
+            decades *= 0.5
+    ok = bool(res.converged and err < spec.tol and not message and steps and steps[-1] == lH_over_R and lam_k <= lam)
     if not message:
         message = res.message if not res.converged else "converged"
     if steps and steps[-1] < lH_over_R:
@@ -736,7 +765,7 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
         if force[-1] > 0:
             loaded = rho_n <= rho_n[np.searchsorted(force, 0.99 * force[-1])]
             loaded_slope = float(np.max(slope_n[loaded]))
-    extras = {"outer_passes": passes, "continuation_steps": len(steps), "neohookean_iterations": nh_its, "coupling_error": err,
+    extras = {"outer_passes": passes, "continuation_steps": len(steps) + len(lam_steps), "neohookean_iterations": nh_its, "coupling_error": err,
               "max_stretch": lam_max, "min_stretch": lam_min, "loaded_slope": loaded_slope,
               "linear_h_center": lin_sol.h_center, "linear_h_neck": lin_sol.h_neck,
               "fe_dofs": int(body.n), "film_nodes": int(prob0.n)}
