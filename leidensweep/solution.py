@@ -147,8 +147,7 @@ class Solution:
             "accuracy": dict(self.accuracy),
         }
         if self.extras:   # a model's own per-point results (neohookean: stretches, coupling)
-            out["extras"] = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
-                             for k, v in self.extras.items()}
+            out["extras"] = {k: _json(v) for k, v in self.extras.items()}
         if self.scales is not None:
             out.update(
                 l_H=self.l_H,
@@ -159,8 +158,13 @@ class Solution:
                 lH_over_R=self.scales.lH_over_R,
                 material=self.material.asdict(),
             )
-        out = {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
+        out = {k: _json(v) for k, v in out.items()}
         return out
+
+
+def _json(v):
+    """A value as the JSON contract has it: a non-finite float (no value produced) is null."""
+    return None if isinstance(v, float) and not np.isfinite(v) else v
 
 
 def neck_of(r: np.ndarray, h: np.ndarray) -> tuple[float, float]:

@@ -229,9 +229,7 @@ class SphereElasticity:
         from skfem import FacetBasis, LinearForm, asm
         from skfem.helpers import dot
 
-        lowf = self.mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
-                                           boundaries_only=True)
-        fb = FacetBasis(self.mesh, self.ub.elem, facets=lowf, intorder=6)
+        fb = FacetBasis(self.mesh, self.ub.elem, facets=self.film_facets(), intorder=6)
         cols = []
         for j in range(r_nodes.size):
             if j % 16 == 0:
@@ -249,6 +247,11 @@ class SphereElasticity:
         if self.mixed:
             F = np.vstack([F, np.zeros((self.K.shape[0] - self.nu_dofs, F.shape[1]))])
         return F
+
+    def film_facets(self) -> np.ndarray:
+        """The boundary facets of the lower hemisphere's arc (where the film acts)."""
+        return self.mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
+                                           boundaries_only=True)
 
     @property
     def volume(self) -> float:
@@ -514,9 +517,7 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     sv = 1.0 - np.sqrt(1.0 - rv**2)                 # undeformed height above the bottom pole [R]
     iz = el.ub.nodal_dofs[1, el.film_vertices[keep]]
     ir = el.ub.nodal_dofs[0, el.film_vertices[keep]]
-    lowf = el.mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
-                                     boundaries_only=True)
-    fb = FacetBasis(el.mesh, el.ub.elem, facets=lowf, intorder=6)
+    fb = FacetBasis(el.mesh, el.ub.elem, facets=el.film_facets(), intorder=6)
     Fg = el.gravity_load(f["grav"])
     pad = el.K.shape[0] - el.nu_dofs
 

@@ -451,7 +451,7 @@ def principal_stretches(body: NeoHookeanBody, X: np.ndarray) -> tuple[float, flo
 
 DEFAULT = NeoHookeanSpec()
 #: the FE mesh of each accuracy preset (the mesh study of docs/neohookean.md)
-SPECS = {"fast": NeoHookeanSpec(n_contact=6.0, n_neck=4.5), "default": DEFAULT,
+PRESET_MESHES = {"fast": NeoHookeanSpec(n_contact=6.0, n_neck=4.5), "default": DEFAULT,
          "fine": NeoHookeanSpec(n_contact=12.0, n_neck=9.0)}
 
 
@@ -462,8 +462,7 @@ def _film_load_matrices(el, vertices):
     from skfem import BilinearForm, ElementTriP1, FacetBasis, asm
 
     mesh = el.mesh
-    lowf = mesh.facets_satisfying(lambda x: (x[1] < 1e-12) & (np.hypot(x[0], x[1]) > 0.5) & (x[0] > 0),
-                                  boundaries_only=True)
+    lowf = el.film_facets()
     fu = FacetBasis(mesh, el.ub.elem, facets=lowf, intorder=6)
     fp = FacetBasis(mesh, ElementTriP1(), facets=lowf, intorder=6)
 

@@ -380,7 +380,7 @@ class Neohookean(Model):
 
         lr = NH_LH_OVER_R.check(point.lH_over_R)
         st = replace(self.settings_for_scene(scene, settings), method="newton")
-        return nh.solve_neohookean(point.lam, lr, point.get("nu", 0.5), spec=nh.SPECS[scene.preset], settings=st)
+        return nh.solve_neohookean(point.lam, lr, point.get("nu", 0.5), spec=nh.PRESET_MESHES[scene.preset], settings=st)
 
     def cost(self, point, scene, settings):
         import numpy as np
