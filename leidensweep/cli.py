@@ -437,7 +437,8 @@ def _text(sol) -> str:
     if "max_stretch" in x:   # a finite-strain solve: its strains and the linear sphere beside it
         lines.append(f"  principal stretches {num(x['min_stretch'], '.4f')}..{num(x['max_stretch'], '.4f')},"
                      f" deformed slope under the load {num(x['loaded_slope'], '.3f')}, pole support"
-                     f" {num(x.get('pin_load', math.nan), '.1e')} of the weight; linear sphere on the same"
+                     f" {num(x.get('pin_load', math.nan), '.1e')} of the weight, load transfer error"
+                     f" {num(x.get('transfer_error', math.nan), '.1e')}; linear sphere on the same"
                      f" mesh: h~(0) = {num(x['linear_h_center'], '.6g')}, h~_neck = {num(x['linear_h_neck'], '.6g')}")
     if sol.accuracy:
         lines.append("  measured error: " + ", ".join(f"{k} {v:.1e}" for k, v in sol.accuracy.items())

@@ -67,6 +67,7 @@ VARIABLES = {
     "min_stretch": ("1", "neohookean: smallest principal stretch in the sphere"),
     "loaded_slope": ("1", "neohookean: steepest deformed surface slope inside the radius carrying 99 % of the film force"),
     "pin_load": ("1", "neohookean: share of the weight carried by the top pole's support (the film carries the rest)"),
+    "transfer_error": ("1", "neohookean: |film load received by the FE surface / weight - 1| before its balancing scale"),
     "linear_h_center": ("1", "neohookean: h_center of the linear finite sphere on the same mesh [delta_H]"),
     "linear_h_neck": ("1", "neohookean: h_neck of the linear finite sphere on the same mesh [delta_H]"),
     "fe_dofs": ("1", "neohookean: FE unknowns (P2 displacement, P1 solid pressure)"),

@@ -197,7 +197,8 @@ def _coarse_film_sphere(rho_c=0.5):
     verts, rv = el.film_vertices[keep], el.film_r[keep]
     iz, ir = el.ub.nodal_dofs[1, verts], el.ub.nodal_dofs[0, verts]
     body = NeoHookeanBody(el.mesh, 0.5)
-    load = FilmLoad(rv, 1 - np.sqrt(1 - rv**2), ir, iz, rv, *_film_load_matrices(el, verts), body.n, 1e-7)
+    load = FilmLoad(rv, 1 - np.sqrt(1 - rv**2), ir, iz, rv, *_film_load_matrices(el, verts), body.n, 1e-7,
+                    np.r_[body.ub.nodal_dofs[1], body.ub.facet_dofs[1].ravel()])
     return el, body, load, rv
 
 
@@ -228,21 +229,26 @@ def test_film_load_is_the_plate_pressure_and_its_tangent_is_exact():
 
 def test_pin_load_is_the_weight_the_film_does_not_carry():
     """pin_load: with no film the pole's support carries the whole weight (1); a film
-    pressure whose vertical load is half the weight (gravity down, the film up) leaves half."""
+    pressure whose vertical load is half the weight (gravity down, the film up) leaves half,
+    unless the film's load is balanced (scaled to the weight, as the solve applies it): then
+    the support carries nothing and the transfer error is the half that was missing."""
     from leidensweep.models import fem
-    from leidensweep.models.neohookean import pin_load
+    from leidensweep.models.neohookean import pin_load, transfer_error
 
     el, body, load, rv = _coarse_film_sphere()
     lr, nu = 0.5, 0.5
     X = np.zeros(body.n)
-    assert pin_load(body, el, X, load, np.zeros(rv.size), lr, nu) == pytest.approx(1.0, abs=1e-12)
+    assert pin_load(body, el, X, load, np.zeros(rv.size), lr, nu, balanced=False) == pytest.approx(1.0, abs=1e-12)
     f = fem.hertzian_factors(lr, nu)
     z = np.r_[body.ub.nodal_dofs[1], body.ub.facet_dofs[1].ravel()]
     shape = np.where(rv < 0.6, 1.0 - (rv / 0.6) ** 2, 0.0)
     unit = np.sum(load.follower(shape * f["PH"])(X, False)[0][z])
     weight = -np.sum(el.gravity_load(f["grav"])[z])
     assert unit > 0 and weight > 0   # the film pushes up, gravity pulls down
-    assert pin_load(body, el, X, load, shape * 0.5 * weight / unit, lr, nu) == pytest.approx(0.5, abs=1e-12)
+    half = shape * 0.5 * weight / unit
+    assert pin_load(body, el, X, load, half, lr, nu, balanced=False) == pytest.approx(0.5, abs=1e-12)
+    assert pin_load(body, el, X, load, half, lr, nu) == pytest.approx(0.0, abs=1e-12)
+    assert transfer_error(body, el, X, load, half, lr, nu) == pytest.approx(0.5, abs=1e-12)
 
 
 def test_hermite_weights_reproduce_the_interpolant():
@@ -266,7 +272,8 @@ def test_neohookean_bad_input_is_one_line_naming_the_limit(capsys):
     from leidensweep import regimes
     from leidensweep.cli import main
 
-    for args, field, allowed in ((["--lH-over-R", "0.95"], "lH_over_R", f"<= {regimes.NH_MAX_LH_OVER_R:g}"),
+    past = f"{regimes.NH_MAX_LH_OVER_R * 1.05:g}"
+    for args, field, allowed in ((["--lH-over-R", past], "lH_over_R", f"<= {regimes.NH_MAX_LH_OVER_R:g}"),
                                  (["--lH-over-R", "0.005"], "lH_over_R", f"{regimes.NH_MIN_LH_OVER_R:g} <="),
                                  (["--lH-over-R", "0.3", "--nu", "0.6"], "nu", "-1 < nu <= 0.5"),
                                  (["--lH-over-R", "0.3", "--nu", "-1"], "nu", "-1 < nu <= 0.5"),
@@ -292,9 +299,10 @@ def test_neohookean_is_registered_with_its_validity():
 
     m = registry.get("neohookean")
     assert m.takes("lH_over_R") and m.takes("nu") and m.requires("sphere") == ("lH_over_R",)
-    assert m.validity(0.8) == [] and m.validity(0.95)
+    past = regimes.NH_MAX_LH_OVER_R * 1.05
+    assert m.validity(0.8) == [] and m.validity(regimes.NH_MAX_LH_OVER_R) == [] and m.validity(past)
     assert "neohookean" in validity.fem_warnings(0.7)[0]
-    assert "no model" in validity.fem_warnings(0.95)[0]
+    assert "no model" in validity.fem_warnings(past)[0]
     assert validity.loaded_slope_warnings(regimes.MAX_LOADED_SLOPE * 1.1)
     assert not validity.loaded_slope_warnings(regimes.MAX_LOADED_SLOPE * 0.9)
 

@@ -67,7 +67,12 @@ def _kinematics(uk, r):
     F22 = 1.0 + u0 / r
     d2 = F[0] * F[3] - F[1] * F[2]
     G = (F[3] / d2, -F[2] / d2, -F[1] / d2, F[0] / d2)
-    return F, F22, G, 1.0 / F22, np.log(d2 * F22)
+    # ln J as ln d2 + ln F22: an element inverted in its plane *and* through the axis
+    # (d2 < 0, F22 < 0) has J > 0, and ln(d2 F22) would accept it as a solution (met at
+    # l_H/R = 0.975: a hoop stretch of -0.56 near the top pole); NaN sends Newton back
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lnJ = np.log(d2) + np.log(F22)
+    return F, F22, G, 1.0 / F22, lnJ
 
 
 def _dF(v, r):
@@ -439,6 +444,7 @@ class NeoHookeanSpec:
     n_neck: float = 6.0
     grading: float = 0.25
     film_max: float = 0.97
+    max_size: float = 0.2      # largest FE element [R], away from the contact
     tol: float = 1e-8          # outer convergence: max |gap - h0 - deformed surface| / gap
     max_outer: int = 30
 
@@ -446,7 +452,7 @@ class NeoHookeanSpec:
         from .fem import FemSpec
 
         return FemSpec(n_contact=self.n_contact, n_neck=self.n_neck, grading=self.grading,
-                       film_max=self.film_max, mixed=True, neck=True)
+                       film_max=self.film_max, mixed=True, neck=True, max_size=self.max_size)
 
 
 def hermite(x_new: np.ndarray, x_old: np.ndarray, y: np.ndarray, outside: float | None = None) -> np.ndarray:
@@ -472,37 +478,61 @@ def hermite_matrix(x_new: np.ndarray, x_old: np.ndarray, outside: float | None =
 
 def principal_stretches(body: NeoHookeanBody, X: np.ndarray) -> tuple[float, float]:
     """(largest, smallest) principal stretch over the quadrature points: the singular values of
-    F's in-plane block and the hoop stretch 1 + u_r / r."""
+    F's in-plane block and the hoop stretch 1 + u_r / r; the smallest is negative where an
+    element is inverted (det of the block or the hoop stretch below 0)."""
     uk = body.ub.interpolate(X[: body.nu_dofs])
     r = np.asarray(body.ub.global_coordinates())[0]
     F, F22, *_ = _kinematics(uk, r)
     a, b, c, d = (f.ravel() for f in F)
-    # singular values of [[a, b], [c, d]]
+    # singular values of [[a, b], [c, d]], the smaller one signed by det (negative: inverted)
     s1 = np.hypot(a + d, c - b)
     s2 = np.hypot(a - d, c + b)
-    hi, lo = 0.5 * (s1 + s2), 0.5 * np.abs(s1 - s2)
+    hi, lo = 0.5 * (s1 + s2), 0.5 * np.abs(s1 - s2) * np.sign(a * d - b * c)
     return float(max(hi.max(), F22.max())), float(min(lo.min(), F22.min()))
 
 
-#: Largest share of the weight the top pole's support may carry in a converged solve.  At the
-#: solution the film carries the weight, so the support's reaction is the imbalance between
-#: the film's load on the FE surface and gravity; a share above this means the FE surface
-#: misses film load (docs/neohookean.md), and the pin's point load distorts the pole.
+#: Largest share of the weight the top pole's support may carry in a converged solve.  The
+#: film's load on the FE surface is scaled to the weight (FilmLoad.follower), so at the
+#: solution the support carries nothing up to the FE Newton's tolerance; a larger share means
+#: the sphere is not in equilibrium under its loads.
 PIN_LOAD_TOL = 1e-3
+#: Largest error of the load transfer in a converged solve: |the film's unscaled vertical load
+#: on the FE surface / the weight - 1|.  The plate pressure balances the weight exactly; what
+#: the FE surface receives of it differs by the transfer's discretisation error (measured
+#: 1e-5..1e-3, docs/neohookean.md), or by much more where the film's load falls past the FE
+#: film's end (film_max): the error that the scale would otherwise hide.  Held to the size of
+#: the coarsest preset's own mesh error at the top of the range.
+TRANSFER_TOL = 1e-2
 
 
-def pin_load(body: NeoHookeanBody, el, X: np.ndarray, load: "FilmLoad", P: np.ndarray, lH_over_R: float,
-             nu: float) -> float:
-    """|vertical support reaction| / weight at dofs X under the film pressure P (Hertzian
-    units).  A uniform vertical translation is a rigid mode, so the internal forces sum to
-    zero over the vertical dofs and the reaction is the sum of the external loads there."""
+def _weight_and_film(body: NeoHookeanBody, el, X: np.ndarray, load: "FilmLoad", P: np.ndarray,
+                     lH_over_R: float, nu: float, balanced: bool):
     from . import fem
 
     f = fem.hertzian_factors(lH_over_R, nu)
     grav = el.gravity_load(f["grav"])
-    film, _ = load.follower(P * f["PH"])(X, False)
     z = np.concatenate([body.ub.nodal_dofs[1], body.ub.facet_dofs[1]])   # P2: vertex and mid-edge dofs
-    return float(abs(np.sum(grav[z] + film[z])) / abs(np.sum(grav[z])))
+    weight = -float(np.sum(grav[z]))
+    film, _ = load.follower(P * f["PH"], weight if balanced else None)(X, False)
+    return grav, film, z, weight
+
+
+def pin_load(body: NeoHookeanBody, el, X: np.ndarray, load: "FilmLoad", P: np.ndarray, lH_over_R: float,
+             nu: float, balanced: bool = True) -> float:
+    """|vertical support reaction| / weight at dofs X under the film pressure P (Hertzian
+    units), the film's load scaled to the weight as the solve applies it (balanced) or not.
+    A uniform vertical translation is a rigid mode, so the internal forces sum to zero over
+    the vertical dofs and the reaction is the sum of the external loads there."""
+    grav, film, z, weight = _weight_and_film(body, el, X, load, P, lH_over_R, nu, balanced)
+    return float(abs(np.sum(grav[z] + film[z])) / weight)
+
+
+def transfer_error(body: NeoHookeanBody, el, X: np.ndarray, load: "FilmLoad", P: np.ndarray,
+                   lH_over_R: float, nu: float) -> float:
+    """|the film's unscaled vertical load on the FE surface / the weight - 1| at dofs X under
+    the plate pressure P (Hertzian units): the load transfer's error (TRANSFER_TOL)."""
+    _, film, z, weight = _weight_and_film(body, el, X, load, P, lH_over_R, nu, False)
+    return abs(float(np.sum(film[z])) / weight - 1.0)
 
 
 DEFAULT = NeoHookeanSpec()
@@ -547,9 +577,11 @@ class FilmLoad:
     in the vertex displacements (for Newton's tangent) is by central differences: each
     vertex moves only its own and its neighbours' loads."""
 
-    def __init__(self, rv, sv, ir, iz, rho_n, Mz, Mr, n, fd_step):
+    def __init__(self, rv, sv, ir, iz, rho_n, Mz, Mr, n, fd_step, zdofs):
         self.rv, self.sv, self.ir, self.iz, self.rho_n = rv, sv, ir, iz, rho_n
         self.M = sp.hstack([Mz, Mr]).tocsr()
+        self.zdofs = zdofs
+        self.mz = np.asarray(self.M[zdofs].sum(axis=0)).ravel()   # q -> the load's vertical total
         self.n, self.eps = n, fd_step
         self.axis = rv < 1e-12           # the pole vertex (its r is round-off, not 0)
         k = rv.size
@@ -567,16 +599,31 @@ class FilmLoad:
         pz = hermite(rho, self.rho_n, P, 0.0) * c
         return np.r_[pz, -slope * pz]
 
-    def per_pressure(self, X) -> np.ndarray:
-        """d F / d P: the load of each plate pressure hat (dense, columns)."""
+    def transfer(self, X, P, weight: float) -> float:
+        """The vertical total of the film's load on the FE surface at X, relative to `weight`:
+        1 up to the load transfer's discretisation error (the film's own force balance is on
+        the plate, int P 2 pi rho d rho = weight)."""
+        return float(self.mz @ self._q(X[self.ir], X[self.iz], P)) / weight
+
+    def per_pressure(self, X, scale: float = 1.0) -> np.ndarray:
+        """d F / d P: the load of each plate pressure hat (dense, columns), times `scale`."""
         rho, c, slope = self._geometry(X[self.ir], X[self.iz])
-        A = hermite_matrix(rho, self.rho_n, 0.0) * c[:, None]
+        A = hermite_matrix(rho, self.rho_n, 0.0) * (scale * c[:, None])
         return self.M @ np.vstack([A, -slope[:, None] * A])
 
-    def follower(self, P):
+    def follower(self, P, weight: float | None = None):
+        """The load F(X) of the plate pressure P and its tangent.  With `weight`, F is scaled
+        to that vertical total (self-equilibrated against gravity, whatever the transfer's
+        error): the top pole's pin then carries nothing, where an unbalanced share of 1e-3 of
+        the weight, a point force, distorts the pole's elements to stretches 0.37..1.84 at
+        l_H/R = 0.93 (docs/neohookean.md).  The scale's own derivative (a rank-one term of
+        relative size |1 - scale|) is left out of the tangent."""
         def f(X, tangent):
             ur, uz = X[self.ir], X[self.iz]
-            F = self.M @ self._q(ur, uz, P)
+            q = self._q(ur, uz, P)
+            total = float(self.mz @ q)
+            scale = weight / total if weight is not None and total > 0.0 else 1.0   # no film: nothing to scale
+            F = scale * (self.M @ q)
             if not tangent:
                 return F, None
             k, e = ur.size, self.eps
@@ -591,7 +638,7 @@ class FilmLoad:
                     up[j] -= 2 * a
                     dn[j] -= 2 * b
                     dq[:, col] = (qp - self._q(up, dn, P)) / (2 * e)
-            return F, (self.M @ sp.csr_matrix(dq)) @ self.S
+            return F, (self.M @ sp.csr_matrix(scale * dq)) @ self.S
         return f
 
 
@@ -682,7 +729,8 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
     Mz, Mr = _film_load_matrices(el, verts)
     body = NeoHookeanBody(el.mesh, nu, mixed=el.mixed)
     free = el.free
-    load = FilmLoad(rv, sv, ir, iz, rho_n, Mz, Mr, body.n, fd_step=1e-6 * lH_over_R**2)
+    load = FilmLoad(rv, sv, ir, iz, rho_n, Mz, Mr, body.n, fd_step=1e-6 * lH_over_R**2,
+                    zdofs=np.concatenate([body.ub.nodal_dofs[1], body.ub.facet_dofs[1]]))
     ug1 = (prob0.base - sv / lH_over_R**2) / lH_over_R   # gravity sag per (l_H/R)^3, in R, / l_H/R^2
 
     def linear_problem(lr):
@@ -693,10 +741,11 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
         """The coupled passes at (lam_k, l_H/R = lr) from a film state and sphere dofs (None: at rest)."""
         f = fem.hertzian_factors(lr, nu)
         Fg = el.gravity_load(f["grav"])
+        weight = -float(np.sum(Fg[load.zdofs]))
         res, passes, its, err = state, 0, 0, np.inf
         while res.converged:
             # (1) the sphere under the film's pressure, the load following the deformed surface
-            follower = load.follower(res.state.P * f["PH"])
+            follower = load.follower(res.state.P * f["PH"], weight)
             X1, rep = body.solve(Fg, el.fixed, X0=X, steps=4 if X is None else 1, follower=follower)
             its += rep.iterations
             if not rep.converged:
@@ -718,7 +767,8 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
             # G_T is the exact derivative of the deformed gap in the plate pressure
             K = body._equations(X, Fg, True, follower)[1]
             lu = spla.splu(K[free][:, free].tocsc())
-            L = load.per_pressure(X) * f["PH"]
+            # the balanced load's derivative, its scale held (as in the FE tangent)
+            L = load.per_pressure(X, 1.0 / load.transfer(X, res.state.P * f["PH"], weight)) * f["PH"]
             dX = np.zeros((body.n, L.shape[1]))
             dX[free] = lu.solve(np.ascontiguousarray(L[free]))
             slope = np.gradient(z_v, rho_v)
@@ -810,8 +860,12 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
     prob = FilmProblem(prob0.r, prob0.G, fin.h - fin.h0 - prob0.G @ fin.P, SPHERE)
     lam_max, lam_min = principal_stretches(body, X) if X is not None else (np.nan, np.nan)
     pin = pin_load(body, el, X, load, fin.P, lH_over_R, nu) if X is not None else np.nan
+    transfer = transfer_error(body, el, X, load, fin.P, lH_over_R, nu) if X is not None else np.nan
     if ok and not (lam_min > 0.0):
         ok, message = False, "an element is inverted (a principal stretch <= 0)"
+    elif ok and not (transfer <= TRANSFER_TOL):
+        ok, message = False, (f"the FE surface receives the film's load with an error of {transfer:.1e} of the weight"
+                              f" (allowed {TRANSFER_TOL:g}): film past the FE film's end?")
     elif ok and not (pin <= PIN_LOAD_TOL):
         ok, message = False, (f"the pole's support carries {pin:.1e} of the weight (allowed {PIN_LOAD_TOL:g}):"
                               " the film's load on the FE surface does not balance it")
@@ -827,7 +881,7 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
             loaded = rho_n <= rho_n[np.searchsorted(force, 0.99 * force[-1])]
             loaded_slope = float(np.max(slope_n[loaded]))
     extras = {"outer_passes": passes, "continuation_steps": len(steps) + len(lam_steps), "neohookean_iterations": nh_its, "coupling_error": err,
-              "max_stretch": lam_max, "min_stretch": lam_min, "loaded_slope": loaded_slope, "pin_load": pin,
+              "max_stretch": lam_max, "min_stretch": lam_min, "loaded_slope": loaded_slope, "pin_load": pin, "transfer_error": transfer,
               "linear_h_center": lin_sol.h_center, "linear_h_neck": lin_sol.h_neck,
               "fe_dofs": int(body.n), "film_nodes": int(prob0.n)}
     msg = (f"{message} (neo-Hookean sphere: {passes} coupling passes, gap mismatch {err:.1e},"
