@@ -274,7 +274,7 @@ class Forward:
     def solve_seconds(self, theta: dict) -> list[float]:
         """Cold seconds of each per-sphere solve at theta (the spheres whose rung needs one):
         the rung's own cost estimate, its FE build included, since no two spheres share one
-        (fem about 2 s, neohookean 10-90 s by l_H/R: docs/neohookean.md)."""
+        (fem about 2 s, neohookean 13-160 s by l_H/R: docs/neohookean.md)."""
         out = []
         for rung, mat in zip(self.rungs(theta), self.materials(theta)):
             if not self.needs_solve(rung):

@@ -39,9 +39,10 @@ MAX_FILM_EXTENT = FEM_MAX_LH_OVER_R
 #: sizes underflow).
 FEM_MIN_LH_OVER_R = 1e-4
 #: The neo-Hookean sphere's range (models/neohookean.py): measured to converge from 0.01 up to
-#: 0.9, a sphere flattened to principal stretches 0.52..1.39 (docs/neohookean.md).
+#: 0.975 at lambda = 1e-8 and 1e-4 and on Fig 2b's axis (E = 1 kPa, R = 40 mm: l_H/R 0.974,
+#: lambda 4.7e-11), a sphere flattened to principal stretches 0.48..1.45 (docs/neohookean.md).
 NH_MIN_LH_OVER_R = 0.01
-NH_MAX_LH_OVER_R = 0.9
+NH_MAX_LH_OVER_R = 0.975
 #: Largest slope of the deformed surface inside the radius that carries 99 % of the film
 #: force: the slope of the undeformed sphere at the linear models' film-extent limit, 0.6 R
 #: (0.6 / 0.8).

@@ -1,12 +1,14 @@
 """The neo-Hookean sphere's benchmark and mesh study (docs/neohookean.md).
 
-Usage:  python scripts/bench_neohookean.py [--part mesh|cost|plates|all] [-o results/neohookean_bench.json]
+Usage:  python scripts/bench_neohookean.py [--part mesh|cost|plates|all] [--lr L ...] [-o results/neohookean_bench.json]
 
-mesh: h_center and h_neck at lambda = 1e-4, nu = 0.5, l_H/R = 0.5 and 0.9 on three FE meshes
-      refined by a constant factor 1.5 (elements per contact radius 6, 9, 13.5 and per neck
-      width 4.5, 6.75, 10.1), the observed order p = ln(d12 / d23) / ln 1.5 and the
-      Richardson-extrapolated value with the finest mesh's error estimate.
-cost: cold solve time and iterations at l_H/R = 0.15, 0.5 and 0.9 (default mesh) side by
+mesh: h_center and h_neck at lambda = 1e-4, nu = 0.5, l_H/R = 0.5, 0.9 and 0.975 on three FE meshes
+      whose target sizes are refined by a constant factor 1.5 (elements per contact radius 6,
+      9, 13.5 and per neck width 4.5, 6.75, 10.1).  The mesher bisects, so the meshes it makes
+      are not refined by 1.5: the observed order p is solved from the changes on the meshes'
+      own sizes, h_k = (FE dofs)^(-1/2), d12 / d23 = (h1^p - h2^p) / (h2^p - h3^p), with the
+      Richardson-extrapolated value and the finest mesh's error estimate.
+cost: cold solve time and iterations at l_H/R = 0.15, 0.5, 0.9 and 0.975 (default mesh) side by
       side with the linear fem (corrected and reference paths) and halfspace models of the same
       scene, in one run, BLAS threads as the product sets them (leidensweep.threads: one by default); the fem
       correction is built cold (a first solve in this process).
@@ -14,7 +16,7 @@ plates: the neo-Hookean sphere (nu = 0.5) squeezed between frictionless plates, 
       a/R = 0.04 to about 0.6: the plate force against Hertz's and against the extended Hertz
       theory (extended_hertz_plate_force), on the 8-element mesh and, at two loads, on a
       1.5 times finer one.
-All write to the JSON (merged with what is there) that docs/neohookean.md quotes.
+All write to the JSON (merged with what is there, per l_H/R with --lr) that docs/neohookean.md quotes.
 """
 
 from __future__ import annotations
@@ -36,6 +38,13 @@ from leidensweep.threads import pinned
 LAM, NU = 1e-4, 0.5
 FACTORS = (1.0, 1.5, 2.25)
 ST = SolverSettings(max_time_s=1200.0)
+MESH_LRS, COST_LRS = (0.5, 0.9, 0.975), (0.15, 0.5, 0.9, 0.975)
+
+
+def merged(old: list[dict], new: list[dict]) -> list[dict]:
+    """Rows of `old` whose l_H/R is not in `new`, and `new`, ordered by l_H/R."""
+    done = {r["lH_over_R"] for r in new}
+    return sorted([r for r in old if r["lH_over_R"] not in done] + new, key=lambda r: r["lH_over_R"])
 
 
 def mesh_study(lr: float) -> dict:
@@ -48,15 +57,29 @@ def mesh_study(lr: float) -> dict:
                      "converged": s.converged, "seconds": time.perf_counter() - t, **s.extras})
         print(f"l_H/R {lr}: n_contact {spec.n_contact:g}: h_center {s.h_center:.7f} h_neck {s.h_neck:.7f}"
               f" ({rows[-1]['seconds']:.1f} s, {s.extras['fe_dofs']} dofs, converged {s.converged})", flush=True)
-    out = {"lH_over_R": lr, "meshes": rows}
+    return analyse({"lH_over_R": lr, "meshes": rows})
+
+
+def analyse(study: dict) -> dict:
+    """The observed order and Richardson limit of h_center and h_neck over a study's three
+    meshes, on their own sizes h = (FE dofs)^(-1/2); no order where the changes alternate in
+    sign or the ratio has no root for 0.05 < p < 30."""
+    from scipy.optimize import brentq
+
+    rows, out = study["meshes"], dict(study)
+    h1, h2, h3 = (r["fe_dofs"] ** -0.5 for r in rows)
     for q in ("h_center", "h_neck"):
         f1, f2, f3 = (r[q] for r in rows)
         d12, d23 = f1 - f2, f2 - f3
-        p = math.log(abs(d12 / d23)) / math.log(1.5) if d23 != 0 and d12 * d23 > 0 else math.nan
-        ext = f3 - d23 / (1.5**p - 1.0) if math.isfinite(p) else math.nan
+        p = math.nan
+        if d23 != 0 and d12 * d23 > 0:
+            g = lambda p: (h1**p - h2**p) / (h2**p - h3**p) - d12 / d23
+            if g(0.05) * g(30.0) < 0:
+                p = brentq(g, 0.05, 30.0)
+        ext = f3 - d23 * h3**p / (h2**p - h3**p) if math.isfinite(p) else math.nan
         out[q] = {"order": p, "extrapolated": ext, "finest_error": abs(f3 - ext) / abs(ext) if math.isfinite(ext) else math.nan,
                   "default_like_error": abs(f2 - ext) / abs(ext) if math.isfinite(ext) else math.nan}
-        print(f"  {q}: observed order {p:.2f}, extrapolated {ext:.7f}", flush=True)
+        print(f"  l_H/R {study['lH_over_R']}, {q}: observed order {p:.2f}, extrapolated {ext:.7f}", flush=True)
     return out
 
 
@@ -101,17 +124,19 @@ def plates() -> list[dict]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=("mesh", "cost", "plates", "all"), default="all")
+    ap.add_argument("--lr", type=float, nargs="+", help="only these l_H/R (mesh, cost)")
     ap.add_argument("-o", default="results/neohookean_bench.json")
     a = ap.parse_args()
+    pick = (lambda lrs: [x for x in lrs if x in a.lr]) if a.lr else (lambda lrs: list(lrs))
     path = Path(a.o)
     data = json.loads(path.read_text()) if path.exists() else {}
     data["version"] = __version__
     with pinned():
         if a.part in ("mesh", "all"):
-            data["mesh"] = [mesh_study(lr) for lr in (0.5, 0.9)]
+            data["mesh"] = [analyse(st) for st in merged(data.get("mesh", []), [mesh_study(lr) for lr in pick(MESH_LRS)])]
             path.write_text(json.dumps(data, indent=1))
         if a.part in ("cost", "all"):
-            data["cost"] = [cost(lr) for lr in (0.15, 0.5, 0.9)]
+            data["cost"] = merged(data.get("cost", []), [cost(lr) for lr in pick(COST_LRS)])
             path.write_text(json.dumps(data, indent=1))
         if a.part in ("plates", "all"):
             data["plates"] = plates()

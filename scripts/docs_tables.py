@@ -87,7 +87,8 @@ def nh_table(kind: str, data: dict) -> str:
                           f" {st[q]['finest_error']:.1e} from it" if o == o else
                           "the changes alternate in sign (no order)")
                 out.append(f"- l_H/R = {st['lH_over_R']:g}, {q}: changes {d12 / hs[2]:+.1e} and {d23 / hs[2]:+.1e}"
-                           f" (relative); {ordtxt}.")
+                           f" (relative; the two coarser meshes {abs(hs[0] / hs[2] - 1):.1e} and"
+                           f" {abs(hs[1] / hs[2] - 1):.1e} from the finest); {ordtxt}.")
         return "\n".join(out) + "\n"
     if kind == "plates":
         out = ["| plate travel delta/R | a/R (extended Hertz) | elements per contact radius | F / F_Hertz |"

@@ -25,7 +25,7 @@ from leidensweep.models.neohookean import DEFAULT, solve_neohookean
 from leidensweep.settings import SolverSettings
 from leidensweep.threads import pinned
 
-GRID = {0.5: (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9), 0.3: (0.1, 0.3, 0.5)}
+GRID = {0.5: (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9, 0.975), 0.3: (0.1, 0.3, 0.5)}
 LAMS = (1e-8, 1e-4)
 ST = SolverSettings(max_time_s=1200.0)
 
@@ -49,7 +49,8 @@ def main() -> None:
                            "effect_h_center": s.h_center / x["linear_h_center"] - 1.0,
                            "effect_h_neck": s.h_neck / x["linear_h_neck"] - 1.0,
                            "max_stretch": x["max_stretch"], "min_stretch": x["min_stretch"],
-                           "loaded_slope": x["loaded_slope"], "seconds": time.perf_counter() - t,
+                           "loaded_slope": x["loaded_slope"], "pin_load": x["pin_load"], "transfer_error": x["transfer_error"],
+                           "seconds": time.perf_counter() - t,
                            "outer_passes": x["outer_passes"], "continuation_steps": x["continuation_steps"]}
                     rows.append(row)
                     print(f"nu {nu} lam {lam:g} l_H/R {lr}: h_center {100 * row['effect_h_center']:+.2f} %,"

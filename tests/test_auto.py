@@ -68,14 +68,15 @@ def test_auto_picks_the_neohookean_sphere_where_the_linear_one_is_off():
     rung, err, note = auto.choose(1e-4, 1e-2, 0.38, 0.5)
     assert rung == "neohookean" and err <= 1e-2 and "finite-strain error" in note
     assert auto.choose(1e-4, 0.5, 0.7, 0.5)[0] == "neohookean"       # past the linear limit: always
-    rung, _, note = auto.choose(1e-4, 1e-2, 0.95, 0.5, regimes.FEM_MAX_LH_OVER_R, regimes.NH_MAX_LH_OVER_R)
+    rung, _, note = auto.choose(1e-4, 1e-2, regimes.NH_MAX_LH_OVER_R * 1.05, 0.5, regimes.FEM_MAX_LH_OVER_R,
+                                regimes.NH_MAX_LH_OVER_R)
     assert "no model is valid here" in note
     # a lambda sweep (no l_H/R) never needs it
     assert auto.choose(1e-4, 1e-3)[0] != "neohookean"
 
 
 def test_no_valid_model_is_said_not_recommended():
-    s = solve(R=40e-3, E=1e3, model="auto", preset="fast")  # l_H/R = 0.97
+    s = solve(R=40e-3, E=0.8e3, model="auto", preset="fast")  # l_H/R = 1.05, past every model
     assert not s.valid and "no model is valid here" in s.message
     assert not any("use model = fem" in w for w in s.warnings)
 

@@ -251,6 +251,25 @@ def test_pin_load_is_the_weight_the_film_does_not_carry():
     assert transfer_error(body, el, X, load, half, lr, nu) == pytest.approx(0.5, abs=1e-12)
 
 
+def test_an_element_inverted_in_its_plane_and_through_the_axis_is_not_a_state():
+    """u_r = -2 r, u_z = z: the in-plane block diag(-1, 2) and the hoop stretch -1 are both
+    inverted, yet J = 2 > 0.  The residual must be undefined there (Newton backs off), and the
+    smallest principal stretch negative; the mirror image (u_r = r / 2) is an ordinary state."""
+    from leidensweep.models.neohookean import principal_stretches
+
+    el, body, load, rv = _coarse_film_sphere()
+    loc = body.ub.doflocs
+    ur = np.r_[body.ub.nodal_dofs[0], body.ub.facet_dofs[0].ravel()]
+    uz = np.r_[body.ub.nodal_dofs[1], body.ub.facet_dofs[1].ravel()]
+    for a, admissible in ((-2.0, False), (0.5, True)):
+        X = np.zeros(body.n)
+        X[ur], X[uz] = a * loc[0, ur], loc[1, uz]
+        R, _ = body.internal(X, tangent=False)
+        assert np.isfinite(R).all() == admissible
+        lo = principal_stretches(body, X)[1]
+        assert (lo > 0) == admissible and lo == pytest.approx(1.0 + a if admissible else -1.0, rel=1e-9)
+
+
 def test_hermite_weights_reproduce_the_interpolant():
     """hermite_matrix is the linear map of hermite (C1 cubic, slopes by np.gradient): it
     reproduces a cubic's values to its interpolation error and extends by the `outside` value."""
@@ -319,6 +338,9 @@ def test_neohookean_approaches_the_linear_sphere_at_first_order_in_lH_over_R():
     for lr in (0.05, 0.1):
         s = solve_neohookean(1e-4, lr)
         assert s.converged and s.extras["outer_passes"] <= 6 and s.extras["coupling_error"] < 1e-8
+        # the balanced film load leaves the pole's pin nothing; what the FE surface received
+        # before the balance is the weight to within the transfer's discretisation error
+        assert s.extras["pin_load"] < 1e-9 and 0 < s.extras["transfer_error"] < 1e-3
         d[lr] = {q: getattr(s, q) / s.extras[f"linear_{q}"] - 1.0 for q in ("h_center", "h_neck")}
     # h_center: first order (the material's stiffening); h_neck mixes that with the lateral
     # coupling, second order at nu = 0.5 (docs/fem.md): measured 1.29 here, 1.73 at 1e-8

@@ -53,10 +53,12 @@ def test_result_is_frozen_complete_and_balanced(name, geometry):
 @pytest.mark.parametrize("name,geometry", CASES)
 def test_validity_domain(name, geometry):
     """A dimensional scene inside the model's domain is valid; one past its l_H/R limit is
-    flagged, with the limit named (R = 40 mm, E = 1 kPa: l_H/R = 0.97)."""
+    flagged, with the limit named (l_H/R past the largest any model handles)."""
+    from leidensweep import regimes
+
     model = registry.get(name)
     assert model.validity(0.05, 1e-3) == []
-    past = model.validity(0.97, 1e-3)
+    past = model.validity(regimes.NH_MAX_LH_OVER_R * 1.05, 1e-3)
     assert past and "l_H/R" in past[0]
     assert any("film is not thin" in w for w in model.validity(0.05, 0.5))
 
@@ -105,8 +107,9 @@ def test_one_point_rule_for_api_cli_and_configs():
     with pytest.raises(ParameterError, match=r"only with model auto \| fem \| neohookean"):
         solve(1e-4, model="halfspace", lH_over_R=0.2)
     # lambda with the finite sphere's parameters: accepted for fem and auto alike (at an
-    # accuracy the linear sphere meets: its finite-strain error at l_H/R = 0.2 is ~2 %)
-    a = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2, accuracy=5e-2)
+    # accuracy the linear sphere meets and the half-space one does not: at l_H/R = 0.2,
+    # nu = 0.3 their finite-strain error is 5.5 %, the half-space's finite size 3.9 % more)
+    a = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2, accuracy=7e-2)
     assert registry.family(a.rung) is registry.FEM
     with pytest.raises(ParameterError, match="either lambda or dimensional"):
         solve(1e-4, model="fem", E=1e4)

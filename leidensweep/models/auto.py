@@ -242,14 +242,16 @@ def finite_strain_table() -> dict:
         return json.load(fh)
 
 
-#: The neo-Hookean sphere's own discretisation error on its default FE mesh, the larger of
-#: h_center's and h_neck's, at l_H/R = 0.5 and 0.9 (the mesh study of docs/neohookean.md:
-#: 1.4e-4 and 6.2e-3 on the mesh one step finer than the default, from the Richardson limit;
-#: h_center converges at first order at 0.9), linear in l_H/R between, 0.5's below.
-#: Per preset (elements per contact radius: fast 6, default 8, fine 12); fast is the study's
-#: coarsest mesh (4e-4, 9.8e-3), fine lies between its two finer ones.
-NEOHOOKEAN_ERROR_AT = {"fast": ((0.5, 0.9), (4e-4, 1e-2)), "default": ((0.5, 0.9), (3e-4, 8e-3)),
-                       "fine": ((0.5, 0.9), (1.5e-4, 6e-3))}
+#: The neo-Hookean sphere's own discretisation error, the larger of h_center's and h_neck's, at
+#: l_H/R = 0.5, 0.9 and 0.975 (the mesh study of docs/neohookean.md: the distance from its
+#: finest mesh), linear in l_H/R between, 0.5's below.  Per preset (elements per contact
+#: radius: fast 6, default 8, fine 12): fast is the study's coarsest mesh (6.8e-4, 7.7e-4,
+#: 2.8e-3); default lies between it and the middle mesh (8.1e-5, 2.9e-4, 2.7e-5; the default
+#: itself measured 1.6e-4 at 0.975); fine between the two finer ones, given the middle's
+#: error or the finest's last change (2.9e-4 at 0.9), whichever is larger.
+NEOHOOKEAN_ERROR_AT = {"fast": ((0.5, 0.9, 0.975), (7e-4, 8e-4, 3e-3)),
+                       "default": ((0.5, 0.9, 0.975), (3e-4, 6e-4, 6e-4)),
+                       "fine": ((0.5, 0.9, 0.975), (1.5e-4, 3e-4, 3e-4))}
 
 
 def neohookean_error(lH_over_R: float, preset: str = "default") -> float:

@@ -361,10 +361,12 @@ class Neohookean(Model):
     reports_evidence = True
     judges_itself = True     # one solve per point; its own result says where the film is loaded
     own_extent = True        # the film-extent rule is measured on the deformed surface (finish)
-    #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~95 s on one core)
-    DEFAULT_CAP_S = 300.0
-    #: measured cold solve time [s] against l_H/R (docs/neohookean.md), for the sweep's estimate
-    COST_LR, COST_S = (0.05, 0.15, 0.3, 0.5, 0.7, 0.9), (13.0, 10.0, 19.0, 21.0, 49.0, 94.0)
+    #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~130 s on one core;
+    #: 0.975 below lambda = 1e-4, the lambda continuation: 200-340 s on a shared core)
+    DEFAULT_CAP_S = 900.0
+    #: measured cold solve time [s] against l_H/R (docs/neohookean.md's cost table, one core,
+    #: lambda = 1e-4), for the sweep's estimate
+    COST_LR, COST_S = (0.15, 0.5, 0.9, 0.975), (12.6, 23.1, 130.0, 162.0)
 
     def params(self, geometry):
         return (NH_LH_OVER_R, NU) if geometry.name in self.geometries else ()
