@@ -393,7 +393,7 @@ class Neohookean(Model):
         seconds = float(np.interp(point.lH_over_R, self.COST_LR, self.COST_S)) * scale
         if point.lH_over_R > nh.CONTINUE_FROM and point.lam < nh.LAM_CONTINUE:
             # the continuation in lambda by decades below LAM_CONTINUE (Fig 2b's sweep, fast
-            # mesh: 110-208 s at l_H/R 0.53-0.89, lambda 5e-10..7e-11, about the table's cost per decade)
+            # mesh: 176-254 s at l_H/R 0.62-0.97, lambda 3e-10..5e-11, about the table's cost per decade)
             seconds *= 1.0 + math.log10(nh.LAM_CONTINUE / point.lam)
         return self.label(scene, settings), seconds, None, 0.0
 
