@@ -35,8 +35,11 @@ def test_validity_warnings_follow_the_physics():
     # the worked sphere: l_H/R = 0.15, a thin film: nothing to warn about
     s = solve(R=7e-3, E=50e3)
     assert s.warnings == () and s.valid
-    # R = 40 mm, E = 1 kPa: l_H/R ~ 0.97, past what any model here is built for
+    # R = 40 mm, E = 1 kPa: l_H/R ~ 0.97, past the linear spheres: only the neo-Hookean one
     w = solve(R=40e-3, E=1e3, preset="fast").warnings
+    assert any("l_H/R" in x and "use model = neohookean" in x for x in w)
+    # E = 0.8 kPa: l_H/R ~ 1.05, past what any model here is built for
+    w = solve(R=40e-3, E=0.8e3, preset="fast").warnings
     assert any("l_H/R" in x and "nor is any model" in x for x in w)
     # l_H/R ~ 0.38 (Fig S4's softest sphere): the half-space model warns and points to fem
     w = solve(R=23.6e-3, E=10e3, preset="fast").warnings
