@@ -367,6 +367,17 @@ def test_neohookean_sweep_stores_its_evidence(tmp_path):
         assert np.all(ds.max_stretch > 1.0) and np.all(ds.min_stretch < 1.0)
         assert np.all(ds.h_center > ds.linear_h_center)   # the stiffer large-strain sphere floats higher
         assert ds.max_stretch.attrs["long_name"].startswith("neohookean")
+        # loaded_slope is the deformed surface's slope over the plate, so (the plate flat) the
+        # gap's: l_H/R max |dh~/dr~| inside the radius carrying 99 % of the film force,
+        # computed here from the stored profile instead of the FE surface
+        for i in range(ds.sizes["E"]):
+            d = ds.isel(E=i)
+            ok = np.isfinite(d.r.values)
+            r, h, p = d.r.values[ok], d.h.values[ok], d.p.values[ok]
+            force = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] * r[1:] + p[:-1] * r[:-1]) * np.diff(r))])
+            k = np.searchsorted(force, 0.99 * force[-1])
+            gap_slope = float(d.lH_over_R) * np.abs(np.gradient(h, r))[: k + 1].max()
+            assert float(d.loaded_slope) == pytest.approx(gap_slope, rel=0.05)
 
 
 def test_neohookean_failure_is_stored_as_failed_not_as_a_number(tmp_path):

@@ -135,8 +135,10 @@ def test_cli_accepts_what_the_api_accepts():
 
     from leidensweep.cli import cli
 
+    # (accuracy 7e-2: the linear finite sphere's scene, as in test_one_point_rule_for_api_cli_and_configs)
     out = CliRunner().invoke(cli, ["solve", "--lambda", "1e-4", "--model", "auto", "--nu", "0.3",
-                                   "--lH-over-R", "0.2", "--accuracy", "5e-2", "--format", "json"])
+                                   "--lH-over-R", "0.2", "--accuracy", "7e-2", "--format", "json"])
     assert out.exit_code == 0, out.output
-    api = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2, accuracy=5e-2)
+    api = solve(1e-4, model="auto", nu=0.3, lH_over_R=0.2, accuracy=7e-2)
+    assert registry.family(api.rung) is registry.FEM
     assert json.loads(out.output)["h_center"] == pytest.approx(api.h_center, rel=1e-12)
