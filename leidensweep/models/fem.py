@@ -56,7 +56,6 @@ class FemSpec:
     film_max: float = 0.9     # the film is truncated at r = film_max R (P = 0 there)
     mixed: bool = True        # Taylor-Hood u-p (required at nu = 0.5)
     neck: bool = True         # refine the FE mesh at the neck (the direct path needs it)
-    max_size: float = 0.2     # largest element [R], away from the contact
 
 
 #: The reference path (`preset = "fine"`): the film problem on the FE mesh's own film nodes.
@@ -112,7 +111,7 @@ def sphere_mesh(rho_c: float, lam: float, spec: FemSpec = FemSpec(), deadline: f
         if spec.neck and d_neck < 0.5 * rho_c:
             dr = np.hypot(c[0] - rim[0], c[1] - rim[1])
             t = np.minimum(t, d_neck / spec.n_neck + spec.grading * np.maximum(dr - 2 * d_neck, 0.0))
-        return np.minimum(t, spec.max_size)
+        return np.minimum(t, 0.2)
 
     return refine_meridian(m, target, lambda: _check(deadline, "meshing the sphere"), max_rounds=60)
 

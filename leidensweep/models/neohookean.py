@@ -444,7 +444,6 @@ class NeoHookeanSpec:
     n_neck: float = 6.0
     grading: float = 0.25
     film_max: float = 0.97
-    max_size: float = 0.2      # largest FE element [R], away from the contact
     tol: float = 1e-8          # outer convergence: max |gap - h0 - deformed surface| / gap
     max_outer: int = 30
 
@@ -452,7 +451,7 @@ class NeoHookeanSpec:
         from .fem import FemSpec
 
         return FemSpec(n_contact=self.n_contact, n_neck=self.n_neck, grading=self.grading,
-                       film_max=self.film_max, mixed=True, neck=True, max_size=self.max_size)
+                       film_max=self.film_max, mixed=True, neck=True)
 
 
 def hermite(x_new: np.ndarray, x_old: np.ndarray, y: np.ndarray, outside: float | None = None) -> np.ndarray:
@@ -505,25 +504,19 @@ PIN_LOAD_TOL = 1e-3
 TRANSFER_TOL = 1e-2
 
 
-def _weight_and_film(body: NeoHookeanBody, el, X: np.ndarray, load: "FilmLoad", P: np.ndarray,
-                     lH_over_R: float, nu: float, balanced: bool):
-    from . import fem
-
-    f = fem.hertzian_factors(lH_over_R, nu)
-    grav = el.gravity_load(f["grav"])
-    z = np.concatenate([body.ub.nodal_dofs[1], body.ub.facet_dofs[1]])   # P2: vertex and mid-edge dofs
-    weight = -float(np.sum(grav[z]))
-    film, _ = load.follower(P * f["PH"], weight if balanced else None)(X, False)
-    return grav, film, z, weight
-
-
 def pin_load(body: NeoHookeanBody, el, X: np.ndarray, load: "FilmLoad", P: np.ndarray, lH_over_R: float,
              nu: float, balanced: bool = True) -> float:
     """|vertical support reaction| / weight at dofs X under the film pressure P (Hertzian
     units), the film's load scaled to the weight as the solve applies it (balanced) or not.
     A uniform vertical translation is a rigid mode, so the internal forces sum to zero over
     the vertical dofs and the reaction is the sum of the external loads there."""
-    grav, film, z, weight = _weight_and_film(body, el, X, load, P, lH_over_R, nu, balanced)
+    from . import fem
+
+    f = fem.hertzian_factors(lH_over_R, nu)
+    grav = el.gravity_load(f["grav"])
+    z = load.zdofs
+    weight = -float(np.sum(grav[z]))
+    film, _ = load.follower(P * f["PH"], weight if balanced else None)(X, False)
     return float(abs(np.sum(grav[z] + film[z])) / weight)
 
 
@@ -531,8 +524,11 @@ def transfer_error(body: NeoHookeanBody, el, X: np.ndarray, load: "FilmLoad", P:
                    lH_over_R: float, nu: float) -> float:
     """|the film's unscaled vertical load on the FE surface / the weight - 1| at dofs X under
     the plate pressure P (Hertzian units): the load transfer's error (TRANSFER_TOL)."""
-    _, film, z, weight = _weight_and_film(body, el, X, load, P, lH_over_R, nu, False)
-    return abs(float(np.sum(film[z])) / weight - 1.0)
+    from . import fem
+
+    f = fem.hertzian_factors(lH_over_R, nu)
+    weight = -float(np.sum(el.gravity_load(f["grav"])[load.zdofs]))
+    return abs(load.transfer(X, P * f["PH"], weight) - 1.0)
 
 
 DEFAULT = NeoHookeanSpec()
