@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 LS := $(BIN)/leidensweep
 
 # A dataset is recomputed when its config or the package changed.
-PKG := $(wildcard leidensweep/*.py leidensweep/*/*.py)
+PKG := $(wildcard leidensweep/*.py leidensweep/*/*.py leidensweep/data/*.json)
 FIGS := fig2b fig2c fig3 crossover figS3 figS2 cylinder figS4
 DROP_DATA := data/drop_phase.nc data/deposition.nc data/deposition_ablation.nc
 ## The slow deposition of the worked sphere on a string (from 0.3 mm at 1 mm/s, 50 N/m), run to 1.5 s.
@@ -14,15 +14,28 @@ DEPOSITION := drop --height 300e-6 --string-speed 1e-3 --string-stiffness 50 --t
 FEM_DATA := data/fig2b_fem.nc data/fig2b_neohookean.nc data/fig2c_fem.nc data/fig3_fem.nc
 DATA := $(FIGS:%=data/%.nc)
 
-.PHONY: install example test test-all bench figures clean
+.PHONY: install lock example test test-all bench figures clean
 
-$(STAMP): pyproject.toml
+## PIN=1 (the default) installs the tested versions of constraints.txt; PIN=0 the newest
+## that pyproject.toml allows.
+PIN ?= 1
+CONSTRAINTS := $(if $(filter 1,$(PIN)),-c constraints.txt,)
+
+$(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet $(CONSTRAINTS) -e '.[test]'
 	touch $(STAMP)
 
 install: $(STAMP)
+
+## constraints.txt anew: a fresh unpinned install in a scratch venv, frozen (then run make test).
+lock:
+	rm -rf .venv-lock && $(PY) -m venv .venv-lock
+	.venv-lock/bin/python -m pip install --quiet --upgrade pip
+	.venv-lock/bin/python -m pip install --quiet -e '.[test]'
+	{ sed -n '1,3p' constraints.txt; .venv-lock/bin/python -m pip freeze --exclude-editable; } > constraints.new
+	mv constraints.new constraints.txt && rm -rf .venv-lock
 
 ## The paper's worked example: R = 7 mm, E = 50 kPa, Table S2 materials.
 example: $(STAMP)

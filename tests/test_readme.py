@@ -52,25 +52,74 @@ def _cells(table: str):
     return [[c.strip() for c in ln.strip("|").split("|")] for ln in table.splitlines() if ln.startswith("| ")]
 
 
-def _same_to_printed_digits(a: str, b: str) -> bool:
-    """Equal, or numbers within one unit of their last printed digit (round-off of the
-    BLAS kernel can move the last digit of an ill-conditioned fit, nothing more)."""
-    if a == b:
-        return True
-    try:
-        x, y = float(a.split()[0]), float(b.split()[0])
-    except ValueError:
-        return False
-    dec = len(a.split()[0].split(".")[1]) if "." in a.split()[0] else 0
-    return abs(x - y) <= 1.01 * 10.0**-dec
-
-
 def test_shipped_fit_table_is_what_the_code_computes(fig2c_table):
     shipped = _cells((ROOT / "results" / "fig2c_fit.md").read_text())
     got = _cells(fig2c_table)
     assert len(got) == len(shipped)
-    for row_s, row_g in zip(shipped, got):
-        assert all(_same_to_printed_digits(a, b) for a, b in zip(row_s, row_g)), (row_s, row_g)
+    header = shipped[0]
+    assert got[0] == header
+    for row_s, row_g in zip(shipped[1:], got[1:]):
+        for col, a, b in zip(header, row_s, row_g):
+            assert _agree(col, a, b, _row_stderr(header, row_s)), (col, a, b, row_s, row_g)
+
+
+_NUM = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+#: An error estimate carries one or two significant digits; a relative change of 1e-3 of it
+#: is round-off of an ill-conditioned statistic (BLAS kernels, library versions), not a result.
+ERROR_REL = 1e-3
+#: A value carries its standard error: it may move by this fraction of it (and by one unit of
+#: its last printed digit) before the result has changed.
+VALUE_OF_STDERR = 1e-3
+#: Numbers inside notes (fitted weights, mesh differences) are diagnostics: 1 % relative.
+NOTE_REL = 1e-2
+
+
+def _unit(text: str) -> float:
+    """One unit of the last printed digit of a number as printed."""
+    mant = text.lower().split("e")[0]
+    dec = len(mant.split(".")[1]) if "." in mant else 0
+    exp = int(text.lower().split("e")[1]) if "e" in text.lower() else 0
+    return 10.0 ** (exp - dec)
+
+
+def _row_stderr(header, row) -> float:
+    try:
+        return float(row[header.index("std. err.")])
+    except (ValueError, IndexError):
+        return 0.0
+
+
+def _close(a: str, b: str, tol: float) -> bool:
+    return abs(float(a) - float(b)) <= 1.01 * _unit(a) + tol
+
+
+def _agree(col: str, a: str, b: str, stderr: float) -> bool:
+    """Equal text, and numbers equal within what each carries (see the constants above)."""
+    if a == b:
+        return True
+    na, nb = _NUM.findall(a), _NUM.findall(b)
+    if _NUM.sub("#", a) != _NUM.sub("#", b) or len(na) != len(nb) or not na:
+        return False
+    if col in ("std. err.", "stat. err.", "sys. err."):
+        return all(_close(x, y, ERROR_REL * abs(float(x))) for x, y in zip(na, nb))
+    if col == "prefactor C":  # "C +- dC": C carries dC
+        (c, dc), (c2, dc2) = na, nb
+        return _close(c, c2, VALUE_OF_STDERR * float(dc)) and _close(dc, dc2, ERROR_REL * float(dc))
+    if col in ("exponent", "bias", "theory", "dev. [sigma]"):
+        tol = VALUE_OF_STDERR * stderr * (1.0 if col != "dev. [sigma]" else 1.0 / max(stderr, 1e-300))
+        return all(_close(x, y, tol) for x, y in zip(na, nb))
+    return all(_close(x, y, NOTE_REL * abs(float(x))) for x, y in zip(na, nb))
+
+
+def test_the_table_comparison_is_tied_to_each_number():
+    """The rule above, on cells it must accept and reject."""
+    assert _agree("std. err.", "0.32378", "0.32376", 0.32378)          # 6e-5 relative: round-off
+    assert not _agree("std. err.", "0.32378", "0.32000", 0.32378)      # 1 % of an error: changed
+    assert _agree("exponent", "-0.40519", "-0.40530", 0.32378)         # 1e-4 of a 0.32 error
+    assert not _agree("exponent", "0.58037", "0.58040", 0.00056)       # 3e-5 of a 5.6e-4 error: changed
+    assert _agree("prefactor C", "0.0004571 +- 1e-06", "0.0004571 +- 1e-06", 0)
+    assert not _agree("fit", "line", "corrected", 0)
+    assert not _agree("note", "w = 1.3 fitted", "w = 1.5 fitted", 0)
 
 
 def test_readme_exponent_table_matches_the_fit(fig2c_table):
