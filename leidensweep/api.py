@@ -14,7 +14,9 @@ with its scales, rung and validity.
 from __future__ import annotations
 
 from .errors import ParameterError
-from .models import drop as drop_model
+from .coupling.compliance import compliance_of
+from .dynamics.run import DropRun, run_scene
+from .dynamics.scene import PARAM, DropScene, DropSettings, split_keywords
 from .models import registry
 from .models.registry import Point
 from .scales import Material, scales
@@ -53,7 +55,7 @@ def solve(
     lam : elastic Leidenfrost number (Eq. 4), 1e-20 <= lam <= 1e20; give either this or
         dimensional parameters.
     model : "rigid" | "hertz" | "halfspace" | "auto" | "fem" (docs/physics.md).  "fem" is
-        the finite elastic sphere (:mod:`leidensweep.models.fem`); it needs l_H/R and nu,
+        the finite elastic sphere (:mod:`leidensweep.coupling.steady`); it needs l_H/R and nu,
         taken from a dimensional call or given as `lH_over_R` (and `nu`) with `lam`.  "auto"
         picks the cheapest rung whose measured error at this lambda meets `accuracy`
         (:mod:`leidensweep.models.auto`); the choice is in `sol.rung`.
@@ -81,42 +83,38 @@ def solve(
 
 
 @pinned()
-def drop(*, height: float = 1e-3, velocity: float = 0.0, support_fraction: float = 0.0,
-         string_speed: float | None = None, string_stiffness: float | None = None, ablation: bool = False,
-         t_end: float = 1.0, contact_height: float = 1e-6, compliance: str = "halfspace",
-         preset: str = "default", rtol: float = 1e-4, stop_at: str = "settle", inertia: bool | None = None,
-         evaporation: bool = True, max_time_s: float = 300.0, settle_tol: float = 1e-5,
-         progress=None, **material) -> "drop_model.DropRun":
-    """The sphere in time (docs/dynamics.md): released at `height` [m] (of its lowest point)
-    moving down at `velocity` [m/s], optionally carried in part by a constant support
-    (`support_fraction` of its weight) or lowered on a string (`string_speed` [m/s],
-    `string_stiffness` [N/m]), with or without `ablation` of its underbelly, until it
-    touches (min gap < `contact_height` [m]), settles on its film, or `t_end` [s].
+def drop(scene: DropScene | None = None, *, settings: DropSettings | None = None, progress=None,
+         **keywords) -> DropRun:
+    """The sphere in time (docs/dynamics.md): a :class:`DropScene` -- released at `height` [m]
+    (of its lowest point) moving down at `velocity` [m/s], optionally carried in part by a
+    constant support (`support_fraction` of its weight) or lowered on a string
+    (`string_speed` [m/s], `string_stiffness` [N/m]), with or without `ablation` of its
+    underbelly -- until it touches (min gap < `contact_height` [m]), settles on its film,
+    or `t_end` [s].
 
-    compliance: "halfspace" (default), "fem" (the finite sphere's corrected compliance) or
-    "rigid" (no deflection); preset: the film mesh ("fast", "default", "fine"); rtol: the
-    local error per step; stop_at: "settle" or "apex" (a float is decided at the first
-    rebound apex: later compressions carry less energy); inertia: the sphere's inertia (None:
-    on for a free drop, off on a string, docs/dynamics.md).  progress: a callable(str) told
-    the simulated time every few seconds of a long run.  **material: as :func:`solve`.
+    Keywords are a convenience for the scene's fields, the integrator's settings (`rtol`,
+    `stop_at`: "settle" or "apex", `settle_tol`, `max_time_s`), the run's `compliance`
+    ("halfspace", "fem": the finite sphere's corrected compliance, "condensed", "rigid") and
+    `preset` (the film mesh: "fast", "default", "fine"), and the material (as
+    :func:`solve`); each is validated by the one table of drop parameters
+    (:data:`leidensweep.dynamics.scene.DROP_PARAMS`), as the CLI and configs are.
+    progress: a callable(str) told the simulated time every few seconds of a long run.
     """
-    comp = drop_model.compliance_of(compliance)
-    if stop_at not in ("settle", "apex"):
-        raise ParameterError("stop-at", stop_at, "settle | apex")
-    if not (0 < rtol < 0.1):
-        raise ParameterError("rtol", rtol, "local error per step, 0 < rtol < 0.1")
-    if not (0 <= settle_tol < 1):
-        raise ParameterError("settle-tol", settle_tol, "0 <= tol < 1 (0: run to t_end)")
-    scene = drop_model.DropScene(height=height, velocity=velocity, support_fraction=support_fraction,
-                                 string_speed=string_speed, string_stiffness=string_stiffness, ablation=ablation,
-                                 t_end=t_end, contact_height=contact_height, inertia=inertia,
-                                 evaporation=evaporation)
+    scene_kw, settings_kw, run_kw, material = split_keywords(keywords)
+    if scene is not None and scene_kw:
+        raise ParameterError(sorted(scene_kw)[0], scene_kw[sorted(scene_kw)[0]], "given by the scene, not also as a"
+                             " keyword")
+    if settings is not None and settings_kw:
+        raise ParameterError(sorted(settings_kw)[0], settings_kw[sorted(settings_kw)[0]], "given by the settings,"
+                             " not also as a keyword")
+    scene = scene or DropScene(**scene_kw)
+    settings = settings or DropSettings(**settings_kw)
+    run = {k: PARAM[k].check(run_kw.get(k, PARAM[k].default)) for k in ("compliance", "preset")}
+    comp = compliance_of(run["compliance"])
     pt = registry.HALFSPACE.point(material=material)
-    if comp is drop_model.FEM_COMPLIANCE:  # the finite sphere's range
-        registry.LH_OVER_R.check(pt.scales.lH_over_R)
-    dset = drop_model.DropSettings(rtol=rtol, stop_at=stop_at, max_time_s=max_time_s, settle_tol=settle_tol)
-    return drop_model.run_scene(pt.material, pt.scales, scene, compliance, Scene(preset=preset).settings(), dset,
-                                progress=progress)
+    comp.check_range(pt.scales.lH_over_R)
+    return run_scene(pt.material, pt.scales, scene, comp, Scene(preset=run["preset"]).settings(), settings,
+                     progress=progress)
 
 
 __all__ = ["solve", "drop", "scene_point", "MODELS", "GEOMETRIES", "PRESET_NAMES", "PRESETS", "Material", "scales",

@@ -8,7 +8,7 @@ hands out is read-only (:func:`freeze`), so no caller can change what another re
 
 What is cached (one :class:`Cache` each): the band meshes (:mod:`leidensweep.mesh`), the
 deflection operators per mesh (:mod:`leidensweep.kernels`), the finite sphere's finite-size corrections
-(:mod:`leidensweep.models.fem`) and the lambda tables of `infer` (:mod:`leidensweep.infer`).
+(:mod:`leidensweep.coupling.condensed`) and the lambda tables of `infer` (:mod:`leidensweep.infer`).
 Nothing here touches the disk.  Pool workers fill their own caches; a sweep keeps a worker's
 caches warm by giving it contiguous runs of lambda (:mod:`leidensweep.sweep`).
 """

@@ -7,9 +7,7 @@ field and the allowed range, and the exit code is 2.
 from __future__ import annotations
 
 import json
-import math
 import os
-import signal
 import sys
 from pathlib import Path
 
@@ -17,39 +15,27 @@ import click
 
 from . import __version__, measurements, reports, store, sweep, threads
 from . import config as cfgmod
-from .config import parse_quantity
-from .infer import MAX_TIME_S as MAX_INFER_S, infer
+from .infer import MAX_TIME_S as MAX_INFER_S, check_options, infer
 from .api import drop, solve
 from .config import ConfigError
 from .errors import ParameterError
-from .executors import check_workers, workers_killed
-from .models import drop as drop_model
+from .executors import Terminated, check_workers, interruptible, workers_killed
+from .dynamics.scene import DROP_PARAMS
 from .models import registry
-from .scales import Material
-from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, Scene, check_field
-from .sweep import OutputBusy, OutputConflict, OutputError, check_writable
-
-_MATERIAL_OPTS = {
-    "R": ("--R", "sphere radius [m]"),
-    "E": ("--E", "Young's modulus [Pa]"),
-    "nu": ("--nu", "Poisson ratio, -1 < nu <= 0.5"),
-    "rho_solid": ("--rho-solid", "solid density [kg/m^3]"),
-    "g": ("--g", "gravity [m/s^2]"),
-    "eta": ("--eta", "vapour viscosity [Pa s]"),
-    "kappa": ("--kappa", "vapour thermal conductivity [W/m/K]"),
-    "latent_heat": ("--latent-heat", "latent heat [J/kg]"),
-    "rho_vapor": ("--rho-vapor", "vapour density [kg/m^3]"),
-    "delta_T": ("--delta-T", "plate superheat [K]"),
-}
-
+from .scales import LONG_NAMES, UNITS, Material
+from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, Scene
+from .checkpoints import OutputError
+from .sweep import OutputBusy, OutputConflict, check_writable
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="leidensweep")
 @click.option("--blas-threads", type=int, default=None,
               help="BLAS threads per solving process (default 1; 0: the library's default;"
                    " also LEIDENSWEEP_BLAS_THREADS)")
-def cli(blas_threads):
-    """Steady elastic Leidenfrost floating of soft spheres (Binysh et al.)."""
+@click.pass_context
+def cli(ctx, blas_threads):
+    """Elastic Leidenfrost floating of soft spheres, steady and in time (Binysh et al.)."""
+    ctx.with_resource(interruptible())   # SIGTERM and an inherited-ignored SIGINT: every command
     if blas_threads is not None:
         threads.check_threads(blas_threads, "blas-threads")
         # through the environment, so pool workers and dask's local workers inherit it
@@ -58,10 +44,10 @@ def cli(blas_threads):
 
 
 def _material_options(f):
-    for name, (flag, help_) in reversed(list(_MATERIAL_OPTS.items())):
-        default = getattr(Material(), name)
-        f = click.option(flag, name, type=float, default=None,
-                         help=f"{help_} (default {default:g})")(f)
+    """--R, --E, ... --delta-T: every Material field, its long name and SI unit (scales)."""
+    for name in reversed(Material.names()):
+        f = click.option(f"--{name.replace('_', '-')}", name, type=float, default=None,
+                         help=f"{LONG_NAMES[name]} [{UNITS[name]}] (default {getattr(Material(), name):g})")(f)
     return f
 
 
@@ -109,7 +95,7 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
     if fmt == "json":
         click.echo(json.dumps(sol.summary(), indent=2))
     else:
-        click.echo(_text(sol))
+        click.echo(reports.solution_text(sol))
     if save:  # after the result is printed: a full disk loses the file, not the solve
         paths = _saved(save, lambda: store.save_solution(sol, save))
         if len(paths) > 1:  # on stderr: --format json keeps stdout pure JSON
@@ -118,70 +104,49 @@ def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax
         sys.exit(3)
 
 
+def _drop_options(f):
+    """`leidensweep drop`'s options, one per row of the drop table (DROP_PARAMS): the same
+    names, defaults and help as the API's keywords and configs (the table validates)."""
+    for p in reversed([p for p in DROP_PARAMS if p.cli]):
+        if p.flag:
+            opt = click.option(f"--{p.flag_name}/--no-{p.flag_name}", p.name, default=p.default, show_default=True,
+                               help=p.help)
+        elif p.choices:
+            opt = click.option(f"--{p.flag_name}", p.name, type=click.Choice(p.choices), default=p.default,
+                               show_default=True, help=p.help)
+        else:
+            opt = click.option(f"--{p.flag_name}", p.name, type=float, default=p.default,
+                               show_default=p.default is not None, help=p.help)
+        f = opt(f)
+    return f
+
+
 @cli.command("drop")
 @_material_options
-@click.option("--height", type=float, default=1e-3, show_default=True,
-              help="release height of the sphere's lowest point above the plate [m]")
-@click.option("--velocity", type=float, default=0.0, show_default=True, help="downward velocity at release [m/s]")
-@click.option("--support-fraction", type=float, default=0.0, show_default=True,
-              help="constant fraction of the weight carried by a support, 0 <= F < 1")
-@click.option("--string-speed", type=float, default=None, help="lower the sphere on a string at this speed [m/s]")
-@click.option("--string-stiffness", type=float, default=None, help="stiffness of that string [N/m]")
-@click.option("--ablation/--no-ablation", default=False, show_default=True,
-              help="the gel surface recedes at the local evaporative mass flux")
-@click.option("--t-end", type=float, default=1.0, show_default=True, help="end time [s]")
-@click.option("--contact-height", type=float, default=1e-6, show_default=True,
-              help="touchdown when the min gap falls below this [m] (a roughness scale)")
-@click.option("--compliance", type=click.Choice(tuple(drop_model.COMPLIANCES)), default="halfspace",
-              show_default=True, help="elastic compliance of the underbelly")
-@click.option("--preset", type=click.Choice(registry.MESH_PRESETS), default="default", show_default=True,
-              help="film mesh preset")
-@click.option("--rtol", type=float, default=1e-4, show_default=True, help="local error per time step")
-@click.option("--stop-at", type=click.Choice(("settle", "apex")), default="settle", show_default=True,
-              help="decide a float when settled, or at the first rebound apex")
-@click.option("--settle-tol", type=float, default=1e-5, show_default=True,
-              help="settled: force balance and rates below this (0: never, run to --t-end)")
+@_drop_options
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write the time series and profiles (netCDF, SI units) here")
 @click.option("--overwrite", is_flag=True, help="replace an existing --save file")
 @click.option("--quiet", is_flag=True, help="no progress lines on stderr (a long run tells its time every 5 s)")
-def drop_cmd(height, velocity, support_fraction, string_speed, string_stiffness, ablation, t_end, contact_height,
-             compliance, preset, rtol, stop_at, settle_tol, fmt, save, overwrite, quiet, **mat):
+def drop_cmd(fmt, save, overwrite, quiet, **options):
     """The sphere in time: released (or lowered on a string) above the plate, until it
     touches, settles on its film, or --t-end (docs/dynamics.md).  Exit status: 0 float, touch
-    or running (--t-end came first), 2 bad input, 3 the integration failed."""
-    material = {k: v for k, v in mat.items() if v is not None}
+    or running (--t-end came first), 2 bad input, 3 the integration failed, 4 stopped at a
+    cap (--max-time, the step cap) with the state it reached."""
+    keywords = {k: v for k, v in options.items() if v is not None}
     if save is not None:
         check_writable(Path(save), "save", overwrite=overwrite)
-    run = drop(height=height, velocity=velocity, support_fraction=support_fraction, string_speed=string_speed,
-               string_stiffness=string_stiffness, ablation=ablation, t_end=t_end, contact_height=contact_height,
-               compliance=compliance, preset=preset, rtol=rtol, stop_at=stop_at, settle_tol=settle_tol,
-               progress=None if quiet else (lambda msg: click.echo(f"leidensweep drop: {msg}", err=True)),
-               **material)
+    run = drop(progress=None if quiet else (lambda msg: click.echo(f"leidensweep drop: {msg}", err=True)),
+               **keywords)
+    # printed before the file is written: a full disk loses the file, not the result
+    click.echo(json.dumps(run.summary(), indent=2) if fmt == "json" else reports.drop_text(run))
     if save:
         _saved(save, lambda: store.write_atomic(store.drop_dataset(run), save))
-    if fmt == "json":
-        click.echo(json.dumps(run.summary(), indent=2))
-    else:
-        click.echo(_drop_text(run))
     if run.outcome == "failed":
         sys.exit(3)
-
-
-def _drop_text(run) -> str:
-    d, f = run.summary(), run.final()
-    ms = lambda v: "n/a" if v is None else f"{v * 1e3:.4g} ms"  # noqa: E731
-    lines = [f"drop ({run.compliance} compliance), lambda = {d['lam']:.4g}: {run.outcome} [{d['message']};"
-             f" {d['steps']} steps, {d['rejected_steps']} rejected, {d['wall_time_s']:.2f} s]",
-             f"  touchdown {ms(d['t_touch'])}, settled {ms(d['t_settle'])}, apexes "
-             + (", ".join(ms(t) for t in d["t_apex"]) or "none") + f"; min gap {d['min_gap_m'] * 1e6:.3f} um",
-             f"  final: contact {f['h_center_m'] * 1e6:.3f} um, neck {f['h_neck_m'] * 1e6:.3f} um, the film carries"
-             f" {100 * f['supported_fraction']:.2f} % of the weight, the support {100 * f['support_fraction']:.2f} %",
-             f"  evidence: max vapour mass-balance error {d['mass_error_max']:.1e}, energy balance"
-             f" {d['energy_error']:.1e}, film time / elastic transit {d['quasi_static_ratio']:.3g}"]
-    lines += [f"  warning: {w}" for w in run.warnings]
-    return "\n".join(lines)
+    if run.outcome == "stopped":
+        sys.exit(4)
 
 
 @cli.command("run")
@@ -214,51 +179,22 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     if max_points is not None and max_points < 1:
         raise ParameterError("max-points", max_points, ">= 1")
     cfg = cfgmod.load(config_path, max_points=max_points)
-    # SIGTERM (kill, a batch scheduler) stops a run the way Ctrl-C does: workers killed,
-    # finished chunks kept, one line.  SIGINT too, even when the run was started with it
-    # ignored (a background job of a script, some CI runners): `kill -INT` is then the
-    # user's only interrupt, and a run that ignores it would finish and exit 0.
-    previous = signal.signal(signal.SIGTERM, _terminated)
-    previous_int = signal.getsignal(signal.SIGINT)
-    if previous_int is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         rep = sweep.run(cfg, output, workers=workers, executor_kind=executor_kind,
                         scheduler=scheduler, overwrite=overwrite, quiet=quiet)
     except KeyboardInterrupt as e:
         out = output or f"data/{cfg.name}.nc"
-        how = "terminated" if isinstance(e, _Terminated) else "interrupted"
+        how = "terminated" if isinstance(e, Terminated) else "interrupted"
         click.echo(f"leidensweep: {how}; finished chunks are kept beside {out}:"
                    " re-run the same command (or add --resume) to continue", err=True)
-        code = 143 if isinstance(e, _Terminated) else 130
+        code = 143 if isinstance(e, Terminated) else 130
         if workers_killed():  # the interpreter's exit could hang on the killed pool
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(code)
         sys.exit(code)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        signal.signal(signal.SIGINT, previous_int)
-    if rep.up_to_date:
-        click.echo(f"{rep.path}: up to date ({rep.n_points} points, nothing to solve)")
-    else:
-        click.echo(f"{rep.path}: {rep.n_points} points, {rep.n_unique} distinct lambdas in"
-                   f" {rep.n_chunks} chunks; solved {rep.n_solved} this run,"
-                   f" {rep.n_from_checkpoint} from checkpoints; {rep.wall_time_s:.1f} s")
-    if rep.failures:
-        click.echo(f"{len(rep.failures)} lambda(s) failed to converge:")
-        for lam, msg in rep.failures[:20]:
-            click.echo(f"  lam = {lam:.6g}: {msg}")
+    click.echo(reports.run_text(rep))
     sys.exit(rep.exit_code)
-
-
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, delivered as an interrupt so that the same clean-up runs."""
-
-
-def _terminated(signum, frame):
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one clean-up, however many signals
-    raise _Terminated()
 
 
 @cli.command("fit")
@@ -316,24 +252,6 @@ def _saved(path, write):
         raise OutputError(f"cannot write {path}: {e.strerror or e}") from None
 
 
-def _assignments(items, option: str) -> dict:
-    """NAME=VALUE pairs (SI, or with a unit: R=7mm, E=30 kPa) into a dict of SI floats."""
-    out = {}
-    for item in items:
-        for part in item.split(","):
-            name, eq, value = part.partition("=")
-            name = name.strip()
-            if not eq or not name or not value.strip():
-                raise ParameterError(option, part, "NAME=VALUE, e.g. nu=0.5 or R=7mm")
-            if name not in Material.names():
-                raise ParameterError(option, name, "a parameter among " + ", ".join(Material.names()))
-            try:
-                out[name] = parse_quantity(value.strip(), name)
-            except ValueError as e:
-                raise ParameterError(f"{option} {name}", value.strip(), "a number, SI or with a unit", hint=str(e)) from None
-    return out
-
-
 @cli.command("infer")
 @click.argument("data", metavar="DATA", type=click.Path(dir_okay=False))
 @click.option("--fit", "fit", required=True, help="parameters to fit, comma-separated (e.g. E,delta_T)")
@@ -363,15 +281,8 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
     not converge.
     """
     names = [f.strip() for f in fit.split(",") if f.strip()]
-    fixed_d, start_d = _assignments(fixed, "fixed"), _assignments(start, "start")
-    if accuracy is not None:
-        check_field("accuracy", accuracy)
-    check_workers(workers)
-    if not (math.isfinite(max_time) and max_time > 0):
-        raise ParameterError("--max-time", max_time, "a finite number of seconds > 0")
-    bad = sorted(set(start_d) - set(names))
-    if bad:
-        raise ParameterError("start", bad[0], "a fitted parameter (" + ", ".join(names) + ")")
+    fixed_d, start_d = cfgmod.assignments(fixed, "fixed"), cfgmod.assignments(start, "start")
+    check_options(names, start_d, model, accuracy, workers, max_time)   # before the data are read
     if outdir is not None:
         check_writable(Path(outdir) / "infer.json", "outdir")
     obs = measurements.read(data, fixed_R=fixed_d.get("R"))
@@ -381,70 +292,13 @@ def infer_cmd(data, fit, fixed, start, model, accuracy, preset, workers, no_inte
     if fmt == "json":
         click.echo(json.dumps(res.asdict(), indent=2))
     else:
-        click.echo(_infer_text(obs, res, fixed_d))
+        click.echo(reports.infer_text(obs, res, fixed_d))
     # written after the result is printed: a full disk loses the files, not the fit
     written = reports.infer_report(obs, res, outdir) if outdir is not None else []
     if written:
         click.echo("wrote " + ", ".join(map(str, written)), err=fmt == "json")
     if not res.converged:
         sys.exit(3)
-
-
-def _infer_text(obs, res, fixed) -> str:
-    lines = [f"data: {obs.summary()} from {obs.source}",
-             "fixed: " + (", ".join(f"{k} = {v:g}" for k, v in fixed.items()) or "none"),
-             "Table S2 defaults: " + ", ".join(f"{k} = {v:g}" for k, v in res.defaults.items()),
-             "model: " + ", ".join(f"{k} ({v} sphere(s))" for k, v in res.model_used.items())
-             + f", accuracy {res.accuracy:.2g}",
-             f"{'converged' if res.converged else 'NOT CONVERGED'}: {res.message}"]
-    for k, p in res.parameters.items():
-        iv = "".join(("(" if not p.interval_open[0] else "(open ") + f"{p.interval[0]:.5g}, {p.interval[1]:.5g}"
-                     + (")" if not p.interval_open[1] else " open)"))
-        lines.append(f"  {k} = {p.value:.5g} +- {p.stderr:.2g}   68 % profile-likelihood interval {iv}")
-    if len(res.parameters) > 1:
-        names = list(res.parameters)
-        lines.append("  correlation: " + ", ".join(f"{a}-{b} {res.correlation[a][b]:+.4f}"
-                                                  for i, a in enumerate(names) for b in names[i + 1:]))
-    lines.append(f"  chi^2 = {res.chi2:.4g} for {res.dof} degrees of freedom (chi^2/dof = {res.chi2_per_dof:.3g});"
-                 f" {res.nfev} model evaluations, {res.model_solves} solves, {res.wall_time_s:.2f} s")
-    lines += [f"  warning: {w}" for w in res.warnings]
-    return "\n".join(lines)
-
-
-def _text(sol) -> str:
-    status = "converged" if sol.converged else "NOT CONVERGED"
-
-    def num(v, fmt):
-        return format(v, fmt) if v == v else "n/a"  # NaN: the solver produced no value
-
-    lines = [
-        f"model {sol.model} ({sol.geometry}), lambda = {sol.lam:.4g}: {status}"
-        f" [{sol.message}; {sol.iterations} iterations, {sol.wall_time_s * 1e3:.1f} ms]",
-        ("  " if sol.converged else "  last iterate, not a result: ")
-        + f"h~(0) = {num(sol.h_center, '.6g')}   h~_neck = {num(sol.h_neck, '.6g')} at r~ ="
-        f" {num(sol.r_neck, '.5g')}   h0 = {num(sol.h0, '.6g')}   P~max = {num(sol.p_max, '.5g')}",
-    ]
-    if registry.get(sol.model).reports_evidence:
-        lines.append(f"  residual {num(sol.residual, '.1e')}, force-balance error {num(sol.force_error, '.1e')},"
-                     f" mass-balance error {num(sol.mass_error, '.1e')}, {sol.n_nodes} nodes")
-    if sol.scales is not None and sol.converged:
-        lines.append(
-            f"  contact height {sol.h_center_m * 1e6:.3f} um, neck height {sol.h_neck_m * 1e6:.3f} um"
-            f"   (l_H = {sol.l_H * 1e3:.4g} mm, delta_H = {sol.delta_H * 1e6:.4g} um,"
-            f" P_H = {sol.P_H:.4g} Pa, l_H/R = {sol.scales.lH_over_R:.3g})"
-        )
-    x = sol.extras
-    if "max_stretch" in x:   # a finite-strain solve: its strains and the linear sphere beside it
-        lines.append(f"  principal stretches {num(x['min_stretch'], '.4f')}..{num(x['max_stretch'], '.4f')},"
-                     f" deformed slope under the load {num(x['loaded_slope'], '.3f')}, pole support"
-                     f" {num(x.get('pin_load', math.nan), '.1e')} of the weight, load transfer error"
-                     f" {num(x.get('transfer_error', math.nan), '.1e')}; linear sphere on the same"
-                     f" mesh: h~(0) = {num(x['linear_h_center'], '.6g')}, h~_neck = {num(x['linear_h_neck'], '.6g')}")
-    if sol.accuracy:
-        lines.append("  measured error: " + ", ".join(f"{k} {v:.1e}" for k, v in sol.accuracy.items())
-                     + " (relative; docs/physics.md)")
-    lines += [f"  warning: {w}" for w in sol.warnings]
-    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
@@ -472,9 +326,9 @@ def main(argv=None) -> int:
         return e.exit_code if e.exit_code else 2
     except SystemExit as e:  # sys.exit inside a command (e.g. non-convergence: 3)
         return int(e.code or 0)
-    except KeyboardInterrupt:
-        click.echo("leidensweep: interrupted", err=True)
-        return 130
+    except KeyboardInterrupt as e:
+        click.echo(f"leidensweep: {'terminated' if isinstance(e, Terminated) else 'interrupted'}", err=True)
+        return 143 if isinstance(e, Terminated) else 130
     except OSError as e:  # a file we were asked to read or write
         where = f" {e.filename}" if getattr(e, "filename", None) else ""
         click.echo(f"leidensweep: error:{where} {e.strerror or e}", err=True)

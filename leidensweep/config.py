@@ -156,8 +156,9 @@ def normalize_unit(unit: str) -> str:
     return " ".join(unit.split()).replace("\u03bc", "\u00b5")
 
 
-def parse_quantity(value, field_name: str):
-    """A number, or a string "number unit" in a unit accepted for field_name; SI float."""
+def parse_quantity(value, field_name: str, si: str | None = None):
+    """A number, or a string "number unit" in a unit accepted for field_name (its SI unit
+    `si`, by default the material's); SI float."""
     if isinstance(value, bool):
         raise ValueError(f"expected a number, got {value!r}")
     if isinstance(value, (int, float)):
@@ -168,7 +169,7 @@ def parse_quantity(value, field_name: str):
     if not m:
         raise ValueError(f"cannot read a number in {value!r}")
     num, unit = float(m.group(1)), normalize_unit(m.group(2))
-    si = UNITS.get(field_name, "1")
+    si = si or UNITS.get(field_name, "1")
     table = _UNIT_TABLE.get(si, {"": 1.0})
     if unit == "":  # a bare number in a string is SI
         return num
@@ -199,12 +200,13 @@ def _range_problem(name: str, v: float, free: dict | None = None) -> str | None:
 
 
 def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
+    si = free[name].unit if free and name in free else None
     try:
         if isinstance(spec, list):
             if not spec:
                 problems.append(f"{where}: empty list: give at least one value")
                 return None
-            vals = [parse_quantity(v, name) for v in spec]
+            vals = [parse_quantity(v, name, si) for v in spec]
         elif isinstance(spec, dict):
             kinds = [k for k in ("log", "lin") if k in spec]
             extra = set(spec) - {"log", "lin", "num"}
@@ -231,7 +233,7 @@ def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
             if big:
                 problems.append(f"{where}.num: {big}")
                 return None
-            lo, hi = (parse_quantity(v, name) for v in rng)
+            lo, hi = (parse_quantity(v, name, si) for v in rng)
             if kinds[0] == "log":
                 if lo <= 0 or hi <= 0:
                     problems.append(f"{where}.log: bounds must be > 0 for a log axis, got [{lo:g}, {hi:g}]")
@@ -240,7 +242,7 @@ def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
             else:
                 vals = list(np.linspace(lo, hi, num))
         else:
-            vals = [parse_quantity(spec, name)]
+            vals = [parse_quantity(spec, name, si)]
     except ValueError as e:
         problems.append(f"{where}: {e}")
         return None
@@ -248,7 +250,7 @@ def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
     if bad:
         problems.append(f"{where}: {bad[0][1]}" + (f" ({len(bad)} values out of range)" if len(bad) > 1 else ""))
         return None
-    if len(set(vals)) != len(vals):
+    if len({float(f"{v:.12e}") for v in vals}) != len(vals):   # 7 mm and 0.7 cm are one value
         problems.append(f"{where}: repeated values in the axis")
         return None
     return np.asarray(vals, dtype=float)
@@ -333,7 +335,8 @@ def _read_point(table: dict, free: dict, source: str, problems: list) -> dict:
                             + (", ".join(free) or "none"))
             continue
         try:
-            point[k] = free[k].check(parse_quantity(v, k) if isinstance(v, str) else v)
+            q = free[k]
+            point[k] = q.check(parse_quantity(v, k, q.unit) if isinstance(v, str) and not q.choices else v)
         except (ParameterError, ValueError) as e:
             problems.append(f"{where} = {v!r}: allowed {getattr(e, 'allowed', e)}")
     return point
@@ -424,3 +427,21 @@ def _check_combination(axes, mode, scene, material, source, max_points, problems
 
 
 __all__ = ["Config", "ConfigError", "Axis", "load", "loads", "parse_quantity", "MAX_POINTS"]
+
+
+def assignments(items, option: str) -> dict:
+    """NAME=VALUE pairs (SI, or with a unit: R=7mm, E=30 kPa) into a dict of SI floats."""
+    out = {}
+    for item in items:
+        for part in item.split(","):
+            name, eq, value = part.partition("=")
+            name = name.strip()
+            if not eq or not name or not value.strip():
+                raise ParameterError(option, part, "NAME=VALUE, e.g. nu=0.5 or R=7mm")
+            if name not in Material.names():
+                raise ParameterError(option, name, "a parameter among " + ", ".join(Material.names()))
+            try:
+                out[name] = parse_quantity(value.strip(), name)
+            except ValueError as e:
+                raise ParameterError(f"{option} {name}", value.strip(), "a number, SI or with a unit", hint=str(e)) from None
+    return out

@@ -230,3 +230,34 @@ def _watch_workers(client, stop: threading.Event, every_s: float = 30.0) -> None
         if n == 0:
             print("leidensweep: notice: the dask cluster has no worker; the run waits for one"
                   " (Ctrl-C stops it, finished chunks are kept)", file=sys.stderr, flush=True)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, delivered as an interrupt so that the same clean-up runs."""
+
+
+def _terminated(signum, frame):
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one clean-up, however many signals
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def interruptible():
+    """SIGTERM (kill, a batch scheduler) stops a command the way Ctrl-C does: workers killed,
+    finished work kept, one line.  SIGINT too, even when the command was started with it
+    ignored (a background job of a script, some CI runners): `kill -INT` is then the user's
+    only interrupt, and a command that ignored it would finish and exit 0.  Outside the main
+    thread (where signals cannot be set) it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminated)
+    previous_int = signal.getsignal(signal.SIGINT)
+    if previous_int is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
+

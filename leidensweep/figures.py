@@ -11,112 +11,13 @@ global state, so importing this module leaves the caller's backend (a notebook's
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from . import regimes
 from .fit import chain_factor, quantities
 from .geometry import get as get_geometry
 from .laws import exponents, hertz, rigid
-
-C_CONTACT, C_NECK, C_RIGID = "#6a3d9a", "#ff7f00", "black"
-REGIME_EDGES = (regimes.HERTZIAN, regimes.RIGID)
-
-
-
-def _cmap(name: str):
-    from matplotlib import colormaps
-
-    return colormaps[name]
-
-def subplots(nrows=1, ncols=1, *, figsize, **kw):
-    """(Figure, axes) like pyplot.subplots, without pyplot (see the module docstring)."""
-    from matplotlib.figure import Figure  # matplotlib (~1 s) only when a figure is drawn
-
-    fig = Figure(figsize=figsize)
-    return fig, fig.subplots(nrows, ncols, **kw)
-
-
-#: Layout checks of the figures drawn in this process: name -> {check: count}.
-CHECKS: dict[str, dict[str, int]] = {}
-
-
-def layout_problems(fig) -> dict[str, int]:
-    """Count what a reader cannot see: data points and curve vertices (inside the axes)
-    hidden under a legend, a text box or an inset, and pairs of overlapping boxes."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(fig)
-    fig.canvas.draw()
-    r = fig.canvas.get_renderer()
-    out = {"under_legend": 0, "under_text": 0, "boxes_overlap": 0, "under_inset": 0}
-    for ax in fig.axes:
-        boxes = [("under_inset", c.get_window_extent(r)) for c in getattr(ax, "child_axes", [])]
-        leg = ax.get_legend()
-        if leg is not None:
-            boxes.append(("under_legend", leg.get_window_extent(r)))
-        for t in ax.texts:
-            if t.get_text().strip():
-                boxes.append(("under_text", t.get_window_extent(r)))
-        if not boxes:
-            continue
-        axbox = ax.get_window_extent(r)
-        for line in ax.lines:
-            xy = np.asarray(line.get_xydata(), float)
-            if xy.size == 0:
-                continue
-            xy = xy[np.all(np.isfinite(xy), axis=1)]
-            if xy.size == 0:
-                continue
-            d = ax.transData.transform(xy)
-            inside_ax = (d[:, 0] >= axbox.x0) & (d[:, 0] <= axbox.x1) & (d[:, 1] >= axbox.y0) & (d[:, 1] <= axbox.y1)
-            for kind, b in boxes:
-                hit = inside_ax & (d[:, 0] > b.x0) & (d[:, 0] < b.x1) & (d[:, 1] > b.y0) & (d[:, 1] < b.y1)
-                out[kind] += int(hit.sum())
-        for i in range(len(boxes)):
-            for j in range(i + 1, len(boxes)):
-                if boxes[i][1].overlaps(boxes[j][1]):
-                    out["boxes_overlap"] += 1
-    return out
-
-
-def save(fig, outdir, name) -> list[Path]:
-    CHECKS[name] = layout_problems(fig)
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    paths = [outdir / f"{name}.png", outdir / f"{name}.pdf"]
-    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
-    fig.savefig(paths[1], bbox_inches="tight")
-    return paths
-
-
-def shade_regimes(ax, x, lam, label=True):
-    """Shade the Hertzian / transition / rigid ranges of x (lam monotone in x)."""
-    x, lam = np.asarray(x), np.asarray(lam)
-    o = np.argsort(x)
-    x, lam = x[o], lam[o]
-    ll = np.log(lam)
-
-    def x_at(l0):
-        # lam is monotone in x: interpolate log x at log lam = log l0
-        if ll[0] > ll[-1]:
-            return float(np.exp(np.interp(np.log(l0), ll[::-1], np.log(x[::-1]))))
-        return float(np.exp(np.interp(np.log(l0), ll, np.log(x))))
-
-    a, b = x_at(REGIME_EDGES[0]), x_at(REGIME_EDGES[1])
-    lo, hi = sorted((a, b))
-    hz_side = (x[0], lo) if ll[0] < ll[-1] else (hi, x[-1])
-    rg_side = (hi, x[-1]) if ll[0] < ll[-1] else (x[0], lo)
-    ax.axvspan(*hz_side, color="#cfe2f3", alpha=0.5, lw=0, label="Hertzian" if label else None)
-    ax.axvspan(lo, hi, color="#e6e6e6", alpha=0.6, lw=0, label="transition" if label else None)
-    ax.axvspan(*rg_side, color="#fde9d9", alpha=0.6, lw=0, label="rigid" if label else None)
-
-
-def valid_masks(ds, ok):
-    """(converged and valid, converged but outside the model's validity) point masks."""
-    valid = ds.valid.values.astype(bool) if "valid" in ds else np.ones_like(ok)
-    return ok & valid, ok & ~valid
+from .plotting import C_CONTACT, C_NECK, C_RIGID, colormap, save, shade_regimes, subplots, valid_masks
 
 
 def _laws(ds):
@@ -126,6 +27,37 @@ def _laws(ds):
     laws = {k: v * dH for k, v in g.asymptotes(lam).items()}
     laws["labels"] = g.law_labels
     return laws
+
+
+def _finite_sphere_markers(ax, ds, x, good, bad, fem, nh, axis, xscale):
+    """The finite sphere's markers (and the neo-Hookean sphere's past it) over the halfspace
+    lines; returns (halfspace points still to mark, the invalid point sets)."""
+    ok = ds.converged.values.astype(bool)
+    xf = fem[axis].values * xscale
+    fgood, fbad = valid_masks(fem, fem.converged.values.astype(bool))
+    ax.plot(x[ok], ds.h_center_m.values[ok] * 1e6, "-", color=C_CONTACT, lw=0.7, alpha=0.8,
+            label="halfspace solution")
+    ax.plot(x[ok], ds.h_neck_m.values[ok] * 1e6, "-", color=C_NECK, lw=0.7, alpha=0.8)
+    ax.plot(xf[fgood], fem.h_center_m.values[fgood] * 1e6, "o", color=C_CONTACT, ms=4,
+            label="contact $h(0)$, finite sphere (fem)")
+    ax.plot(xf[fgood], fem.h_neck_m.values[fgood] * 1e6, "^", color=C_NECK, ms=4,
+            label="neck $h_{min}$, finite sphere (fem)")
+    # halfspace markers only beyond the fem sweep, in the rigid regime
+    beyond = ((x > xf.max() * (1 + 1e-9)) | (x < xf.min() * (1 - 1e-9))) & (ds.lam.values > regimes.RIGID)
+    if nh is None:
+        return good & beyond, [(xf, fem, fbad), (x, ds, bad & beyond)]
+    xn = nh[axis].values * xscale
+    ngood, nbad = valid_masks(nh, nh.converged.values.astype(bool))
+    fem_valid_x = xf[fgood]
+    past = ~np.isin(np.round(xn, 12), np.round(fem_valid_x, 12)) if fem_valid_x.size else np.ones(xn.size, bool)
+    show = ngood & past
+    ax.plot(xn[show], nh.h_center_m.values[show] * 1e6, "D", color=C_CONTACT, ms=4, mfc="w",
+            label="contact $h(0)$, neo-Hookean sphere")
+    ax.plot(xn[show], nh.h_neck_m.values[show] * 1e6, "d", color=C_NECK, ms=5, mfc="w",
+            label="neck $h_{min}$, neo-Hookean sphere")
+    # the linear sphere's points the neo-Hookean one replaces are not drawn as invalid
+    covered = np.isin(np.round(xf, 12), np.round(xn[show], 12))
+    return good & beyond, [(xf, fem, fbad & ~covered), (x, ds, bad & beyond), (xn, nh, nbad & past)]
 
 
 def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=None, fem=None,
@@ -149,40 +81,11 @@ def height_vs_axis(ds, outdir, name, axis, xlabel, xscale=1.0, title="", extra=N
     ax.plot(x, laws["contact"] * 1e6, "--", color=C_CONTACT, lw=1.2, label=lab[1])
     ax.plot(x, laws["neck"] * 1e6, ":", color=C_NECK, lw=1.5, label=lab[2])
     good, bad = valid_masks(ds, ok)
-    marked = good.copy()
-    bad_sets = [(x, ds, bad)]
     if fem is not None:
-        xf = fem[axis].values * xscale
-        okf = fem.converged.values.astype(bool)
-        fgood, fbad = valid_masks(fem, okf)
-        ax.plot(x[ok], ds.h_center_m.values[ok] * 1e6, "-", color=C_CONTACT, lw=0.7, alpha=0.8,
-                label="halfspace solution")
-        ax.plot(x[ok], ds.h_neck_m.values[ok] * 1e6, "-", color=C_NECK, lw=0.7, alpha=0.8)
-        ax.plot(xf[fgood], fem.h_center_m.values[fgood] * 1e6, "o", color=C_CONTACT, ms=4,
-                label="contact $h(0)$, finite sphere (fem)")
-        ax.plot(xf[fgood], fem.h_neck_m.values[fgood] * 1e6, "^", color=C_NECK, ms=4,
-                label="neck $h_{min}$, finite sphere (fem)")
-        # halfspace markers only beyond the fem sweep, in the rigid regime
-        beyond = ((x > xf.max() * (1 + 1e-9)) | (x < xf.min() * (1 - 1e-9))) & (ds.lam.values > regimes.RIGID)
-        marked = good & beyond
-        bad_sets = [(xf, fem, fbad), (x, ds, bad & beyond)]
+        marked, bad_sets = _finite_sphere_markers(ax, ds, x, good, bad, fem, nh, axis, xscale)
         suffix = " (halfspace, rigid regime)"
-        if nh is not None:
-            xn = nh[axis].values * xscale
-            okn = nh.converged.values.astype(bool)
-            ngood, nbad = valid_masks(nh, okn)
-            fem_valid_x = xf[fgood]
-            past = ~np.isin(np.round(xn, 12), np.round(fem_valid_x, 12)) if fem_valid_x.size else np.ones(xn.size, bool)
-            show = ngood & past
-            ax.plot(xn[show], nh.h_center_m.values[show] * 1e6, "D", color=C_CONTACT, ms=4, mfc="w",
-                    label="contact $h(0)$, neo-Hookean sphere")
-            ax.plot(xn[show], nh.h_neck_m.values[show] * 1e6, "d", color=C_NECK, ms=5, mfc="w",
-                    label="neck $h_{min}$, neo-Hookean sphere")
-            # the linear sphere's points the neo-Hookean one replaces are not drawn as invalid
-            covered = np.isin(np.round(xf, 12), np.round(xn[show], 12))
-            bad_sets = [(xf, fem, fbad & ~covered), (x, ds, bad & beyond), (xn, nh, nbad & past)]
     else:
-        suffix = " (halfspace)"
+        marked, bad_sets, suffix = good.copy(), [(x, ds, bad)], " (halfspace)"
     if marked.any():
         ax.plot(x[marked], ds.h_center_m.values[marked] * 1e6, "s" if fem is not None else "o", color=C_CONTACT,
                 ms=3.5 if fem is not None else 4, label="contact $h(0)$" + suffix)
@@ -256,7 +159,7 @@ def fig2a(ds3, outdir):
     """Underbelly gap profiles h~(r~) approaching the Hertzian limit, with the neck marked."""
     fig, ax = subplots(figsize=(5.2, 4))
     lams = ds3.lam.values
-    cmap = _cmap("viridis")
+    cmap = colormap("viridis")
     for i, lam in enumerate(lams):
         d = ds3.sel(lam=lam)
         if not int(d.converged):
@@ -285,7 +188,7 @@ def _fig3_curves(ds3, fem, ax, gamma_max=6.0):
     """Draw the fig3 profiles and collapses into the axes of `ax` (keys h, p: profiles;
     hc: contact collapse; hn, pn: neck collapses; pd: pressure deviation, each optional)."""
     lams = ds3.lam.values
-    cmap = _cmap("viridis")
+    cmap = colormap("viridis")
     for i, lam in enumerate(lams):
         d = ds3.sel(lam=lam)
         if not int(d.converged):
@@ -480,51 +383,6 @@ def crossover(ds, outdir):
     return save(fig, outdir, "crossover")
 
 
-def fit_overview(ds, rows, outdir, name):
-    """Diagnostic for `leidensweep fit`: each quantity vs the axis, fitted windows marked."""
-
-    from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
-
-    from .scales import UNITS
-
-    axis = ds.h_center.dims[0]
-    x = ds[axis].values
-    qs = quantities(ds, "delta_H" in ds)
-    names = [q for q in qs if any(r.quantity == q for r in rows)]
-    ncol = min(3, max(1, len(names)))
-    nrow = -(-max(1, len(names)) // ncol)
-    fig, axs = subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
-    for ax in axs.ravel()[len(names):]:
-        ax.set_visible(False)
-    unit = UNITS.get(axis, "1")
-    for ax, q in zip(axs.ravel(), names):
-        ax.plot(x, qs[q], "o", ms=3, color="0.4")
-        for r in rows:
-            if r.quantity == q and r.fit == "line":
-                lo, hi = (float(v) for v in r.window.split(".."))
-                xx = np.geomspace(lo, hi, 20)
-                ax.plot(xx, r.prefactor * xx**r.exponent, "-", lw=1.5,
-                        label=f"{r.regime}: {r.exponent:.4f}±{r.stderr:.4f} (th. {r.theory:.4f})")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        # minor-tick labels of a log axis collide: on a short one (< 2 decades) label only
-        # 2 and 5 of each decade, on a long one the decades alone
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        lo_y, hi_y = ax.get_ylim()
-        if np.log10(hi_y / lo_y) < 2:
-            ax.yaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
-            ax.yaxis.set_minor_formatter(LogFormatterSciNotation(labelOnlyBase=False))
-        else:
-            ax.yaxis.set_minor_formatter(NullFormatter())
-        ax.tick_params(axis="y", which="minor", labelsize=7)
-        ax.set_xlabel(f"{axis} [{unit}]" if unit != "1" else axis)
-        ax.set_ylabel(q + (" [m]" if q.endswith("_m") else " [1, Hertzian units]"), fontsize=8)
-        ax.set_title(q, fontsize=9)
-        ax.legend(fontsize=6)
-    fig.tight_layout()
-    return save(fig, outdir, name)
-
-
 def cylinder(ds, outdir, rows):
     """Cylinder: contact and neck height vs R (E = 50 kPa) with the 5/8 law and fitted slopes."""
     fits = {(r.quantity, r.fit): r for r in rows if r.regime == "hertz"}
@@ -564,7 +422,7 @@ def figS4(ds4, ds3, outdir):
     three l_H/R against the halfspace solution (fig3 dataset, lambda = 1e-8) and the
     asymptotic contact solution."""
     fig, axs = subplots(1, 2, figsize=(11, 4))
-    cmap = _cmap("plasma")
+    cmap = colormap("plasma")
     n = ds4.sizes["point"]
     for i in range(n):
         d = ds4.isel(point=i)
@@ -685,150 +543,6 @@ def _dlog(ds, axis):
     return chain_factor(ds, axis, "lam")
 
 
-def infer_figure(obs, inf, outdir, name="infer"):
-    """Data against the fitted model (`leidensweep infer`), with the normalised residuals
-    (y - m)/sigma below: heights against R, or each profile against r."""
-    fig, (a, b) = subplots(2, 1, figsize=(7.5, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
-    res = (obs.y - inf.predicted) / obs.sigma if inf.predicted is not None else np.full(obs.n, np.nan)
-    c = inf.curves or {}
-    if obs.kind == "heights":
-        for q, color, label in (("h_center", C_CONTACT, "contact $h(0)$"), ("h_neck", C_NECK, r"neck $h_{min}$")):
-            m = obs.quantity == q
-            if not m.any():
-                continue
-            R = obs.R[obs.sphere[m]] * 1e3
-            a.errorbar(R, obs.y[m] * 1e6, yerr=obs.sigma[m] * 1e6, fmt="o", ms=3.5, color=color, capsize=2,
-                       label=f"{label}, data")
-            if q in c:
-                a.plot(c["R"] * 1e3, c[q] * 1e6, "-", color=color, lw=1.2, label=f"{label}, fitted model")
-            b.plot(R, res[m], "o", ms=3.5, color=color)
-        a.set(xscale="log", yscale="log", ylabel=r"gap [$\mu$m]")
-        b.set(xscale="log", xlabel="R [mm]")
-    else:
-        cmap = _cmap("viridis")
-        ns = obs.R.size
-        for j in range(ns):
-            m = obs.sphere == j
-            color = cmap(0.9 * j / max(1, ns - 1))
-            a.errorbar(obs.r[m] * 1e3, obs.y[m] * 1e6, yerr=obs.sigma[m] * 1e6, fmt="o", ms=2, color=color,
-                       elinewidth=0.6, label=obs.label[j] if ns <= 8 else None)
-            if c.get("r"):
-                a.plot(c["r"][j] * 1e3, c["h"][j] * 1e6, "-", color=color, lw=1)
-            b.plot(obs.r[m] * 1e3, res[m], "o", ms=2, color=color)
-        if ns > 8:  # the colour runs over the spheres: name its two ends
-            for j in (0, ns - 1):
-                a.plot([], [], "o", ms=3, color=cmap(0.9 * j / (ns - 1)), label=f"{obs.label[j]} (R = {obs.R[j] * 1e3:.3g} mm)")
-        a.plot([], [], "k-", lw=1, label="fitted model")
-        a.set(yscale="log", ylabel=r"gap $h(r)$ [$\mu$m]")
-        b.set(xlabel="r [mm]")
-    from matplotlib.ticker import FuncFormatter
-
-    plain = FuncFormatter(lambda v, _: f"{v:g}")  # "20", not "2 x 10^1" (matplotlib labels minor ticks)
-    from matplotlib.ticker import LogLocator, NullFormatter
-
-    for axis in (a.yaxis, b.xaxis):
-        if axis.get_scale() == "log":  # ticks at 1, 2, 5 x 10^k, labelled plainly
-            axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-            axis.set_major_formatter(plain)
-            axis.set_minor_formatter(NullFormatter())
-    b.axhline(0, color="k", lw=0.8)
-    for s in (-2, 2):
-        b.axhline(s, color="0.6", lw=0.6, ls=":")
-    b.set(ylabel=r"$(y - m)/\sigma$")
-    fitted = ", ".join(f"{k} = {p.value:.4g}" for k, p in inf.parameters.items())
-    a.set_title(f"fit: {fitted};  $\\chi^2$/dof = {inf.chi2:.1f}/{inf.dof}", fontsize=9)
-    a.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    return save(fig, outdir, name)
-
-
 # -- the sphere in time (leidensweep drop) ----------------------------------------------------
-def drop_phase(ds, outdir, name="drop_phase"):
-    """(a) Bounce-to-float phase diagram: the outcome of a drop from rest-to-velocity V at the
-    release height over (approach velocity, superheat), with the transition line between the
-    fastest float and the slowest touchdown at each superheat."""
-    V = ds.velocity.values
-    dT = ds.delta_T.values
-    out = np.asarray(ds.outcome.values).astype(str)
-    fig, ax = subplots(figsize=(5.6, 4.2))
-    VV, TT = np.meshgrid(V, dT, indexing="ij")
-    for kind, mk, col, lab in (("float", "o", "tab:blue", "floats (no contact)"),
-                               ("touch", "x", "tab:red", "touches down (gap < contact height)"),
-                               ("running", "s", "0.6", "undecided at t_end"), ("failed", "d", "k", "failed")):
-        m = out == kind
-        if m.any():
-            ax.plot(VV[m], TT[m], mk, color=col, ms=5, mfc="none" if mk in "os" else None, label=lab)
-    line = []
-    for j, t in enumerate(dT):
-        f, k = np.where(out[:, j] == "float")[0], np.where(out[:, j] == "touch")[0]
-        if f.size and k.size and f.max() < k.min():
-            line.append((float(np.sqrt(V[f.max()] * V[k.min()])), t))
-    if line:
-        lv, lt = zip(*line)
-        ax.plot(lv, lt, "-", color="k", lw=1.2, label="transition")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("approach velocity V [m/s]")
-    ax.set_ylabel(r"superheat $\Delta T$ [K]")
-    R, E = float(ds.R.values) if "R" in ds else float("nan"), float(ds.E.values) if "E" in ds else float("nan")
-    qs = np.asarray(ds.quasi_static_ratio.values, float)
-    ax.set_title(f"drops of the R = {R * 1e3:.3g} mm, E = {E / 1e3:.3g} kPa sphere from"
-                 f" {float(ds.attrs.get('height', 1e-3)) * 1e3:.3g} mm\nfilm time / elastic transit"
-                 f" {np.nanmin(qs):.2g}-{np.nanmax(qs):.2g}: below 10, quasi-static elasticity is stretched",
-                 fontsize=8)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-    return save(fig, outdir, name)
 
 
-def deposition(plain, ablating, outdir, name="deposition"):
-    """(b) A slow deposition on a string: the gap h(r) at several times, and the neck depth
-    h(0) - h_min against time, with and without ablation of the underbelly."""
-    fig, (a, b) = subplots(1, 2, figsize=(10, 4))
-    cmap = _cmap("viridis")
-    r = ablating.r.values * 1e3
-    times = ablating.frame_time.values
-    # the frames after the film took a tenth of the weight: the neck forms, then fills in
-    t_on = float(ablating.time.values[np.argmax(ablating.force.values > 0.1)])
-    late = np.nonzero(times >= t_on)[0]
-    show = late[np.unique(np.linspace(0, late.size - 1, 6).astype(int))]
-    keep = r <= 2.0 * float(ablating.attrs["l_H"]) * 1e3  # the underbelly: two contact radii
-    for n, i in enumerate(show):
-        c = cmap(n / max(len(show) - 1, 1))
-        a.plot(r[keep], ablating.h.values[i, keep] * 1e6, "-", color=c, lw=1.2, label=f"t = {times[i] * 1e3:.0f} ms")
-    a.plot(r[keep], plain.h.values[-1, keep] * 1e6, "--", color="tab:orange", lw=1.0,
-           label=f"no ablation, t = {plain.frame_time.values[-1] * 1e3:.0f} ms")
-    a.set_xlabel("r [mm]")
-    a.set_ylabel(r"gap h [$\mu$m]")
-    a.set_ylim(0, 3.0 * float(plain.h_center.values[-1]) * 1e6)
-    a.set_title("(a) with ablation: the neck appears, then evaporation fills it", fontsize=9)
-    a.legend(fontsize=6.5, loc="lower right", ncol=2)
-    for ds, col, lab in ((plain, "tab:orange", "no ablation"), (ablating, "tab:green", "with ablation")):
-        t = ds.time.values * 1e3
-        depth = (ds.h_center.values - ds.h_neck.values) * 1e6
-        b.plot(t, depth, "-", color=col, lw=1.4, label=lab)
-    b.set_xlabel("time since release [ms]")
-    b.set_ylabel(r"neck depth h(0) - h$_{min}$ [$\mu$m]")
-    b.set_title("(b) curvature inversion (> 0: a neck)", fontsize=9)
-    b.legend(fontsize=8, loc="upper left")
-    return save(fig, outdir, name)
-
-
-def string_approach(plain, ablating, outdir, name="string_approach"):
-    """(c) A sphere lowered on a string: the height D(t) of its undeformed lowest point and
-    the share of its weight carried by the vapour film (the weight sensor's reading)."""
-    fig, (a, b) = subplots(2, 1, figsize=(6, 5.4), sharex=True)
-    for ds, col, lab in ((plain, "tab:orange", "no ablation"), (ablating, "tab:green", "with ablation")):
-        t = ds.time.values * 1e3
-        a.plot(t, ds.D.values * 1e6, "-", color=col, lw=1.3, label=lab)
-        a.plot(t, ds.h_center.values * 1e6, ":", color=col, lw=1.0)
-        b.plot(t, ds.force.values, "-", color=col, lw=1.3, label=f"film, {lab}")
-        b.plot(t, ds.support.values, "--", color=col, lw=1.0, label=f"string, {lab}")
-    a.set_ylabel(r"D (solid), h(0) (dotted) [$\mu$m]")
-    a.axhline(0.0, color="0.6", lw=0.6)
-    a.legend(fontsize=7, loc="upper right")
-    a.set_title("lowered on a string: approach and hand-over of the weight", fontsize=9)
-    b.set_xlabel("time since release [ms]")
-    b.set_ylabel("share of the weight")
-    b.set_ylim(-0.05, 1.1)
-    b.legend(fontsize=7, loc="center right")
-    return save(fig, outdir, name)

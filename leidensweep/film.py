@@ -6,7 +6,7 @@ units), for any linear compliance of the solid:
 * Reynolds (finite volumes, :class:`leidensweep.kernels.Reynolds`), scaled rows
   R_i = h_i D_i / (lam A_i) + 1 = 0;
 * elasticity, linear:  h = h0 + base + G P, with G the compliance (the half-space kernel of
-  the geometry, or the finite sphere's surface compliance, :mod:`leidensweep.models.fem`)
+  the geometry, or the finite sphere's surface compliance, :mod:`leidensweep.coupling.condensed`)
   and base the undeformed gap (the parabola, or the exact sphere plus its gravity sag);
 * force balance:  w . P / target - 1 = 0  (w: exact weights of int r P dr).
 
@@ -16,7 +16,7 @@ independently; the elastic residual is linear, so one full Newton step removes i
 
 Solvers over it: :func:`newton` (exact Jacobian J = T_P + T_h [G | 1], dense LU, a
 positivity cap on each step and Armijo backtracking; the halfspace and fem models) and the
-Picard baseline (:mod:`leidensweep.models.picard`).  :meth:`FilmProblem.solution` is the one
+Picard baseline (:mod:`leidensweep.picard`).  :meth:`FilmProblem.solution` is the one
 place a :class:`~leidensweep.solution.Solution` is built from a solver's state.
 """
 

@@ -37,115 +37,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cache import Cache
+from . import likelihood
 from .api import solve
 from .errors import ParameterError
-from .executors import default_workers, executor
+from .executors import check_workers, default_workers, executor
 from .measurements import Observations
 from .models import registry
 from .scales import UNITS as MATERIAL_UNITS, Material
-from .scene import Scene
+from .lambda_table import ModelFailure, spline, table_for
+from .scene import Scene, check_field
 
 #: Fitted parameters may move this factor from their start, each way (log parameters).
 SPAN = 1e3
-#: Correlation beyond which two parameters are reported as not separately identifiable.
-DEGENERATE_RHO = 0.99
-#: The fixed grid of reduced radii on which profiles are tabulated: dense around the neck.
-#: (disjoint pieces: knots a rounding error apart would make the spline through them wild)
-R_GRID = np.r_[np.linspace(0, 0.8, 161)[:-1], np.linspace(0.8, 1.2, 801), np.linspace(1.2, 4, 561)[1:],
-               np.linspace(4, 20, 161)[1:]]
-PER_DECADE = 16
 #: Finite-size passes (each one fem solve per sphere that needs it) before giving up.
 MAX_FEM_PASSES = 4
 #: Default cap on the estimated work of a fit [s] (`--max-time`).
 MAX_TIME_S = 3600.0
-
-
-
-def _spline(x, y):
-    """A cubic spline (scipy.interpolate, ~0.4 s to import, loaded on first use)."""
-    from scipy.interpolate import CubicSpline
-
-    return CubicSpline(x, y)
-
-class ModelFailure(RuntimeError):
-    """The solver did not converge at a lambda the fit needed."""
-
-
-#: lambda tables by (the whole frozen scene, profiles): repeated fits share their solves
-TABLES = Cache("lambda tables", 8)
-
-
-def table_for(scene: Scene, profiles: bool) -> "LambdaTable":
-    """The process's table for this scene (in memory only: repeated fits share their solves)."""
-    return TABLES.get((scene, profiles), lambda: LambdaTable(scene, profiles))
-
-
-class LambdaTable:
-    """h~(0), min h~ and (optionally) h~ on R_GRID as functions of lambda, for one rung of the
-    half-space ladder, tabulated at 10^(k/16) and interpolated by cubic splines in ln lambda."""
-
-    def __init__(self, scene: Scene, profiles: bool = False):
-        self.scene, self.profiles = scene, profiles
-        self.nodes: dict[int, tuple] = {}
-        self.solves = 0
-
-    def _ensure(self, lam_lo: float, lam_hi: float):
-        k0 = math.floor(PER_DECADE * math.log10(lam_lo)) - 2
-        k1 = math.ceil(PER_DECADE * math.log10(lam_hi)) + 2
-        if self.nodes:
-            k0, k1 = min(k0, min(self.nodes)), max(k1, max(self.nodes))
-        missing = [k for k in range(k0, k1 + 1) if k not in self.nodes]
-        if not missing:
-            return
-        # continuation outwards from the nodes already solved (or from the middle)
-        have = sorted(self.nodes)
-        mid = have[len(have) // 2] if have else (k0 + k1) // 2
-        up = [k for k in missing if k >= mid]
-        down = sorted((k for k in missing if k < mid), reverse=True)
-        for seq in (up, down):
-            guess = None
-            for k in seq:
-                nb = [j for j in (k - 1, k + 1) if j in self.nodes]
-                guess = self.nodes[nb[0]][-1] if nb and guess is None else guess
-                sol = solve(10.0 ** (k / PER_DECADE), scene=self.scene, guess=guess)
-                self.solves += 1
-                if not sol.converged:
-                    raise ModelFailure(f"the {self.scene.model} solver did not converge at lambda = {sol.lam:.3g}"
-                                       f" ({sol.message})")
-                prof = None
-                if self.profiles:
-                    keep = sol.r <= R_GRID[-1] * 1.05
-                    prof = _spline(sol.r[keep], np.log(sol.h[keep]))(R_GRID)
-                self.nodes[k] = (math.log(sol.h_center), math.log(sol.h_neck), prof, sol)
-                guess = sol
-
-    def _hermite(self, lam: float, i: int):
-        """Cubic Hermite interpolation in ln lambda between the two nodes around lam, slopes by
-        central differences: local (a node added far away changes nothing here, so the
-        objective stays fixed during a fit) and continuously differentiable."""
-        x = PER_DECADE * math.log10(lam)
-        k = math.floor(x)
-        t = x - k
-        f = [self.nodes[k + j][i] for j in (-1, 0, 1, 2)]
-        d0, d1 = (f[2] - f[0]) / 2.0, (f[3] - f[1]) / 2.0
-        t2, t3 = t * t, t * t * t
-        return ((2 * t3 - 3 * t2 + 1) * f[1] + (t3 - 2 * t2 + t) * d0 + (-2 * t3 + 3 * t2) * f[2]
-                + (t3 - t2) * d1)
-
-    def heights(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(h~(0), min h~) at each lambda."""
-        lam = np.asarray(lam, float)
-        self._ensure(lam.min(), lam.max())
-        hc = np.asarray([self._hermite(v, 0) for v in lam])
-        hn = np.asarray([self._hermite(v, 1) for v in lam])
-        return np.exp(hc), np.exp(hn)
-
-    def profile(self, lam: float, rt: np.ndarray) -> np.ndarray:
-        """h~ at reduced radii rt (<= 20) at one lambda."""
-        self._ensure(lam, lam)
-        logh = self._hermite(lam, 2)
-        return np.exp(_spline(R_GRID, logh)(np.clip(rt, 0.0, R_GRID[-1])))
 
 
 @dataclass
@@ -316,7 +223,7 @@ class Forward:
             if o.kind == "heights":
                 q = np.where(o.quantity[m] == "h_center", hc, hn)
             else:
-                q = np.exp(_spline(r, np.log(h))(o.r[m] / l_H)) * dH
+                q = np.exp(spline(r, np.log(h))(o.r[m] / l_H)) * dH
             self.ratio[m] = q / base[m]
 
 
@@ -365,60 +272,83 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     them on stderr).
     """
     t0 = time.perf_counter()
+    check_options(fit, start, model, accuracy, workers, max_time_s)
     fixed, defaults = _checked_inputs(obs, fit, fixed, model, geometry, preset)
-    p = len(fit)
     acc = default_accuracy(obs) if accuracy is None else float(accuracy)
     fw = Forward(obs, {**defaults, **fixed}, model, acc, geometry, preset, workers)
     start = {**{k: getattr(Material(), k) for k in fit}, **(start or {})}
     _check_start_values(fit, start)
-    logs, u0, lo, hi = _search_box(fit, start)
-
-    def theta(u):
-        return {k: (math.exp(v) if lg else float(v)) for k, v, lg in zip(fit, u, logs)}
-
+    obj = _Objective(fw, obs, fit, *_search_box(fit, start))
     say = progress or (lambda line: None)
-    _check_start(fw, theta(u0))
-    est, line = work_estimate(fw, theta(u0), p, intervals)
+    _check_start(fw, obj.theta(obj.u0))
+    est, line = work_estimate(fw, obj.theta(obj.u0), len(fit), intervals)
     if est > max_time_s:
         raise ParameterError("--max-time", f"{max_time_s:g} s", f">= the estimated work ({line});"
                              " raise --max-time, or fit fewer rows or spheres")
     say(f"infer: {obs.summary()}; estimated {line}")
     fw.progress = say
-
-    def resid(u, mask=None, uf=None):
-        full = u if mask is None else _merge(uf, mask, u)
-        try:
-            m = fw.predict(theta(full))
-        except ParameterError:
-            return np.full(obs.n, 1e6)  # outside the accepted scenes: a wall, not a crash
-        return (obs.y - m) / obs.sigma
-
-    from scipy.optimize import least_squares  # scipy.optimize only when fitting
-
-    def lsq(u):
-        return least_squares(resid, u, bounds=(lo, hi), x_scale="jac", diff_step=1e-6,
-                             xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=100 * (p + 1))
-
     try:
-        res, rungs, converged, messages = _fit_passes(fw, lsq, u0, theta)
+        res, rungs, converged, messages = _fit_passes(fw, obj.lsq, obj.u0, obj.theta)
     except ModelFailure as e:
         return _failed(str(e), fit, fixed, defaults, fw, acc, t0)
-    u = res.x
-    edge = [k for k, v, a, b, lg in zip(fit, u, lo, hi, logs) if min(v - a, b - v) < (1e-6 if lg else 1e-9)]
+    edge = obj.at_edge(res.x)
     if edge:  # a minimum on the box is the box's, not the data's
         converged = False
         messages.append(", ".join(edge) + " stopped at the edge of the search box (" + ", ".join(
             f"a factor {SPAN:g} from the start {start[k]:g}" if k != "nu" else "the range -0.99..0.5"
             for k in edge) + "): start nearer the answer with --start")
-    r = resid(u)
-    chi2 = float(r @ r)
-    cov = _cov(res.jac)
-    th = theta(u)
     say(f"infer: fitted in {fw.nfev} model evaluations ({time.perf_counter() - t0:.1f} s)"
         + ("; profile-likelihood intervals" if intervals else ""))
-    params, warnings_ = _parameters(fit, logs, resid, u, cov, chi2, lo, hi, th, start, intervals)
-    corr, rho = _correlation(fit, cov)
-    warnings_ += _degeneracy_warnings(fit, rho, params)
+    return _summary(obj, res, rungs, converged, messages, start, intervals, fixed, defaults, acc, geometry, t0)
+
+
+@dataclass
+class _Objective:
+    """A fit's weighted residuals in its search coordinates u (ln theta for positive
+    parameters), its box [lo, hi] and its least-squares solve."""
+
+    fw: Forward
+    obs: Observations
+    fit: list
+    logs: list
+    u0: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def theta(self, u) -> dict:
+        return {k: (math.exp(v) if lg else float(v)) for k, v, lg in zip(self.fit, u, self.logs)}
+
+    def resid(self, u, mask=None, uf=None):
+        full = u if mask is None else _merge(uf, mask, u)
+        try:
+            m = self.fw.predict(self.theta(full))
+        except ParameterError:
+            return np.full(self.obs.n, 1e6)  # outside the accepted scenes: a wall, not a crash
+        return (self.obs.y - m) / self.obs.sigma
+
+    def lsq(self, u):
+        from scipy.optimize import least_squares  # scipy.optimize only when fitting
+
+        return least_squares(self.resid, u, bounds=(self.lo, self.hi), x_scale="jac", diff_step=1e-6,
+                             xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=100 * (len(self.fit) + 1))
+
+    def at_edge(self, u) -> list:
+        """The fitted parameters that stopped on the search box."""
+        return [k for k, v, a, b, lg in zip(self.fit, u, self.lo, self.hi, self.logs)
+                if min(v - a, b - v) < (1e-6 if lg else 1e-9)]
+
+
+def _summary(obj, res, rungs, converged, messages, start, intervals, fixed, defaults, acc, geometry, t0):
+    """The Inference at the least-squares result: parameters, errors, warnings, prediction."""
+    fw, obs, fit, u = obj.fw, obj.obs, obj.fit, res.x
+    p = len(fit)
+    r = obj.resid(u)
+    chi2 = float(r @ r)
+    cov = likelihood.cov(res.jac)
+    th = obj.theta(u)
+    params, warnings_ = _parameters(fit, obj.logs, obj.resid, u, cov, chi2, obj.lo, obj.hi, th, start, intervals)
+    corr, rho = likelihood.correlation(fit, cov)
+    warnings_ += likelihood.degeneracy_warnings(fit, rho, params)
     if chi2 / max(obs.n - p, 1) > 3.0 and obs.n > p:
         warnings_.append(f"chi^2/dof = {chi2 / (obs.n - p):.3g}: the model does not describe these data within their"
                          " errors (a wrong fixed parameter, underestimated sigma, or the wrong model)")
@@ -471,6 +401,24 @@ def _check_start(fw: Forward, theta0: dict) -> None:
         raise ParameterError(e.field, e.value, e.allowed, hint="at the start of the fit: set --start") from None
 
 
+def check_options(fit: list, start: dict, model: str = "auto", accuracy: float | None = None,
+                  workers: int | None = None, max_time_s: float = MAX_TIME_S) -> None:
+    """Refuse a fit's options before any data are read (one line naming the option): a
+    model that has no steady gap to fit (drop), the accuracy, the workers, the work cap,
+    and start values of parameters that are not fitted."""
+    if not registry.get(model).steady:
+        raise ParameterError("model", model, "a steady model (" + " | ".join(
+            n for n, m in registry.REGISTRY.items() if m.steady) + "): a drop has no steady gap to fit")
+    if accuracy is not None:
+        check_field("accuracy", accuracy)
+    check_workers(workers)
+    if not (isinstance(max_time_s, (int, float)) and math.isfinite(max_time_s) and max_time_s > 0):
+        raise ParameterError("--max-time", max_time_s, "a finite number of seconds > 0")
+    bad = sorted(set(start or {}) - set(fit))
+    if bad:
+        raise ParameterError("start", bad[0], "a fitted parameter (" + ", ".join(fit) + ")")
+
+
 def _checked_inputs(obs, fit, fixed, model, geometry, preset):
     """(fixed values, Table S2 defaults of the rest), refusing bad names, ranges or too few data."""
     fixed = dict(fixed or {})
@@ -514,7 +462,7 @@ def _fit_passes(fw: Forward, lsq, u0, theta):
         passes += 1
         res = lsq(u)
         u = res.x
-        se = _stderr(res.jac)
+        se = likelihood.stderr(res.jac)
         moved = np.abs(u - u_at) / np.where(np.isfinite(se) & (se > 0), se, np.inf)
         new_rungs = fw.rungs(theta(u))
         if np.all(moved < 0.05) and new_rungs == rungs:
@@ -535,7 +483,7 @@ def _parameters(fit, logs, resid, u, cov, chi2, lo, hi, th, start, intervals):
     params, warnings_ = {}, []
     for j, (k, lg) in enumerate(zip(fit, logs)):
         if intervals:
-            (a, b), opened = _profile_interval(resid, u, j, se_u[j], chi2, lo, hi)
+            (a, b), opened = likelihood.profile_interval(resid, u, j, se_u[j], chi2, lo, hi)
         else:
             # without the profile likelihood: the Jacobian's +-1 sigma (in ln theta for log parameters)
             (a, b), opened = (u[j] - se_u[j], u[j] + se_u[j]), (False, False)
@@ -546,29 +494,6 @@ def _parameters(fit, logs, resid, u, cov, chi2, lo, hi, th, start, intervals):
             where = f"within a factor {SPAN:g} of the start, {start[k]:g}" if lg else "within its range -0.99..0.5"
             warnings_.append(f"{k} is not bounded {side} by these data ({where})")
     return params, warnings_
-
-
-def _correlation(fit, cov):
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rho = cov / np.sqrt(np.outer(np.diag(cov), np.diag(cov)))
-    return {a: {b: float(rho[i, j]) for j, b in enumerate(fit)} for i, a in enumerate(fit)}, rho
-
-
-def _degeneracy_warnings(fit, rho, params) -> list[str]:
-    out = []
-    for i in range(len(fit)):
-        for j in range(i + 1, len(fit)):
-            r_ij = rho[i, j]
-            if not np.isfinite(r_ij) or abs(r_ij) > DEGENERATE_RHO:
-                unbounded = (not np.isfinite(r_ij) or abs(r_ij) > 0.999
-                             or any(params[fit[i]].interval_open) or any(params[fit[j]].interval_open))
-                inflation = 1.0 / math.sqrt(max(1.0 - r_ij**2, 1e-300)) if np.isfinite(r_ij) else math.inf
-                head = "are not separately identifiable from" if unbounded else "are nearly degenerate in"
-                out.append(f"{fit[i]} and {fit[j]} {head} these data (correlation {r_ij:+.4f}: each error is"
-                           f" {inflation:.3g}x what it would be with the other fixed); mainly a combination"
-                           " of them is measured: add neck heights, whole profiles or a wider spread of"
-                           " radii, or fix one")
-    return out
 
 
 def _validity_warnings(fw: Forward, th: dict, rungs: list, geometry) -> list[str]:
@@ -614,73 +539,6 @@ def _merge(uf, mask, u):
     out = uf.copy()
     out[mask] = u
     return out
-
-
-def _cov(J):
-    """(J^T J)^-1 by SVD; a direction the data do not constrain gets an infinite variance."""
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    inv = np.where(s > s[0] * 1e-12, 1.0 / np.where(s > 0, s, 1.0) ** 2, np.inf) if s.size else s
-    with np.errstate(invalid="ignore"):
-        return (Vt.T * inv) @ Vt if np.all(np.isfinite(inv)) else np.full((J.shape[1],) * 2, np.inf)
-
-
-def _stderr(J):
-    return np.sqrt(np.diag(_cov(J)))
-
-
-def _profile_interval(resid, u_hat, j, se, chi2_min, lo, hi):
-    """The Delta chi^2 = 1 interval of parameter j, minimising over the others at each value."""
-    from scipy.optimize import brentq, least_squares
-
-    others = np.arange(u_hat.size) != j
-    warm = {-1: u_hat[others].copy(), 1: u_hat[others].copy()}
-
-    def prof(t, d):
-        uf = u_hat.copy()
-        uf[j] = t
-        if not others.any():
-            r = resid(uf)
-            return float(r @ r) - chi2_min - 1.0
-        # from the last profile point and from the estimate: a warm start alone can stall where
-        # the other parameter's effect is stationary (nu = 0 in E / (1 - nu^2))
-        best = None
-        for x0 in (warm[d], u_hat[others]):
-            res = least_squares(lambda v: resid(v, others, uf), x0, bounds=(lo[others], hi[others]),
-                                x_scale="jac", diff_step=1e-6, xtol=1e-10, ftol=1e-10)
-            if best is None or res.cost < best.cost:
-                best = res
-            if np.array_equal(warm[d], u_hat[others]):
-                break
-        warm[d] = best.x
-        return float(best.fun @ best.fun) - chi2_min - 1.0
-
-    ends, opened = [], []
-    for d in (-1, 1):
-        step = se if np.isfinite(se) and se > 0 else 0.1
-        step = min(max(step, 1e-6), 1.0)
-        a, fa = u_hat[j], -1.0
-        bound = lo[j] if d < 0 else hi[j]
-        end, op = bound, True
-        for _ in range(40):
-            b = a + d * step
-            if (b - bound) * d >= 0:
-                b = bound
-            fb = prof(b, d)
-            if fb >= 0:
-                known = {a: fa, b: fb}  # the inner minimum is warm-started: reuse the bracket's values
-
-                def g(t):
-                    return known[t] if t in known else prof(t, d)
-
-                tol = 1e-4 * min(max(se, 1e-6), 1.0) if np.isfinite(se) else 1e-4
-                end, op = brentq(g, min(a, b), max(a, b), xtol=tol), False
-                break
-            if b == bound:
-                break
-            a, fa, step = b, fb, step * 2.0
-        ends.append(end)
-        opened.append(op)
-    return (ends[0], ends[1]), (opened[0], opened[1])
 
 
 def _failed(msg, fit, fixed, defaults, fw, acc, t0) -> Inference:

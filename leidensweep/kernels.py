@@ -69,6 +69,13 @@ class DeadlineExceeded(Exception):
     """An operator build ran past the solve's wall-time cap (``max_time_s``)."""
 
 
+def check_deadline(deadline: float | None, what: str) -> None:
+    """Raise DeadlineExceeded when the wall-time cap `deadline` (perf_counter) has passed,
+    between the stages of a build that cannot be interrupted inside."""
+    if deadline is not None and time.perf_counter() > deadline:
+        raise DeadlineExceeded(f"stopped while {what}")
+
+
 def deflection_matrix_uncached(r: np.ndarray, chunk: int = 64, deadline: float | None = None) -> np.ndarray:
     """Matrix G (N x N) with u_i = sum_j G_ij P_j for P piecewise linear on nodes r.
 

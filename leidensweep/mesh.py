@@ -14,9 +14,7 @@ geometrically, beyond core * a) and a neck spacing delta/n_neck, uniform over th
 zone 1 - zone_in delta < r < 1 + zone_out delta (the neck's minimum sits near
 r = 1 - delta and its contact side is the wider) and growing linearly with slope `grading` outside it.  `refine` divides every spacing (and the grading) by the same
 factor, so refine = 4 is a uniform 4x refinement of the same mesh family.
-
-`refine_meridian` is the size-driven refinement of the FE meshes of the sphere's meridian
-(models/fem.py, models/neohookean.py), kept here with the other mesh rules.
+The FE meshes of the sphere's meridian are :mod:`leidensweep.solid.meshes`.
 """
 
 from __future__ import annotations
@@ -123,27 +121,3 @@ def _make_mesh(lam_lo: float, lam_hi: float, spec: MeshSpec, geometry: Geometry 
     nodes = np.asarray(nodes)
     nodes.setflags(write=False)
     return nodes
-
-
-def refine_meridian(m, target, check=None, max_rounds: int = 80):
-    """Refine a meridian mesh of the unit sphere (r >= 0) until every element is no larger
-    than target(centroids), snapping the new vertices on the arc (r > 0, |x| > 1/2, not on a
-    hemisphere's flat side z = 0) back onto the circle each round."""
-    from skfem import MeshTri
-
-    for _ in range(max_rounds):
-        if check is not None:
-            check()
-        c = m.p[:, m.t].mean(axis=1)
-        size = np.max([np.linalg.norm(m.p[:, m.t[i]] - m.p[:, m.t[(i + 1) % 3]], axis=0) for i in range(3)], axis=0)
-        mark = np.nonzero(size > target(c))[0]
-        if mark.size == 0:
-            break
-        m = m.refined(mark)
-        p = m.p.copy()
-        bv = np.unique(m.facets[:, m.boundary_facets()])
-        on_equator = (np.abs(p[1, bv]) < 1e-12) & (p[0, bv] < 1.0 - 1e-12)  # a hemisphere's flat side
-        arc = bv[(p[0, bv] > 1e-12) & (np.hypot(p[0, bv], p[1, bv]) > 0.5) & ~on_equator]
-        p[:, arc] /= np.hypot(p[0, arc], p[1, arc])
-        m = MeshTri(p, m.t)
-    return m

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
-from .figures import save, subplots
+from .plotting import save, subplots
 from .laws import exponents
 
 CONTACT = exponents.CONTACT_R

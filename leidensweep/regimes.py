@@ -38,7 +38,7 @@ MAX_FILM_EXTENT = FEM_MAX_LH_OVER_R
 #: below it the half-space model is the finite sphere to its own accuracy, and the mesh
 #: sizes underflow).
 FEM_MIN_LH_OVER_R = 1e-4
-#: The neo-Hookean sphere's range (models/neohookean.py): measured to converge from 0.01 up to
+#: The neo-Hookean sphere's range (coupling/tangent.py): measured to converge from 0.01 up to
 #: 0.975 at lambda = 1e-8 and 1e-4 and on Fig 2b's axis (E = 1 kPa, R = 40 mm: l_H/R 0.974,
 #: lambda 4.7e-11), a sphere flattened to principal stretches 0.48..1.45 (docs/neohookean.md).
 NH_MIN_LH_OVER_R = 0.01

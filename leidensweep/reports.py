@@ -1,5 +1,6 @@
 """Reports: what `leidensweep fit`, `figures` and `power` write (tables, the figure
-catalogue, the experiment-design grid), as functions over datasets that the CLI calls.
+catalogue, the experiment-design grid), as functions over datasets that the CLI calls, and
+the text that `solve`, `drop` and `infer` print.
 
 Computation lives in :mod:`leidensweep.fit` and :mod:`leidensweep.power`, drawing in
 :mod:`leidensweep.figures`; this module decides which tables and figures a run produces,
@@ -9,16 +10,18 @@ under which names.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
-from . import figures, power
+from . import drop_figures, figures, fit_figures, power
 from .errors import ParameterError
 from .fit import fit_dataset, invalid_points, table_markdown
+from .models import registry
 from .models.auto import finite_strain_table
 from .store import open_result
-from .sweep import OutputError
+from .checkpoints import OutputError
 
 #: The experiment-design grid of Fig S2: dataset sizes and height noise [m].
 POWER_NS = np.arange(4, 61, 2)
@@ -36,7 +39,7 @@ def infer_report(obs, res, outdir) -> list[Path]:
         written = [target]
         if res.predicted is not None:
             target = out / "infer.png"
-            figures.infer_figure(obs, res, outdir)
+            fit_figures.infer_figure(obs, res, outdir)
             written.append(target)
     except OSError as e:  # disk full, permissions: name the file, keep the fit's text on stdout
         raise OutputError(f"cannot write {target}: {e.strerror or e} (the fit itself finished; its result"
@@ -73,7 +76,7 @@ def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float =
     (out / f"{stem}_fit.json").write_text(df.to_json(orient="records", indent=2))
     md = table_markdown(rows)
     (out / f"{stem}_fit.md").write_text(f"# Exponents of {stem}\n\n" + (f"{note}.\n\n" if note else "") + f"{md}\n")
-    figures.fit_overview(ds, rows, out, f"{stem}_fit")
+    fit_figures.fit_overview(ds, rows, out, f"{stem}_fit")
     return md, note
 
 
@@ -122,9 +125,9 @@ CATALOGUE = [
     ("figS4", _figS4),
     ("cylinder", _cylinder),
     ("crossover", _exponents),
-    ("drop_phase", lambda d, out: figures.drop_phase(d("drop_phase"), out)),
-    ("deposition", lambda d, out: figures.deposition(d("deposition"), d("deposition_ablation"), out)
-     + figures.string_approach(d("deposition"), d("deposition_ablation"), out)),
+    ("drop_phase", lambda d, out: drop_figures.drop_phase(d("drop_phase"), out)),
+    ("deposition", lambda d, out: drop_figures.deposition(d("deposition"), d("deposition_ablation"), out)
+     + drop_figures.string_approach(d("deposition"), d("deposition_ablation"), out)),
 ]
 
 
@@ -194,3 +197,92 @@ def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0, progres
                      f"3 Sigma not reached for n <= {ns[-1]}"))
     (out / "power.md").write_text("# Experiment design (Fig S2)\n\n" + "\n".join(f"- {ln}" for ln in lines) + "\n")
     return lines
+
+
+def drop_text(run) -> str:
+    """`leidensweep drop`'s text: outcome, events, final state, evidence, warnings."""
+    d, f = run.summary(), run.final()
+    ms = lambda v: "n/a" if v is None else f"{v * 1e3:.4g} ms"  # noqa: E731
+    lines = [f"drop ({run.compliance} compliance), lambda = {d['lam']:.4g}: {run.outcome} [{d['message']};"
+             f" {d['steps']} steps, {d['rejected_steps']} rejected, {d['wall_time_s']:.2f} s]",
+             f"  touchdown {ms(d['t_touch'])}, settled {ms(d['t_settle'])}, apexes "
+             + (", ".join(ms(t) for t in d["t_apex"]) or "none") + f"; min gap {d['min_gap_m'] * 1e6:.3f} um",
+             f"  final: contact {f['h_center_m'] * 1e6:.3f} um, neck {f['h_neck_m'] * 1e6:.3f} um, the film carries"
+             f" {100 * f['supported_fraction']:.2f} % of the weight, the support {100 * f['support_fraction']:.2f} %",
+             f"  evidence: max vapour mass-balance error {d['mass_error_max']:.1e}, energy balance"
+             f" {d['energy_error']:.1e}, film time / elastic transit {d['quasi_static_ratio']:.3g}"]
+    lines += [f"  warning: {w}" for w in run.warnings]
+    return "\n".join(lines)
+
+
+def infer_text(obs, res, fixed) -> str:
+    """`leidensweep infer`'s text: the data, the model, the parameters and their evidence."""
+    lines = [f"data: {obs.summary()} from {obs.source}",
+             "fixed: " + (", ".join(f"{k} = {v:g}" for k, v in fixed.items()) or "none"),
+             "Table S2 defaults: " + ", ".join(f"{k} = {v:g}" for k, v in res.defaults.items()),
+             "model: " + ", ".join(f"{k} ({v} sphere(s))" for k, v in res.model_used.items())
+             + f", accuracy {res.accuracy:.2g}",
+             f"{'converged' if res.converged else 'NOT CONVERGED'}: {res.message}"]
+    for k, p in res.parameters.items():
+        iv = "".join(("(" if not p.interval_open[0] else "(open ") + f"{p.interval[0]:.5g}, {p.interval[1]:.5g}"
+                     + (")" if not p.interval_open[1] else " open)"))
+        lines.append(f"  {k} = {p.value:.5g} +- {p.stderr:.2g}   68 % profile-likelihood interval {iv}")
+    if len(res.parameters) > 1:
+        names = list(res.parameters)
+        lines.append("  correlation: " + ", ".join(f"{a}-{b} {res.correlation[a][b]:+.4f}"
+                                                  for i, a in enumerate(names) for b in names[i + 1:]))
+    lines.append(f"  chi^2 = {res.chi2:.4g} for {res.dof} degrees of freedom (chi^2/dof = {res.chi2_per_dof:.3g});"
+                 f" {res.nfev} model evaluations, {res.model_solves} solves, {res.wall_time_s:.2f} s")
+    lines += [f"  warning: {w}" for w in res.warnings]
+    return "\n".join(lines)
+
+
+def solution_text(sol) -> str:
+    """`leidensweep solve`'s text: the result, its evidence, scales, strains and warnings."""
+    status = "converged" if sol.converged else "NOT CONVERGED"
+
+    def num(v, fmt):
+        return format(v, fmt) if v == v else "n/a"  # NaN: the solver produced no value
+
+    lines = [
+        f"model {sol.model} ({sol.geometry}), lambda = {sol.lam:.4g}: {status}"
+        f" [{sol.message}; {sol.iterations} iterations, {sol.wall_time_s * 1e3:.1f} ms]",
+        ("  " if sol.converged else "  last iterate, not a result: ")
+        + f"h~(0) = {num(sol.h_center, '.6g')}   h~_neck = {num(sol.h_neck, '.6g')} at r~ ="
+        f" {num(sol.r_neck, '.5g')}   h0 = {num(sol.h0, '.6g')}   P~max = {num(sol.p_max, '.5g')}",
+    ]
+    if registry.get(sol.model).reports_evidence:
+        lines.append(f"  residual {num(sol.residual, '.1e')}, force-balance error {num(sol.force_error, '.1e')},"
+                     f" mass-balance error {num(sol.mass_error, '.1e')}, {sol.n_nodes} nodes")
+    if sol.scales is not None and sol.converged:
+        lines.append(
+            f"  contact height {sol.h_center_m * 1e6:.3f} um, neck height {sol.h_neck_m * 1e6:.3f} um"
+            f"   (l_H = {sol.l_H * 1e3:.4g} mm, delta_H = {sol.delta_H * 1e6:.4g} um,"
+            f" P_H = {sol.P_H:.4g} Pa, l_H/R = {sol.scales.lH_over_R:.3g})"
+        )
+    x = sol.extras
+    if "max_stretch" in x:   # a finite-strain solve: its strains and the linear sphere beside it
+        lines.append(f"  principal stretches {num(x['min_stretch'], '.4f')}..{num(x['max_stretch'], '.4f')},"
+                     f" deformed slope under the load {num(x['loaded_slope'], '.3f')}, FE equilibrium residual"
+                     f" {num(x.get('equilibrium_residual', math.nan), '.1e')}, load transfer error"
+                     f" {num(x.get('transfer_error', math.nan), '.1e')}; linear sphere on the same"
+                     f" mesh: h~(0) = {num(x['linear_h_center'], '.6g')}, h~_neck = {num(x['linear_h_neck'], '.6g')}")
+    if sol.accuracy:
+        lines.append("  measured error: " + ", ".join(f"{k} {v:.1e}" for k, v in sol.accuracy.items())
+                     + " (relative; docs/physics.md)")
+    lines += [f"  warning: {w}" for w in sol.warnings]
+    return "\n".join(lines)
+
+
+def run_text(rep) -> str:
+    """`leidensweep run`'s summary of a sweep (a :class:`leidensweep.sweep.RunReport`)."""
+    if rep.up_to_date:
+        lines = [f"{rep.path}: up to date ({rep.n_points} points, nothing to solve)"]
+    else:
+        lines = [f"{rep.path}: {rep.n_points} points, {rep.n_unique} distinct lambdas in {rep.n_chunks} chunks;"
+                 f" solved {rep.n_solved} this run, {rep.n_from_checkpoint} from checkpoints; {rep.wall_time_s:.1f} s"]
+    if rep.failures:
+        lines.append(f"{len(rep.failures)} lambda(s) failed to converge:")
+        lines += [f"  lam = {lam:.6g}: {msg}" for lam, msg in rep.failures[:20]]
+    return "\n".join(lines)
+

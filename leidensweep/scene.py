@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from . import geometry as geo
 from .errors import ParameterError
 from .models import registry
-from .settings import METHODS, SolverSettings, settings_for
+from .settings import METHODS, Method, SolverSettings, settings_for
 
 #: The model ladder, cheapest first (docs/physics.md), from the registry.
 MODELS = registry.NAMES
@@ -93,9 +93,9 @@ class Scene:
                      if p == self.preset]
             return ("preset", self.preset, " | ".join(m.presets) + f" for model {self.model}"
                     + (f" ({'; '.join(extra)})" if extra else ""))
-        if self.relax is not None and self.method != "picard":
+        if self.relax is not None and self.method != Method.PICARD:
             return ("relax", self.relax, "only with method = picard")
-        return None
+        return m.scene_problem(self)
 
     @property
     def geo(self) -> geo.Geometry:

@@ -10,11 +10,19 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field
+from enum import Enum
 
 from .errors import ParameterError
 from .mesh import MeshSpec
 
-METHODS = ("newton", "picard")
+class Method(str, Enum):
+    """The film solver: Newton (the solver) or the paper's Picard fixed point (a baseline)."""
+
+    NEWTON = "newton"
+    PICARD = "picard"
+
+
+METHODS = tuple(m.value for m in Method)
 
 
 @dataclass(frozen=True)
@@ -36,18 +44,21 @@ class SolverSettings:
     max_iter: int = 80
     max_time_s: float = 60.0
     mesh: MeshSpec = field(default_factory=MeshSpec)
-    method: str = "newton"
+    method: Method = Method.NEWTON
     h_floor: float = 0.2
     relax: float = 0.5
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise ParameterError("method", self.method, "one of " + ", ".join(METHODS))
+        object.__setattr__(self, "method", Method(self.method))
         if not (0 < self.relax <= 1):
             raise ParameterError("relax", self.relax, "0 < relax <= 1")
 
     def asdict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["method"] = self.method.value   # plain data: JSON, digests and attributes
+        return d
 
 
 #: Named accuracy presets (mesh families).

@@ -8,6 +8,7 @@ that: its fields are frozen and its arrays read-only.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Optional
@@ -15,6 +16,38 @@ from typing import Optional
 import numpy as np
 
 from .scales import Material, Scales
+
+
+class FrozenDict(dict):
+    """A read-only dict: a result's extras, settings and accuracy.  Still a dict (JSON, **,
+    .get) and picklable (a pool sends results between processes); any mutation raises."""
+
+    def _read_only(self, *args, **kwargs):
+        raise TypeError("a Solution is frozen: its mappings are read-only (dataclasses.replace makes a new one)")
+
+    __setitem__ = __delitem__ = __ior__ = clear = pop = popitem = setdefault = update = _read_only
+
+    def __reduce__(self):
+        return (FrozenDict, (dict(self),))
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return FrozenDict(copy.deepcopy(dict(self), memo))
+
+
+def freeze(value):
+    """Mappings as FrozenDicts, lists as tuples and arrays read-only copies, all the way down."""
+    if isinstance(value, dict):
+        return FrozenDict({k: freeze(v) for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(freeze(v) for v in value)
+    if isinstance(value, np.ndarray):
+        a = np.array(value)
+        a.flags.writeable = False
+        return a
+    return value
 
 
 @dataclass(frozen=True)
@@ -63,6 +96,8 @@ class Solution:
             a.flags.writeable = False
             object.__setattr__(self, k, a)  # frozen: the one place the arrays are set
         object.__setattr__(self, "warnings", tuple(self.warnings))
+        for k in ("settings", "extras", "accuracy"):
+            object.__setattr__(self, k, freeze(getattr(self, k)))
         if not self.rung:
             object.__setattr__(self, "rung", self.model)
 

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, code_digest
-from .models.fem import displacement_dataset
 from .scales import LONG_NAMES as MATERIAL_LONG_NAMES
 from .scales import UNITS as MATERIAL_UNITS
 
@@ -66,7 +65,7 @@ VARIABLES = {
     "max_stretch": ("1", "neohookean: largest principal stretch in the sphere"),
     "min_stretch": ("1", "neohookean: smallest principal stretch in the sphere"),
     "loaded_slope": ("1", "neohookean: steepest deformed surface slope inside the radius carrying 99 % of the film force"),
-    "pin_load": ("1", "neohookean: share of the weight carried by the top pole's support (the film carries the rest)"),
+    "equilibrium_residual": ("1", "neohookean: FE residual of the sphere under the film's final pressure, relative to the loads"),
     "transfer_error": ("1", "neohookean: |film load received by the FE surface / weight - 1| before its balancing scale"),
     "linear_h_center": ("1", "neohookean: h_center of the linear finite sphere on the same mesh [delta_H]"),
     "linear_h_neck": ("1", "neohookean: h_neck of the linear finite sphere on the same mesh [delta_H]"),
@@ -248,7 +247,7 @@ DROP_VARIABLES = {
 
 
 def drop_dataset(run):
-    """A drop (:class:`leidensweep.models.drop.DropRun`) as a Dataset over `time` (every
+    """A drop (:class:`leidensweep.dynamics.run.DropRun`) as a Dataset over `time` (every
     step) and `frame` x `node` (stored profiles), SI units, with its outcome, events and
     evidence as attributes."""
     import xarray as xr
@@ -282,6 +281,26 @@ def drop_dataset(run):
         if k in ds.variables:
             ds[k].attrs.update(units=unit, long_name=ln)
     return ds
+
+
+def displacement_dataset(sol):
+    """The displacement field of a finite-sphere solution (vertices of the FE mesh),
+    dimensional when the solve was dimensional, else in units of R; written by
+    `solve --model fem --save`."""
+    import xarray as xr
+
+    f = sol.field
+    R = sol.material.R if sol.material is not None else 1.0
+    E = sol.material.E if sol.material is not None else 1.0
+    unit = "m" if sol.material is not None else "R"
+    return xr.Dataset(
+        {"r": ("vertex", f.r * R, {"units": unit, "long_name": "radius of the mesh vertex"}),
+         "z": ("vertex", f.z * R, {"units": unit, "long_name": "height above the sphere centre"}),
+         "u_r": ("vertex", f.u_r * R, {"units": unit, "long_name": "radial displacement"}),
+         "u_z": ("vertex", f.u_z * R, {"units": unit, "long_name": "vertical displacement (top pole fixed)"}),
+         "triangles": (("triangle", "corner"), f.triangles, {"units": "1", "long_name": "mesh connectivity"})},
+        attrs={"lam": sol.lam, "lH_over_R": f.lH_over_R, "nu": f.nu, "E_scale_Pa": E},
+    )
 
 
 def save_solution(sol, path) -> list[Path]:

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from leidensweep import __version__
-from leidensweep.models import fem
-from leidensweep.models.halfspace import solve_halfspace
+from leidensweep.coupling import condensed, steady
+from leidensweep.solid import material
+from leidensweep.halfspace import solve_halfspace
 from leidensweep.scales import Material, scales
 from leidensweep.settings import PRESETS, SolverSettings, presets_digest
 from leidensweep.threads import pinned
@@ -38,7 +39,7 @@ LAMS = [float(x) for x in 10.0 ** np.arange(-12, 6.001, 0.125)]
 FEM_SCENES = [(1.648e-5, 0.148, 0.5, "worked sphere"), (1e-4, 0.38, 0.5, "l_H/R 0.38"),
               (1e-8, 0.26, 0.5, "l_H/R 0.26, lambda 1e-8")]
 FEM_DIMENSIONAL = [(18.46e-3, 22.7e3, 0.35, "R 18.46 mm, E 22.7 kPa, nu 0.35")]
-FINER = fem.FemSpec(n_contact=24.0, n_neck=15.0)
+FINER = condensed.FemSpec(n_contact=24.0, n_neck=15.0)
 
 
 def rel(a, b, k):
@@ -91,9 +92,9 @@ def _fem_rows():
         scenes.append((sc.lam, sc.lH_over_R, nu, name))
     rows = []
     for lam, rc, nu, name in scenes:
-        finest = fem.solve_fem(lam, rc, nu, FINER)
-        ref = fem.solve_fem(lam, rc, nu, fem.REFERENCE)
-        dflt = fem.solve_fem(lam, rc, nu, fem.FAST)
+        finest = steady.solve_fem(lam, rc, nu, FINER)
+        ref = steady.solve_fem(lam, rc, nu, condensed.REFERENCE)
+        dflt = steady.solve_fem(lam, rc, nu, condensed.FAST)
         row = {"scene": name, "lam": lam, "lH_over_R": rc, "nu": nu,
                "default": {k: rel(dflt, finest, k) for k in QUANTITIES},
                "reference": {k: rel(ref, finest, k) for k in QUANTITIES}}

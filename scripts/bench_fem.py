@@ -20,14 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from leidensweep import cache
-from leidensweep.models import fem
-from leidensweep.models.halfspace import solve_halfspace
+from leidensweep.coupling import condensed, steady
+from leidensweep.solid import material
+from leidensweep.halfspace import solve_halfspace
 from leidensweep.threads import pinned
 
 SCENES = [(1.648e-5, 0.148, "worked sphere (R 7 mm, E 50 kPa)"), (1e-4, 0.38, "l_H/R 0.38"),
           (1e-8, 0.26, "l_H/R 0.26, lambda 1e-8")]
-VARIANTS = [fem.CorrectionSpec(n_contact=12, stride=4), fem.CorrectionSpec(n_contact=16, stride=6),
-            fem.FAST, fem.CorrectionSpec(n_contact=24, stride=6)]
+VARIANTS = [condensed.CorrectionSpec(n_contact=12, stride=4), condensed.CorrectionSpec(n_contact=16, stride=6),
+            condensed.FAST, condensed.CorrectionSpec(n_contact=24, stride=6)]
 
 
 def cold():
@@ -92,14 +93,14 @@ def gauge_rows() -> list[str]:
     sc = scales(Material(R=12e-3, E=20e3, nu=0.3))
     out = ["## Load balance: h_center - h0 [delta_H] in the top-pole gauge", "",
            "| scene | default preset | reference | difference |", "|---|---|---|---|"]
-    s = fem.solve_fem(1.648e-5, 0.148, 0.5)
+    s = steady.solve_fem(1.648e-5, 0.148, 0.5)
     ref = WORKED_DEFLECTION_INDEPENDENT
     out.append(f"| worked sphere (lambda 1.648e-5, l_H/R 0.148, nu 0.5) | {s.h_center - s.h0:.6f} |"
                f" {ref:.6f} (independent curved Taylor-Hood FE) | {s.h_center - s.h0 - ref:+.1e} |")
-    s = fem.solve_fem(sc.lam, sc.lH_over_R, 0.3)
+    s = steady.solve_fem(sc.lam, sc.lH_over_R, 0.3)
     refs = []
     for n in (12, 16, 24):
-        r = fem.solve_fem(sc.lam, sc.lH_over_R, 0.3, fem.FemSpec(n_contact=n, n_neck=10 * n / 16))
+        r = steady.solve_fem(sc.lam, sc.lH_over_R, 0.3, condensed.FemSpec(n_contact=n, n_neck=10 * n / 16))
         refs.append(r.h_center - r.h0)
     out.append(f"| R 12 mm, E 20 kPa, nu 0.3 (lambda {sc.lam:.3g}, l_H/R {sc.lH_over_R:.3f}) |"
                f" {s.h_center - s.h0:.6f} | {refs[-1]:.6f} (reference path, n_contact 12/16/24:"
@@ -125,7 +126,7 @@ def main():
         t_hs, hs = timed(lambda: solve_halfspace(lam))
         cold()
         t = time.perf_counter()
-        ref = fem.solve_fem(lam, rc, 0.5, spec=fem.REFERENCE, start=hs)
+        ref = steady.solve_fem(lam, rc, 0.5, spec=condensed.REFERENCE, start=hs)
         t_ref = time.perf_counter() - t
         lines += [f"## {name}: lambda = {lam:g}, l_H/R = {rc}", "",
                   "| path | FE dofs | load modes | cold [s] | / halfspace cold | h_center | h_neck | r_neck | profile |",
@@ -134,21 +135,21 @@ def main():
                   f"| reference | {ref.message.split(' dofs')[0].split(', ')[-1]} | every film node | {t_ref:.1f} |"
                   f" {t_ref / t_hs:.0f} | 0 | 0 | 0 | 0 |"]
         for v in VARIANTS:
-            tf, s = timed(lambda: fem.solve_fem(lam, rc, 0.5, spec=v, start=solve_halfspace(lam)))
+            tf, s = timed(lambda: steady.solve_fem(lam, rc, 0.5, spec=v, start=solve_halfspace(lam)))
             dofs = s.message.split(" FE dofs")[0].split(", ")[-1]
             modes = s.message.split(" FE load modes")[0].split(", ")[-1]
-            tag = " (default)" if v == fem.FAST else ""
+            tag = " (default)" if v == condensed.FAST else ""
             lines.append(f"| corrected n_contact={v.n_contact:g}, stride={v.stride}{tag} | {dofs} | {modes} |"
                          f" {tf:.2f} | {tf / t_hs:.1f} | " + " | ".join(f"{e:.1e}" for e in errors(s, ref)) + " |")
         # the next point of a sweep at fixed (l_H/R, nu): lambda 5 % on, in the same band,
         # correction and operators cached, the previous solution as the guess (both models)
         lam2 = lam * 1.05
-        fem.solve_fem(lam2, rc, 0.5, start=hs)
+        steady.solve_fem(lam2, rc, 0.5, start=hs)
         solve_halfspace(lam2, guess=hs)
         ts, th = [], []
         for _ in range(5):
             t = time.perf_counter()
-            fem.solve_fem(lam2, rc, 0.5, start=hs)
+            steady.solve_fem(lam2, rc, 0.5, start=hs)
             ts.append(time.perf_counter() - t)
             t = time.perf_counter()
             solve_halfspace(lam2, guess=hs)

@@ -34,8 +34,9 @@ from leidensweep.geometry import SPHERE  # noqa: E402
 from leidensweep.settings import presets_digest  # noqa: E402
 from leidensweep.mesh import MeshSpec  # noqa: E402
 from leidensweep.laws import hertz, rigid  # noqa: E402
-from leidensweep.models.halfspace import PRESETS, SolverSettings, solve_halfspace  # noqa: E402
-from leidensweep.models.picard import solve_picard  # noqa: E402
+from leidensweep.halfspace import solve_halfspace
+from leidensweep.settings import PRESETS, SolverSettings  # noqa: E402
+from leidensweep.picard import solve_picard  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -29,9 +29,11 @@ from dataclasses import replace
 from pathlib import Path
 
 from leidensweep import __version__
-from leidensweep.models import fem
-from leidensweep.models.halfspace import solve_halfspace
-from leidensweep.models.neohookean import DEFAULT, compress_between_plates, extended_hertz_plate_force, solve_neohookean
+from leidensweep.coupling import condensed, steady
+from leidensweep.solid import material
+from leidensweep.halfspace import solve_halfspace
+from leidensweep.coupling.tangent import DEFAULT, solve_neohookean
+from leidensweep.solid.contact import compress_between_plates, extended_hertz_plate_force
 from leidensweep.settings import SolverSettings
 from leidensweep.threads import pinned
 
@@ -87,8 +89,8 @@ def cost(lr: float) -> dict:
     row = {"lH_over_R": lr}
     runs = {
         "neohookean": lambda: solve_neohookean(LAM, lr, NU, settings=ST),
-        "fem_reference": lambda: fem.solve_fem(LAM, lr, NU, spec=fem.REFERENCE, settings=ST),
-        "fem": lambda: fem.solve_fem(LAM, lr, NU, settings=ST),
+        "fem_reference": lambda: steady.solve_fem(LAM, lr, NU, spec=condensed.REFERENCE, settings=ST),
+        "fem": lambda: steady.solve_fem(LAM, lr, NU, settings=ST),
         "halfspace": lambda: solve_halfspace(LAM, ST),
     }
     for name, fn in runs.items():

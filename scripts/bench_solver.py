@@ -23,7 +23,8 @@ import numpy as np  # noqa: E402
 
 from leidensweep import cache, kernels, mesh  # noqa: E402
 from leidensweep.mesh import MeshSpec, make_mesh  # noqa: E402
-from leidensweep.models.halfspace import PRESETS, SolverSettings, solve_halfspace  # noqa: E402
+from leidensweep.halfspace import solve_halfspace
+from leidensweep.settings import PRESETS, SolverSettings  # noqa: E402
 
 REPEATS = 7
 

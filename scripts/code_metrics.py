@@ -1,19 +1,23 @@
-"""Structural counts of the package (the model-registry refactor's yardsticks).
+"""Structural counts of the package (the layering's yardsticks, enforced by tests/test_layers.py).
 
     python scripts/code_metrics.py [--json]
 
 Counts, by reading the source with :mod:`ast` (nothing is imported):
 
-* model-name comparisons outside the registry (`leidensweep/models/registry.py`): a string
-  literal naming a model in a comparison (``==``, ``!=``, ``in``, ``not in``, also inside a
-  tuple/list/set), a dict literal keyed by model names (dispatch), and ``partition(":")`` /
-  ``split(":")`` calls (the old "rung:preset" strings parsed back);
+* model-name comparisons outside the registry (`leidensweep/models/registry.py` and its
+  interface `models/base.py`): a string literal naming a model or a solver method (the names
+  are read from the registry's model classes, ``name = "..."``, and from settings.METHODS),
+  or a module constant holding one, in a comparison (``==``, ``!=``, ``in``, ``not in``, also
+  inside a tuple/list/set), a dict literal keyed by model names (dispatch), and
+  ``partition(":")`` / ``split(":")`` calls (the "rung:preset" labels parsed back);
 * function-local imports of the package's own modules (lazy imports of heavy optional
   libraries are listed separately: they are fine);
-* imports that go upward in the layer table of the README (:data:`LAYERS`);
-* the longest functions, and the length of ``cli.py``.
+* imports that go upward in the layer table of the README (:data:`LAYERS`), or, inside a
+  layer, to a module listed after the importer;
+* the longest functions (nested functions counted inside their parent), the longest modules,
+  and the length of ``cli.py``.
 
-The layer table is also what ``tests/test_layers.py`` enforces.
+Limits: :data:`MAX_FUNCTION_LINES`, :data:`MAX_MODULE_LINES`, :data:`MAX_CLI_LINES`.
 """
 
 from __future__ import annotations
@@ -26,39 +30,79 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "leidensweep"
 
-MODEL_NAMES = {"rigid", "hertz", "halfspace", "auto", "fem"}
-REGISTRY_FILES = {"models/registry.py"}
+REGISTRY_FILES = {"models/registry.py", "models/base.py"}
+MAX_FUNCTION_LINES = 60
+MAX_MODULE_LINES = 600
+MAX_CLI_LINES = 350
+
+
+def _class_names(path: Path) -> set[str]:
+    """The ``name = "..."`` class attributes of a module (the models it defines)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ClassDef):
+            for st in node.body:
+                if (isinstance(st, ast.Assign) and any(getattr(t, "id", "") == "name" for t in st.targets)
+                        and isinstance(st.value, ast.Constant) and isinstance(st.value.value, str)):
+                    out.add(st.value.value)
+    return out
+
+
+def _methods() -> set[str]:
+    """The values of settings.Method (the solver methods, an Enum of strings)."""
+    for node in ast.walk(ast.parse((PKG / "settings.py").read_text())):
+        if isinstance(node, ast.ClassDef) and node.name == "Method":
+            return {st.value.value for st in node.body if isinstance(st, ast.Assign)
+                    and isinstance(st.value, ast.Constant) and isinstance(st.value.value, str)}
+    return set()
+
+
+#: every model name of the registry and every solver method
+MODEL_NAMES = (_class_names(PKG / "models" / "rungs.py") | _class_names(PKG / "models" / "registry.py")
+               | _methods())
 
 #: The README's layer table, lowest first: a module may import only from its own layer or
 #: the ones before it (module paths relative to the package, '*' a whole subpackage).
 LAYERS = [
-    ("parameters", ["__init__", "errors", "scales", "regimes"]),
+    ("parameters", ["__init__", "errors", "regimes", "scales"]),
     ("caches", ["cache"]),
     ("operators and closed forms", ["kernels", "solution", "laws/*"]),
-    ("geometries", ["geometry"]),
-    ("numerics", ["mesh", "settings", "threads"]),
-    ("the film problem", ["film"]),
-    ("models", ["validity", "models/*"]),
+    ("geometries", ["geometry", "validity"]),
+    ("numerics", ["threads", "mesh", "settings"]),
+    ("solid", ["solid/__init__", "solid/material", "solid/meshes", "solid/linear", "solid/newton",
+               "solid/neohookean", "solid/contact"]),
+    ("the film problem", ["film", "picard", "halfspace"]),
+    ("coupling", ["coupling/__init__", "coupling/surface", "coupling/condensed", "coupling/compliance",
+                  "coupling/steady", "coupling/tangent"]),
+    ("dynamics", ["dynamics/__init__", "dynamics/scene", "dynamics/system", "dynamics/integrator",
+                  "dynamics/modes", "dynamics/run"]),
+    ("models", ["models/__init__", "models/auto", "models/base", "models/rungs", "models/registry"]),
     ("scene and API", ["scene", "api"]),
-    ("execution and storage", ["config", "executors", "store", "sweep", "measurements"]),
-    ("analysis and output", ["fit", "power", "infer", "figures", "reports"]),
+    ("execution and storage", ["config", "executors", "store", "checkpoints", "measurements", "sweep"]),
+    ("analysis and output", ["plotting", "fit", "figures", "fit_figures", "drop_figures", "power", "likelihood",
+                             "lambda_table", "infer",
+                             "reports"]),
     ("command line", ["cli"]),
 ]
 
 
 def module_name(path: Path) -> str:
-    rel = path.relative_to(PKG).with_suffix("")
-    parts = list(rel.parts)
-    if parts[-1] == "__init__" and len(parts) > 1:
-        parts = parts[:-1]
-    return "/".join(parts)
+    """The module's path relative to the package without .py ('solid/__init__' for a
+    subpackage's __init__, '__init__' for the package's)."""
+    return path.relative_to(PKG).with_suffix("").as_posix()
 
 
 def layer_of(mod: str) -> int | None:
+    pos = position_of(mod)
+    return None if pos is None else pos[0]
+
+
+def position_of(mod: str) -> tuple[int, int] | None:
+    """(layer, place in the layer) of a module; a '*' entry gives its modules one place."""
     for i, (_, mods) in enumerate(LAYERS):
-        for m in mods:
+        for j, m in enumerate(mods):
             if m == mod or (m.endswith("/*") and (mod == m[:-2] or mod.startswith(m[:-1]))):
-                return i
+                return i, j
     return None
 
 
@@ -70,12 +114,23 @@ def _rel(p: Path) -> str:
     return p.relative_to(PKG).as_posix()
 
 
-def _is_model_literal(node) -> bool:
+def _is_model_literal(node, constants=frozenset()) -> bool:
     if isinstance(node, ast.Constant) and isinstance(node.value, str):
         return node.value in MODEL_NAMES or node.value.split(":")[0] in MODEL_NAMES and ":" in node.value
+    if isinstance(node, ast.Name) and node.id in constants:
+        return True   # a module constant that holds a model name
     if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
-        return any(_is_model_literal(e) for e in node.elts)
+        return any(_is_model_literal(e, constants) for e in node.elts)
     return False
+
+
+def _model_constants(tree) -> frozenset:
+    """Module-level names bound to a model-name string (NAME = "halfspace")."""
+    out = set()
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and _is_model_literal(node.value) and isinstance(node.value, ast.Constant):
+            out |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+    return frozenset(out)
 
 
 def _names_a_regime(node) -> bool:
@@ -89,6 +144,7 @@ def model_comparisons() -> list[str]:
         if _rel(p) in REGISTRY_FILES:
             continue
         tree = ast.parse(p.read_text())
+        consts = _model_constants(tree)
         regime_dicts = {id(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
                         and any(_names_a_regime(t) or "REGIME" in getattr(t, "id", "") for t in n.targets)}
         for node in ast.walk(tree):
@@ -99,7 +155,7 @@ def model_comparisons() -> list[str]:
                 ops = [node.left, *node.comparators]
                 if any(_names_a_regime(x) for x in ops):
                     continue  # "hertz" / "rigid" as a fit regime, not a model
-                if any(_is_model_literal(x) for x in ops):
+                if any(_is_model_literal(x, consts) for x in ops):
                     hits.append(where)
             elif isinstance(node, ast.Dict):
                 if sum(1 for k in node.keys if isinstance(k, ast.Constant) and _is_model_literal(k)) >= 2:
@@ -159,23 +215,36 @@ def local_imports() -> tuple[list[str], list[str]]:
 
 
 def upward_imports() -> list[str]:
-    """Imports (anywhere in a module) of a module in a later layer of LAYERS."""
+    """Imports (anywhere in a module) of a module in a later layer of LAYERS, or listed after
+    the importer in its own layer (a package's __init__ may import its own modules)."""
     out = []
     for p in _files():
         me = module_name(p)
-        lm = layer_of(me)
+        pm = position_of(me)
         for node in ast.walk(ast.parse(p.read_text())):
             if not isinstance(node, (ast.Import, ast.ImportFrom)):
                 continue
             for t in _targets(p, node):
-                lt = layer_of(t)
-                if t == me or me == "__init__":
+                pt = position_of(t)
+                if t == me or me == "__init__" or (me.endswith("/__init__") and t.startswith(me[:-8])):
                     continue
-                if lm is None or lt is None:
+                if pm is None or pt is None:
                     out.append(f"{_rel(p)}:{node.lineno} {me} -> {t} (not in the layer table)")
-                elif lt > lm:
-                    out.append(f"{_rel(p)}:{node.lineno} {me} ({LAYERS[lm][0]}) -> {t} ({LAYERS[lt][0]})")
+                elif pt[0] > pm[0]:
+                    out.append(f"{_rel(p)}:{node.lineno} {me} ({LAYERS[pm[0]][0]}) -> {t} ({LAYERS[pt[0]][0]})")
+                elif pt[0] == pm[0] and pt[1] > pm[1]:
+                    out.append(f"{_rel(p)}:{node.lineno} {me} -> {t} (later in the layer {LAYERS[pm[0]][0]})")
     return sorted(set(out))
+
+
+def long_modules(limit: int = MAX_MODULE_LINES) -> list[tuple[int, str]]:
+    """Modules over `limit` lines."""
+    return sorted(((n, _rel(p)) for p in _files() if (n := len(p.read_text().splitlines())) > limit), reverse=True)
+
+
+def long_functions(limit: int = MAX_FUNCTION_LINES) -> list[tuple[int, str]]:
+    """Functions (methods, nested functions inside their parent's count) over `limit` lines."""
+    return [row for row in longest_functions(10**6) if row[0] > limit]
 
 
 def longest_functions(n: int = 10) -> list[tuple[int, str]]:
@@ -195,6 +264,9 @@ def metrics() -> dict:
         "function_local_library_imports": lazy,
         "upward_imports": upward_imports(),
         "longest_functions": longest_functions(),
+        "functions_over_limit": long_functions(),
+        "modules_over_limit": long_modules(),
+        "longest_modules": sorted(((len(p.read_text().splitlines()), _rel(p)) for p in _files()), reverse=True)[:8],
         "cli_lines": len((PKG / "cli.py").read_text().splitlines()),
     }
 
@@ -209,8 +281,13 @@ def main() -> None:
         for x in m[k]:
             print(f"    {x}")
     print(f"function_local_library_imports (lazy heavy libraries, fine): {len(m['function_local_library_imports'])}")
+    print(f"functions over {MAX_FUNCTION_LINES} lines: {len(m['functions_over_limit'])}")
     print("longest functions:")
     for n, name in m["longest_functions"]:
+        print(f"    {n:4d}  {name}")
+    print(f"modules over {MAX_MODULE_LINES} lines: {len(m['modules_over_limit'])}")
+    print("longest modules:")
+    for n, name in m["longest_modules"]:
         print(f"    {n:4d}  {name}")
     print(f"cli.py lines: {m['cli_lines']}")
 

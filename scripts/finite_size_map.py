@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from leidensweep import __version__
-from leidensweep.models import fem
-from leidensweep.models.halfspace import solve_halfspace
+from leidensweep.coupling import condensed, steady
+from leidensweep.solid import material
+from leidensweep.halfspace import solve_halfspace
 from leidensweep.settings import presets_digest
 from leidensweep.threads import pinned
 
@@ -36,13 +37,13 @@ def main():
         for i, lam in enumerate(LAMS):
             hs = solve_halfspace(lam)
             for j, rc in enumerate(RATIOS):
-                f = fem.solve_fem(lam, rc, nu, start=hs)
+                f = steady.solve_fem(lam, rc, nu, start=hs)
                 if f.converged:
                     err[k, i, j] = max(abs(hs.h_center / f.h_center - 1), abs(hs.h_neck / f.h_neck - 1))
                 print(f"nu={nu} lam={lam:g} l_H/R={rc}: {err[k, i, j]:.2e} ({f.message[:40]})", flush=True)
     data = {"lam": LAMS, "lH_over_R": RATIOS, "nu": NUS, "error": err.tolist(),
             "error_definition": "max(|h_center_hs/h_center_fem - 1|, |h_neck_hs/h_neck_fem - 1|)",
-            "fem_path": {"path": "corrected", **fem.FAST.__dict__}, "presets_digest": presets_digest(),
+            "fem_path": {"path": "corrected", **condensed.FAST.__dict__}, "presets_digest": presets_digest(),
             "leidensweep_version": __version__, "wall_time_s": time.perf_counter() - t0}
     (ROOT / "leidensweep" / "data" / "finite_size.json").write_text(json.dumps(data, indent=1))
     lines = ["# The half-space model's finite-size error (the map `model = \"auto\"` reads)", "",

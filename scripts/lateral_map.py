@@ -5,7 +5,7 @@ Usage:  python scripts/lateral_map.py [-o leidensweep/data/lateral.json]
 The linear models (halfspace, fem) evaluate the gap at the undeformed radius and load the
 undeformed surface; the surface also moves sideways (by u_r, of order (1 - 2 nu) l_H^2 / R).
 For each (nu, lambda, l_H/R) of the grid this solves the reference fem path both ways
-(:func:`leidensweep.models.fem.solve_fem_deformed`, on one FE mesh) and records the relative
+(:func:`leidensweep.coupling.steady.solve_fem_deformed`, on one FE mesh) and records the relative
 change of h_center, h_neck, r_neck and p_max, and the largest |u_r| / l_H in the contact.
 The table is what `auto` and the fem/halfspace validity read (leidensweep.models.auto.
 lateral_error); docs/fem.md quotes it.  A mesh check at the worked sphere (two FE meshes)
@@ -22,19 +22,20 @@ from pathlib import Path
 import numpy as np
 
 from leidensweep import __version__
-from leidensweep.models import fem
+from leidensweep.coupling import condensed, steady
+from leidensweep.solid import material
 from leidensweep.threads import pinned
 
 NUS = (0.3, 0.4, 0.5)
 LAMS = (1e-8, 1.648e-5, 1e-2)
 RATIOS = (0.05, 0.1, 0.2, 0.3)
 QUANTITIES = ("h_center", "h_neck", "r_neck", "p_max")
-SPEC = fem.FemSpec(n_contact=10, n_neck=6)
+SPEC = condensed.FemSpec(n_contact=10, n_neck=6)
 
 
 def effect(lam, rc, nu, spec=SPEC):
-    a = fem.solve_fem(lam, rc, nu, spec)
-    b, info = fem.solve_fem_deformed(lam, rc, nu, spec)
+    a = steady.solve_fem(lam, rc, nu, spec)
+    b, info = steady.solve_fem_deformed(lam, rc, nu, spec)
     if not (a.converged and b.converged):
         return None, info
     # relative change; r_neck is 0 where there is no neck: its absolute change [l_H] then
@@ -59,7 +60,7 @@ def main():
                         table[k][a, b, c] = eff[k]
                 print(nu, lam, rc, eff, info, flush=True)
     check = {}
-    for name, spec in (("n_contact 10", SPEC), ("reference mesh (n_contact 16)", fem.REFERENCE)):
+    for name, spec in (("n_contact 10", SPEC), ("reference mesh (n_contact 16)", condensed.REFERENCE)):
         check[name] = {str(nu): effect(1.648e-5, 0.148, nu, spec)[0] for nu in (0.3, 0.5)}
     out = {"nu": list(NUS), "lam": list(LAMS), "lH_over_R": list(RATIOS),
            "effect": {k: np.where(np.isfinite(v), v, None).tolist() for k, v in table.items()},

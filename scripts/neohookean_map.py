@@ -3,7 +3,7 @@ against the linear one over (nu, lambda, l_H/R).
 
 Usage:  python scripts/neohookean_map.py [-o leidensweep/data/neohookean.json]
 
-Each neo-Hookean solve (:func:`leidensweep.models.neohookean.solve_neohookean`, default FE
+Each neo-Hookean solve (:func:`leidensweep.coupling.tangent.solve_neohookean`, default FE
 mesh) also solves the linear finite sphere on the same FE mesh (the fem reference path: the
 film on the undeformed surface), so one solve per point gives the relative change
 effect = h_neohookean / h_linear - 1 of h_center and h_neck, with the largest and smallest
@@ -21,7 +21,7 @@ from pathlib import Path
 
 
 from leidensweep import __version__
-from leidensweep.models.neohookean import DEFAULT, solve_neohookean
+from leidensweep.coupling.tangent import DEFAULT, solve_neohookean
 from leidensweep.settings import SolverSettings
 from leidensweep.threads import pinned
 
@@ -49,7 +49,7 @@ def main() -> None:
                            "effect_h_center": s.h_center / x["linear_h_center"] - 1.0,
                            "effect_h_neck": s.h_neck / x["linear_h_neck"] - 1.0,
                            "max_stretch": x["max_stretch"], "min_stretch": x["min_stretch"],
-                           "loaded_slope": x["loaded_slope"], "pin_load": x["pin_load"], "transfer_error": x["transfer_error"],
+                           "loaded_slope": x["loaded_slope"], "equilibrium_residual": x["equilibrium_residual"], "transfer_error": x["transfer_error"],
                            "seconds": time.perf_counter() - t,
                            "outer_passes": x["outer_passes"], "continuation_steps": x["continuation_steps"]}
                     rows.append(row)

@@ -1,5 +1,5 @@
 """Where is the steady float unstable?  The sphere's mode of the linearised drop problem
-(leidensweep.models.drop.sphere_mode) over R x E at three superheats.
+(leidensweep.dynamics.modes.sphere_mode) over R x E at three superheats.
 
 Usage:  python scripts/stability_map.py [-o docs/stability_map.md]
 
@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from leidensweep import solve
-from leidensweep.models import drop as dm
+from leidensweep.coupling.compliance import HALFSPACE
+from leidensweep.dynamics.modes import sphere_mode
+from leidensweep.dynamics.scene import Units
 from leidensweep.scales import Material, scales
 from leidensweep.settings import settings_for
 
@@ -29,10 +31,10 @@ DTS = (20.0, 115.0, 300.0)
 def entry(R, E, dT, st):
     m = Material(R=R, E=E, delta_T=dT)
     sc = scales(m)
-    u = dm.Units.of(m, sc)
+    u = Units.of(m, sc)
     s = solve(R=R, E=E, delta_T=dT, preset="fast")
-    prob, _ = dm.film_problem("halfspace", sc.lam, sc.lH_over_R, m.nu, st)
-    mu = dm.sphere_mode(prob, sc.lam, u.Gamma, s.p, s.h0)
+    gap = HALFSPACE.build(sc.lam, sc.lH_over_R, m.nu, st)
+    mu = sphere_mode(gap, sc.lam, u.Gamma, s.p, s.h0)
     return mu.real / abs(mu), sc.lam, sc.lH_over_R
 
 

@@ -17,7 +17,7 @@ from leidensweep import cli, sweep
 
 faulthandler.register(signal.SIGUSR1, all_threads=True)  # a test that times out asks where it hangs
 ready, after = Path(sys.argv[1]), int(sys.argv[2])
-real = sweep._write_chunk
+real = sweep.write_chunk
 count = [0]
 
 
@@ -30,5 +30,5 @@ def paused(*args, **kwargs):
             time.sleep(3600)  # a signal's handler (KeyboardInterrupt, SIGTERM's) ends it
 
 
-sweep._write_chunk = paused
+sweep.write_chunk = paused
 sys.exit(cli.main(sys.argv[3:]))

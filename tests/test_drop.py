@@ -1,4 +1,4 @@
-"""The sphere in time (leidensweep.models.drop) against exact limits: the Reynolds drainage
+"""The sphere in time (leidensweep.dynamics) against exact limits: the Reynolds drainage
 law, the steady solve, the linearised oscillation about the float; conservation of vapour
 and of evaporated mass; the measured convergence orders; and one-line errors."""
 
@@ -10,22 +10,26 @@ import pytest
 
 from leidensweep import drop, solve
 from leidensweep.cli import main
-from leidensweep.models import drop as dm
+from leidensweep.coupling.compliance import HALFSPACE, RIGID
+from leidensweep.dynamics.integrator import integrate
+from leidensweep.dynamics.modes import sphere_mode
+from leidensweep.dynamics.run import run
+from leidensweep.dynamics.scene import DropScene, DropSettings, NDScene, Units
 from leidensweep.scales import Material, scales
 from leidensweep.settings import settings_for
 
 M = Material()
 SC = scales(M)
-U = dm.Units.of(M, SC)
+U = Units.of(M, SC)
 
 
 def _drainage_end(refine: float, steps: int) -> float:
     """D(t_end)/D0 of a rigid sphere under its weight without evaporation, fixed steps."""
     tau = 6 * math.pi * M.eta * M.R**2 / SC.F
-    scene = dm.DropScene(height=10e-6, contact_height=1e-9, t_end=2 * tau, inertia=False, evaporation=False)
+    scene = DropScene(height=10e-6, contact_height=1e-9, t_end=2 * tau, inertia=False, evaporation=False)
     st = settings_for("default")
     st = replace(st, mesh=replace(st.mesh, refine=refine))
-    r = dm.run(M, SC, scene, "rigid", st, dm.DropSettings(), fixed_dt=2 * tau / U.T / steps)
+    r = run(M, SC, scene, RIGID, st, DropSettings(), fixed_dt=2 * tau / U.T / steps)
     return r.history.h0[-1] * SC.delta_H / 10e-6
 
 
@@ -79,7 +83,7 @@ def test_constant_support_equals_the_steady_solve_with_a_lighter_weight():
     assert f["h_center_m"] / ref.h_center_m == pytest.approx(1.0, abs=1e-4)
     assert f["supported_fraction"] == pytest.approx(0.7, abs=1e-4)
     # and the steady scene with a support is the scene with the weight scaled by (1 - F)
-    assert ref.h_center_m == pytest.approx(solve(R=7e-3, E=50e3, g=M.g * 0.7).h_center_m, rel=1e-12)
+    assert ref.h_center_m == pytest.approx(solve(R=7e-3, E=50e3, g=9.81 * (1 - 0.3)).h_center_m, rel=1e-12)
 
 
 def test_small_oscillation_matches_the_linearised_float():
@@ -88,19 +92,19 @@ def test_small_oscillation_matches_the_linearised_float():
     steady Jacobian); the numerical damping of BDF2 falls at third order in the step."""
     st = settings_for("fast")
     steady = solve(R=7e-3, E=50e3, preset="fast")
-    prob, sag = dm.film_problem("halfspace", SC.lam, SC.lH_over_R, 0.5, st)
-    mu = dm.sphere_mode(prob, SC.lam, U.Gamma, steady.p, steady.h0)
+    gap = HALFSPACE.build(SC.lam, SC.lH_over_R, 0.5, st)
+    mu = sphere_mode(gap, SC.lam, U.Gamma, steady.p, steady.h0)
     w, g = abs(mu.imag), -mu.real
     assert g > 0  # the worked sphere's float is stable (weakly damped: Q ~ 2700)
     period = 2 * np.pi / w
     errs = []
     for per in (200, 400):
-        nd = {"height": 1.0, "string_speed": None, "string_stiffness": None, "support_fraction": 0.0,
-              "contact_height": 1e-3, "t_end": 3 * period, "inertia": True, "evaporation": True,
-              "ablation": False, "v_scale": 1e-9}
-        r = dm.integrate(prob, SC.lam, U.Gamma, U.eps, nd,
+        nd = NDScene(height=1.0, string_speed=None, string_stiffness=None, support_fraction=0.0,
+                     contact_height=1e-3, t_end=3 * period, inertia=True, evaporation=True, ablation=False,
+                     v_scale=1e-9)
+        r = integrate(gap, SC.lam, U.Gamma, U.eps, nd,
                          {"P": steady.p, "h0": steady.h0, "V": 1e-4 * steady.h_center * w},
-                         dm.DropSettings(frames=2, settle_tol=0.0), fixed_dt=period / per)
+                         DropSettings(frames=2, settle_tol=0.0, stop_at="settle"), fixed_dt=period / per)
         V, t = r.history.V, r.history.t
         down = [t[i] + (t[i + 1] - t[i]) * V[i] / (V[i] - V[i + 1]) for i in range(V.size - 1) if V[i] > 0 >= V[i + 1]]
         peaks = [i for i in range(1, V.size - 1) if V[i] > V[i - 1] and V[i] >= V[i + 1]]
@@ -116,9 +120,28 @@ def test_vapour_and_evaporated_mass_are_conserved_with_ablation():
     H = run.result.history
     # storage = production - outflow, every step, to the step's accepted Newton residual
     assert np.all(H.mass_error <= 10 * H.residual + 1e-9) and np.median(H.mass_error) < 1e-9
-    # the ablated gel volume is rho_v / rho_s times the vapour volume produced
+    # the ablated gel volume is rho_v / rho_s times the vapour volume produced (Table S2's
+    # vapour density 0.5 kg/m^3 over the gel's 1000 kg/m^3, typed here)
     assert H.ablated[-1] > 0
-    assert H.ablated[-1] == pytest.approx(U.eps * H.evaporated[-1], rel=2e-3)
+    assert H.ablated[-1] == pytest.approx((0.5 / 1000.0) * H.evaporated[-1], rel=2e-3)
+
+
+def test_the_string_force_follows_the_lowering_history():
+    """The string's force over a lowering, from the run's own history of the sphere's height:
+    F_s / W = max(0, 1 + K (H - S t - D) / W) with t the time since release [s] and D the
+    lowest point's height [m], computed here in SI from the inputs (S = 1 mm/s, K = 50 N/m,
+    H = 50 um, W = (4/3) pi R^3 rho g typed from Table S2): the string carries the weight at
+    release and goes slack as the film takes it."""
+    R, S, K, H0 = 7e-3, 1e-3, 50.0, 50e-6
+    run = drop(R=R, E=50e3, height=H0, t_end=0.5, string_speed=S, string_stiffness=K, preset="fast")
+    Hs = run.result.history
+    W = 4.0 / 3.0 * np.pi * R**3 * 1000.0 * 9.81
+    t = run.time_s                                   # since release [s]
+    D = Hs.h0 * run.units.scales.delta_H             # [m]
+    expected = np.maximum(0.0, 1.0 + K * (H0 - S * t - D) / W)
+    assert run.outcome == "float" and expected[0] == pytest.approx(1.0, abs=1e-9)   # settled on the film
+    assert expected[-1] == 0.0 and np.any((expected > 0.1) & (expected < 0.9))   # slack at the end
+    assert np.max(np.abs(Hs.support - expected)) < 1e-9
 
 
 def test_ablation_removes_the_neck():
@@ -175,7 +198,7 @@ def test_drop_json_dataset_and_sweep(tmp_path, capsys):
     with xr.open_dataset(out) as ds:
         assert ds.D.attrs["units"] == "m" and ds.h.dims == ("frame", "node") and ds.time.size == d["steps"] + 1
         assert float(ds.min_gap.min()) == pytest.approx(d["min_gap_m"], rel=1e-12)
-    cfg = loads('[scene]\nmodel = "drop"\npreset = "fast"\n[point]\nheight = 1e-3\nstop_at_apex = 1\n'
+    cfg = loads('[scene]\nmodel = "drop"\npreset = "fast"\n[point]\nheight = 1e-3\nstop_at = \"apex\"\n'
                 '[grid]\nvelocity = [0.1, 3.0]\ndelta_T = [20.0, 200.0]\n', name="phase")
     rep = run(cfg, tmp_path / "phase.nc", workers=1, quiet=True)
     assert rep.n_points == 4 and not rep.failures
@@ -191,15 +214,15 @@ def test_checkpoint_chunks_keep_the_extras(tmp_path):
     import io
 
     from leidensweep.store import record
-    from leidensweep.sweep import _decode_chunk, _encode_chunk
+    from leidensweep.checkpoints import decode_chunk, encode_chunk
 
-    sol = solve(model="drop", R=7e-3, E=50e3, velocity=0.05, stop_at_apex=1, preset="fast")
+    sol = solve(model="drop", R=7e-3, E=50e3, velocity=0.05, stop_at="apex", preset="fast")
     rec = {**record(sol), "lam": sol.lam, "key": [sol.lam, 1.0]}
     buf = io.BytesIO()
-    np.savez(buf, **_encode_chunk([rec], {"key_names": ["lam", "x"]}))
+    np.savez(buf, **encode_chunk([rec], {"key_names": ["lam", "x"]}))
     buf.seek(0)
     with np.load(buf, allow_pickle=False) as z:
-        back = _decode_chunk(z)[0]
+        back = decode_chunk(z)[0]
     assert back["x_outcome"] == "float" and back["x_min_gap_m"] == pytest.approx(sol.extras["min_gap_m"])
     assert back["warnings"] == list(sol.warnings) and back["warnings"]
 
@@ -211,20 +234,21 @@ def test_unstable_float_grows_at_the_eigenvalue():
     (third order in dt) is removed by extrapolating 400 and 800 steps per period."""
     m = Material(R=40e-3, E=1e4, delta_T=20.0)
     sc, st = scales(m), settings_for("fast")
-    u = dm.Units.of(m, sc)
+    u = Units.of(m, sc)
     steady = solve(R=40e-3, E=1e4, delta_T=20.0, preset="fast")
-    prob, _ = dm.film_problem("halfspace", sc.lam, sc.lH_over_R, 0.5, st)
-    mu = dm.sphere_mode(prob, sc.lam, u.Gamma, steady.p, steady.h0)
+    gap = HALFSPACE.build(sc.lam, sc.lH_over_R, 0.5, st)
+    mu = sphere_mode(gap, sc.lam, u.Gamma, steady.p, steady.h0)
     assert mu.real > 0
     period = 2 * np.pi / abs(mu.imag)
     rate = {}
     for per in (400, 800):
-        nd = {"height": 1.0, "string_speed": None, "string_stiffness": None, "support_fraction": 0.0,
-              "contact_height": 1e-5, "t_end": 5 * period, "inertia": True, "evaporation": True,
-              "ablation": False, "v_scale": 1e-12}
-        r = dm.integrate(prob, sc.lam, u.Gamma, u.eps, nd,
+        nd = NDScene(height=1.0, string_speed=None, string_stiffness=None, support_fraction=0.0,
+                     contact_height=1e-5, t_end=5 * period, inertia=True, evaporation=True, ablation=False,
+                     v_scale=1e-12)
+        r = integrate(gap, sc.lam, u.Gamma, u.eps, nd,
                          {"P": steady.p, "h0": steady.h0, "V": 1e-4 * steady.h_center * abs(mu.imag)},
-                         dm.DropSettings(frames=2, settle_tol=0.0, newton_tol=1e-12), fixed_dt=period / per)
+                         DropSettings(frames=2, settle_tol=0.0, newton_tol=1e-12, stop_at="settle"),
+                         fixed_dt=period / per)
         V, t = r.history.V, r.history.t
         peaks = [i for i in range(1, V.size - 1) if V[i] > V[i - 1] and V[i] >= V[i + 1]]
         rate[per] = np.polyfit(t[peaks], np.log(V[peaks]), 1)[0]

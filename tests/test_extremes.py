@@ -9,7 +9,8 @@ import pytest
 
 from leidensweep import solve
 from leidensweep.mesh import make_mesh, neck_width
-from leidensweep.models.halfspace import SolverSettings, solve_halfspace
+from leidensweep.halfspace import solve_halfspace
+from leidensweep.settings import SolverSettings
 
 
 def check(sol):

@@ -7,8 +7,11 @@ sympy = pytest.importorskip("sympy")
 skfem = pytest.importorskip("skfem")
 
 from leidensweep.laws import hertz  # noqa: E402
-from leidensweep.models import fem  # noqa: E402
-from leidensweep.models.halfspace import solve_halfspace  # noqa: E402
+from leidensweep import store  # noqa: E402
+from leidensweep.coupling import condensed, steady  # noqa: E402
+from leidensweep.solid import material  # noqa: E402
+from leidensweep.solid.linear import _forms  # noqa: E402
+from leidensweep.halfspace import solve_halfspace  # noqa: E402
 
 
 def manufactured(nu):
@@ -36,7 +39,7 @@ def fe_error(nu, mixed, n):
     ur, uz, fr, fz = manufactured(nu)
     m = MeshTri.init_tensor(np.linspace(0, 1, n + 1), np.linspace(0, 1, n + 1))
     ub = Basis(m, ElementVector(ElementTriP2()), intorder=6)
-    a, b, c = fem._forms(nu, mixed)
+    a, b, c = _forms(nu, mixed)
 
     @LinearForm
     def load(v, w):
@@ -75,7 +78,7 @@ def test_manufactured_solution_convergence(mixed):
 
 @pytest.fixture(scope="module")
 def problems():
-    return {rc: fem.FemProblem(1e-4, rc, 0.5) for rc in (0.38, 0.26, 0.13)}
+    return {rc: condensed.FemProblem(1e-4, rc, 0.5) for rc in (0.38, 0.26, 0.13)}
 
 
 @pytest.mark.slow  # 37 s of FE assembly on 2 cores: make test-all / make bench
@@ -100,7 +103,7 @@ def test_coupled_converges_to_halfspace():
     hs = solve_halfspace(lam)
     dc, dn = {}, {}
     for rc in (0.38, 0.13):
-        s = fem.solve_fem(lam, rc, 0.5, start=hs)
+        s = steady.solve_fem(lam, rc, 0.5, start=hs)
         assert s.converged and s.force_error < 1e-8 and np.all(s.h > 0)
         dc[rc] = abs(s.h_center / hs.h_center - 1)
         dn[rc] = abs(s.h_neck / hs.h_neck - 1)
@@ -112,8 +115,8 @@ def test_coupled_converges_to_halfspace():
 
 @pytest.mark.slow  # 15 s: make test-all / make bench
 def test_mixed_matches_displacement_at_nu_03():
-    a = fem.FemProblem(1e-4, 0.2, 0.3, fem.FemSpec(mixed=True)).prob
-    b = fem.FemProblem(1e-4, 0.2, 0.3, fem.FemSpec(mixed=False)).prob
+    a = condensed.FemProblem(1e-4, 0.2, 0.3, condensed.FemSpec(mixed=True)).prob
+    b = condensed.FemProblem(1e-4, 0.2, 0.3, condensed.FemSpec(mixed=False)).prob
     P = hertz.pressure(a.r)
     P[-1] = 0
     ua, ub = a.G @ P, b.G @ P
@@ -126,8 +129,8 @@ def test_fem_mesh_convergence(lam):
     hs = solve_halfspace(lam)
     out = {}
     for k in (1.0, 1.5, 2.0):
-        spec = fem.FemSpec(n_contact=16 * k, n_neck=10 * k, grading=0.25 / k)
-        s = fem.solve_fem(lam, 0.26, 0.5, spec=spec, start=hs)
+        spec = condensed.FemSpec(n_contact=16 * k, n_neck=10 * k, grading=0.25 / k)
+        s = steady.solve_fem(lam, 0.26, 0.5, spec=spec, start=hs)
         out[k] = (s.h_center, s.h_neck)
     for i, q in enumerate(("h_center", "h_neck")):
         d1 = abs(out[1.0][i] / out[2.0][i] - 1)
@@ -144,8 +147,8 @@ def _profile_error(fast, ref):
 
 def _fast_vs_reference(lam, rc):
     hs = solve_halfspace(lam)
-    ref = fem.solve_fem(lam, rc, 0.5, spec=fem.REFERENCE, start=hs)
-    fast = fem.solve_fem(lam, rc, 0.5, start=hs)
+    ref = steady.solve_fem(lam, rc, 0.5, spec=condensed.REFERENCE, start=hs)
+    fast = steady.solve_fem(lam, rc, 0.5, start=hs)
     assert ref.converged and fast.converged
     errs = {"h_center": abs(fast.h_center / ref.h_center - 1), "h_neck": abs(fast.h_neck / ref.h_neck - 1),
             "r_neck": abs(fast.r_neck / ref.r_neck - 1), "profile": _profile_error(fast, ref)}
@@ -171,16 +174,16 @@ def test_fast_matches_reference(lam, rc):
 def test_fast_converges_to_halfspace_at_second_order():
     lam = 1e-4
     hs = solve_halfspace(lam)
-    dev = {rc: abs(fem.solve_fem(lam, rc, 0.5, start=hs).h_neck / hs.h_neck - 1) for rc in (0.1, 0.2, 0.4)}
+    dev = {rc: abs(steady.solve_fem(lam, rc, 0.5, start=hs).h_neck / hs.h_neck - 1) for rc in (0.1, 0.2, 0.4)}
     orders = [np.log(dev[0.2] / dev[0.1]) / np.log(2), np.log(dev[0.4] / dev[0.2]) / np.log(2)]
     print("fast fem vs halfspace, h_neck deviation:", dev, "orders", orders)
     assert all(1.5 < p < 2.6 for p in orders)
 
 
 def test_correction_is_shared_within_a_band():
-    a = fem.correction_for(1.1e-6, 0.2, 0.5)
-    b = fem.correction_for(2.9e-6, 0.2, 0.5)   # the same half-decade band
-    c = fem.correction_for(2.9e-6, 0.21, 0.5)  # another l_H/R
+    a = condensed.correction_for(1.1e-6, 0.2, 0.5)
+    b = condensed.correction_for(2.9e-6, 0.2, 0.5)   # the same half-decade band
+    c = condensed.correction_for(2.9e-6, 0.21, 0.5)  # another l_H/R
     assert a is b and c is not a
 
 
@@ -188,13 +191,13 @@ def test_displacement_file_against_a_manufactured_load():
     """The u_z that `solve --model fem --save` writes, for a manufactured film pressure
     P~ = 1 - r~^2 (and gravity), equals the surface displacement the film problem uses:
     its condensed compliance times P plus the gravity sag, extracted by a different path."""
-    fp = fem.FemProblem(1e-4, 0.2, 0.5, fem.FemSpec(n_contact=4, n_neck=2, neck=False))
+    fp = condensed.FemProblem(1e-4, 0.2, 0.5, condensed.FemSpec(n_contact=4, n_neck=2, neck=False))
     r = fp.prob.r
     P = np.clip(1 - r**2, 0, None)
     P[-1] = 0.0
-    sol = fem.FemSolution(lam=1e-4, r=r, h=np.ones_like(r), p=P, h0=0.0, model="fem", field=fp.field(P))
-    ds = fem.displacement_dataset(sol)
-    f = fem.hertzian_factors(0.2, 0.5)
+    sol = condensed.FemSolution(lam=1e-4, r=r, h=np.ones_like(r), p=P, h0=0.0, model="fem", field=fp.field(P))
+    ds = store.displacement_dataset(sol)
+    f = material.hertzian_factors(0.2, 0.5)
     rho = r * 0.2
     expected = (fp.prob.G @ P) * f["deltaH"] + fp.prob.base * f["deltaH"] - (1 - np.sqrt(1 - rho**2))
     rr, zz = ds.r.values, ds.z.values
@@ -224,11 +227,11 @@ def _pin_reaction(spec):
     from leidensweep.settings import SolverSettings
 
     lam, rc, nu = 1.648e-5, 0.148, 0.5
-    fp = fem.FemProblem(lam, rc, nu, spec)   # one FE build: the solve below uses its problem
+    fp = condensed.FemProblem(lam, rc, nu, spec)   # one FE build: the solve below uses its problem
     st = SolverSettings()
     res = newton(fp.prob, fp.prob.from_solution(solve_halfspace(lam)), lam, st, float("inf"))
-    sol = fp.prob.solution(res, lam, 0.0, {}, "fem", cls=fem.FemSolution, field=fp.field(res.state.P))
-    f = fem.hertzian_factors(rc, nu)
+    sol = fp.prob.solution(res, lam, 0.0, {}, "fem", cls=condensed.FemSolution, field=fp.field(res.state.P))
+    f = material.hertzian_factors(rc, nu)
     el = fp.el
     F = el.traction_loads(el.film_r[fp.keep]) @ (sol.p * f["PH"]) + el.gravity_load(f["grav"])
     X = fp.displacement(sol.p)
@@ -246,8 +249,8 @@ def test_load_is_balanced_on_the_discrete_mesh():
     in the top-pole gauge does not depend on the mesh at the top.  Two FE meshes (the coarse
     one 3x the volume error of the other) give the same h_center - h0, and the exported
     u_z at the bottom pole is that deflection."""
-    coarse = fem.FemSpec(n_contact=6, n_neck=4, grading=0.5)
-    finer = fem.FemSpec(n_contact=10, n_neck=6, grading=0.25)
+    coarse = condensed.FemSpec(n_contact=6, n_neck=4, grading=0.5)
+    finer = condensed.FemSpec(n_contact=10, n_neck=6, grading=0.25)
     rc_, dc, uc, vc = _pin_reaction(coarse)
     rf, df, uf, vf = _pin_reaction(finer)
     print("pin reaction / weight", rc_, rf, "deflection", dc, df, "volume deficits", 2 / 3 - vc, 2 / 3 - vf)
@@ -261,7 +264,7 @@ def test_worked_sphere_deflection_against_an_independent_fe():
     """h_center - h0 at the worked sphere (lambda 1.648e-5, l_H/R 0.148, nu 0.5) at the
     default preset against 0.970890 delta_H, from an independent curved (isoparametric)
     Taylor-Hood FE sphere; the pinned-gauge offset it replaced was 3.4e-3."""
-    s = fem.solve_fem(1.648e-5, 0.148, 0.5)
+    s = steady.solve_fem(1.648e-5, 0.148, 0.5)
     assert s.h_center - s.h0 == pytest.approx(0.970890, abs=2e-4)
 
 
@@ -273,7 +276,7 @@ def test_time_cap_covers_the_fe_build():
     from leidensweep.settings import SolverSettings
 
     clear_all()
-    s = fem.solve_fem(1e-6, 0.3, 0.5, fem.REFERENCE, settings=SolverSettings(max_time_s=0.05))
+    s = steady.solve_fem(1e-6, 0.3, 0.5, condensed.REFERENCE, settings=SolverSettings(max_time_s=0.05))
     assert not s.converged and "time cap of 0.05 s" in s.message and "stopped" in s.message
     assert np.all(np.isnan(s.h))
 
@@ -281,11 +284,11 @@ def test_time_cap_covers_the_fe_build():
 def _lateral_effect(nu, ratios=(0.05, 0.1)):
     """|h_center change| when the film acts on the deformed surface, at each l_H/R (one
     coarse FE mesh), with the fixed point's convergence checked."""
-    spec = fem.FemSpec(n_contact=6, n_neck=4, grading=0.4)
+    spec = condensed.FemSpec(n_contact=6, n_neck=4, grading=0.4)
     lam, out = 1.648e-5, {}
     for rc in ratios:
-        a = fem.solve_fem(lam, rc, nu, spec)
-        b, info = fem.solve_fem_deformed(lam, rc, nu, spec)
+        a = steady.solve_fem(lam, rc, nu, spec)
+        b, info = steady.solve_fem_deformed(lam, rc, nu, spec)
         assert b.converged and info["change"] < 1e-10, info
         out[rc] = abs(b.h_center / a.h_center - 1)
     return out

@@ -30,18 +30,18 @@ def datadir(tmp_path_factory):
 def test_figures_command(datadir, tmp_path, capsys):
     """`leidensweep figures` (in this process) draws every figure, and each passes the layout
     check: no data point or curve vertex inside the axes under a legend or a text box, no two
-    boxes overlapping (figures.layout_problems)."""
-    from leidensweep import figures
+    boxes overlapping (plotting.layout_problems)."""
+    from leidensweep import plotting
     from leidensweep.cli import main
 
-    figures.CHECKS.clear()
+    plotting.CHECKS.clear()
     assert main(["figures", "--data", str(datadir), "-o", str(tmp_path)]) == 0
     for name in ("fig2a", "fig2b", "fig2c", "fig3", "fig3_detail", "figS3", "crossover", "exponents"):
         for ext in ("png", "pdf"):
             f = tmp_path / f"{name}.{ext}"
             assert f.exists() and f.stat().st_size > 1000, f
-    assert {"fig2a", "fig3", "fig3_detail", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(figures.CHECKS)
-    bad = {k: v for k, v in figures.CHECKS.items() if any(v.values())}
+    assert {"fig2a", "fig3", "fig3_detail", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(plotting.CHECKS)
+    bad = {k: v for k, v in plotting.CHECKS.items() if any(v.values())}
     assert not bad, bad
 
 
@@ -64,19 +64,19 @@ def test_fit_bad_window_one_line(datadir):
 
 
 def test_layout_check_can_fail():
-    from leidensweep import figures
+    from leidensweep import plotting
 
-    fig, ax = figures.subplots(figsize=(3, 3))
+    fig, ax = plotting.subplots(figsize=(3, 3))
     ax.plot(np.linspace(0, 1, 50), np.linspace(0, 1, 50), "o", label="data under its own legend")
     ax.legend(loc="center", fontsize=20)
-    assert figures.layout_problems(fig)["under_legend"] > 0
+    assert plotting.layout_problems(fig)["under_legend"] > 0
 
 
 def test_inset_check_can_fail():
     """An inset over the data is counted (fig3 draws its collapses as insets)."""
-    from leidensweep import figures
+    from leidensweep import plotting
 
-    fig, ax = figures.subplots(figsize=(3, 3))
+    fig, ax = plotting.subplots(figsize=(3, 3))
     ax.plot(np.linspace(0, 1, 50), np.linspace(0, 1, 50), "-")
     ax.inset_axes([0.3, 0.3, 0.4, 0.4])
-    assert figures.layout_problems(fig)["under_inset"] > 0
+    assert plotting.layout_problems(fig)["under_inset"] > 0

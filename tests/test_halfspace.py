@@ -8,7 +8,8 @@ import pytest
 from leidensweep import solve
 from leidensweep.mesh import MeshSpec
 from leidensweep.laws import hertz, rigid
-from leidensweep.models.halfspace import SolverSettings, solve_halfspace
+from leidensweep.halfspace import solve_halfspace
+from leidensweep.settings import SolverSettings
 
 from conftest import loglog_slope
 

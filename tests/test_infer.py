@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from leidensweep import solve
-from leidensweep.infer import LambdaTable, infer
+from leidensweep.infer import infer
+from leidensweep.lambda_table import LambdaTable
 from leidensweep.measurements import Observations
 from leidensweep.scene import Scene
 
@@ -184,13 +185,13 @@ def test_cli_json_and_figure(truth_heights, tmp_path, capsys):
 @pytest.mark.parametrize("kind", ["heights", "profiles"])
 def test_figure_layout(kind, truth_heights, truth_profiles, tmp_path):
     """The data-vs-model figure passes the layout check (nothing hidden under its legend)."""
-    from leidensweep import figures
+    from leidensweep import fit_figures, plotting
 
     rng = np.random.default_rng(2)
     obs = heights_obs(*truth_heights, rng) if kind == "heights" else profile_obs(*truth_profiles, rng)
     res = infer(obs, ["E"], {"delta_T": DT0}, model="halfspace", intervals=False)
-    figures.infer_figure(obs, res, tmp_path, name=f"infer_{kind}")
-    assert not any(figures.CHECKS[f"infer_{kind}"].values()), figures.CHECKS[f"infer_{kind}"]
+    fit_figures.infer_figure(obs, res, tmp_path, name=f"infer_{kind}")
+    assert not any(plotting.CHECKS[f"infer_{kind}"].values()), plotting.CHECKS[f"infer_{kind}"]
 
 
 @pytest.mark.slow

@@ -1,6 +1,9 @@
-"""The package's layering: the README's layer table (scripts/code_metrics.py holds it), no
-import cycle (function-local imports included), no geometry or model name compared outside
-its registry, and `import leidensweep` loads no solver."""
+"""The package's layering and size limits, so that they cannot regress: the README's layer
+table (scripts/code_metrics.py holds it, order inside each layer included), no import cycle
+(function-local imports included), no package-internal function-local import, no geometry
+or model name compared outside its registry (the names read from the registry), no function
+over 60 lines, no module over 600, cli.py at most 350 lines, and `import leidensweep` loads
+no solver."""
 
 import ast
 import re
@@ -77,9 +80,45 @@ def test_the_layer_table_is_enforced():
     assert _metrics().upward_imports() == []
 
 
+def test_no_package_internal_function_local_import():
+    own, _ = _metrics().local_imports()
+    assert own == [], own
+
+
+def test_no_function_over_the_limit():
+    m = _metrics()
+    assert m.long_functions() == [], (m.MAX_FUNCTION_LINES, m.long_functions())
+
+
+def test_no_module_over_the_limit():
+    m = _metrics()
+    assert m.long_modules() == [], (m.MAX_MODULE_LINES, m.long_modules())
+
+
+def test_the_command_line_is_thin():
+    m = _metrics()
+    assert len((PKG / "cli.py").read_text().splitlines()) <= m.MAX_CLI_LINES
+
+
+def test_the_model_names_are_read_from_the_registry():
+    """Every registered model and solver method is a name the comparison rule looks for, and
+    a comparison through a module constant is seen (a planted one, in a scratch copy)."""
+    from leidensweep.models import registry
+    from leidensweep.settings import METHODS
+
+    m = _metrics()
+    assert set(registry.NAMES) | set(METHODS) <= m.MODEL_NAMES
+    import ast
+
+    tree = ast.parse('NAME = "neohookean"\n\ndef f(x):\n    return x.model == NAME\n')
+    consts = m._model_constants(tree)
+    cmp = next(n for n in ast.walk(tree) if isinstance(n, ast.Compare))
+    assert any(m._is_model_literal(x, consts) for x in [cmp.left, *cmp.comparators])
+
+
 def test_model_names_are_compared_only_in_the_registry():
     """No `== "fem"`, `in ("halfspace", ...)`, dict dispatch on model names or `rung:preset`
-    parsing outside models/registry.py."""
+    parsing outside models/registry.py and its interface models/base.py."""
     assert _metrics().model_comparisons() == []
 
 

@@ -1,17 +1,27 @@
-"""The neo-Hookean sphere (leidensweep/models/neohookean.py) against independent references:
+"""The neo-Hookean sphere (leidensweep/solid/neohookean.py, leidensweep/coupling/tangent.py) against independent references:
 a manufactured finite-strain solution (its body force and traction derived symbolically with
 sympy) converging at the element's order, the exactness of the Newton tangent and of the
-film's follower load, the small-strain limit (the linear elasticity of models/fem.py, without
+film's follower load, the small-strain limit (the linear elasticity of solid/linear.py, without
 and with the film), Hertz between plates, and the registered model's bad input and evidence."""
 
 from dataclasses import replace
+
+import math
 
 import numpy as np
 import pytest
 import sympy as s
 from scipy.integrate import trapezoid
 
-from leidensweep.models.neohookean import NeoHookeanBody, lame
+from leidensweep.coupling.condensed import FemSpec, fe_mesh
+from leidensweep.coupling.surface import FilmLoad, hermite, hermite_matrix, transfer_error
+from leidensweep.coupling.tangent import DEFAULT, Coupling, NeoHookeanSpec, solve_neohookean
+from leidensweep.settings import SolverSettings
+from leidensweep.solid import material
+from leidensweep.solid.contact import compress_between_plates, extended_hertz_plate_force
+from leidensweep.solid.linear import SphereElasticity
+from leidensweep.solid.material import lame
+from leidensweep.solid.neohookean import NeoHookeanBody, principal_stretches
 
 A, B = 0.25, 0.2  # strains of order 25 %
 
@@ -22,7 +32,8 @@ def _manufactured(nu):
     r, z = s.symbols("r z", positive=True)
     ur, uz = A * r * s.cos(z), B * s.sin(r**2) * (1 + z)
     F = s.Matrix([[1 + s.diff(ur, r), s.diff(ur, z), 0], [s.diff(uz, r), 1 + s.diff(uz, z), 0], [0, 0, 1 + ur / r]])
-    mu, lam_L = lame(nu)
+    # typed here, not taken from the code under test: E = 1
+    mu, lam_L = 1.0 / (2.0 * (1.0 + nu)), nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
     J = F.det()
     Finv_T = F.inv().T
     S = mu * F + (lam_L * s.log(J) - mu) * Finv_T
@@ -106,11 +117,10 @@ def test_newton_tangent_is_the_residual_derivative():
 def test_small_strain_limit_is_the_linear_sphere_at_second_order():
     """The unit sphere under its own weight (top pole pinned, lower half pressed by a Hertz-like
     load that balances it): the neo-Hookean displacement divided by the load tends to the
-    linear finite sphere's (models/fem.py, an independent assembly) with a difference
+    linear finite sphere's (solid/linear.py, an independent assembly) with a difference
     proportional to the load."""
-    from leidensweep.models.fem import FemSpec, SphereElasticity, sphere_mesh
 
-    mesh = sphere_mesh(0.3, 1e-4, FemSpec(n_contact=4, n_neck=1, neck=False))
+    mesh = fe_mesh(0.3, 1e-4, FemSpec(n_contact=4, n_neck=1, neck=False))
     lin = SphereElasticity(mesh, 0.45)
     body = NeoHookeanBody(mesh, 0.45)
     r_nodes = np.linspace(0, 0.3, 16)
@@ -138,7 +148,6 @@ def test_plate_compression_reproduces_hertz_at_small_loads():
     (E* = E / (1 - nu^2)), and the contact radius against a = (3 F R / (4 E*))^(1/3).
     Within 1 % at a/R <= 0.02; the excess grows in proportion to a/R (the finite sphere's
     bulk compliance, absent from the half-space theory), doubling with each doubling of a."""
-    from leidensweep.models.neohookean import compress_between_plates
 
     nu = 0.5
     Es = 1.0 / (1.0 - nu**2)
@@ -158,7 +167,6 @@ def test_extended_hertz_reference_has_its_small_load_limit():
     """The plates' reference (extended_hertz_plate_force) at small loads: Hertz's force times
     1 + (3 - 2 nu) a / (4 pi (1 - nu)), the first-order term expanded by hand from Boussinesq's
     point-load displacement at depth 2R (independent of the root finding); bad input raises."""
-    from leidensweep.models.neohookean import extended_hertz_plate_force
 
     for nu in (0.5, 0.3, 0.0):
         es = 1.0 / (1.0 - nu**2)
@@ -178,7 +186,6 @@ def test_plate_compression_follows_extended_hertz_to_moderate_loads():
     neo-Hookean sphere between plates against the extended Hertz theory (Hertz's with the
     finite sphere's term, as in Tatara's theory of rubber spheres), within 1 %: the
     finite-strain difference is second order in the strain there (docs/neohookean.md)."""
-    from leidensweep.models.neohookean import compress_between_plates, extended_hertz_plate_force
 
     for delta in (0.01, 0.04):
         pc = compress_between_plates(delta, 0.5, n_contact=8, steps=max(1, int(delta / 0.01)))
@@ -188,18 +195,12 @@ def test_plate_compression_follows_extended_hertz_to_moderate_loads():
 
 def _coarse_film_sphere(rho_c=0.5):
     """A coarse FE sphere with its film vertices and load matrices (a second to build)."""
-    from leidensweep.models import fem
-    from leidensweep.models.neohookean import DEFAULT, FilmLoad, _film_load_matrices
-
     spec = replace(DEFAULT, n_contact=3.0, n_neck=2.0).fem_spec()
-    el = fem.SphereElasticity(fem.sphere_mesh(rho_c, 1e-2, spec), 0.5, True)
+    el = SphereElasticity(fe_mesh(rho_c, 1e-2, spec), 0.5, True)
     keep = el.film_r <= spec.film_max
-    verts, rv = el.film_vertices[keep], el.film_r[keep]
-    iz, ir = el.ub.nodal_dofs[1, verts], el.ub.nodal_dofs[0, verts]
+    rv = el.film_r[keep]
     body = NeoHookeanBody(el.mesh, 0.5)
-    load = FilmLoad(rv, 1 - np.sqrt(1 - rv**2), ir, iz, rv, *_film_load_matrices(el, verts), body.n, 1e-7,
-                    np.r_[body.ub.nodal_dofs[1], body.ub.facet_dofs[1].ravel()])
-    return el, body, load, rv
+    return el, body, FilmLoad.on(el, keep, rv, 1e-7), rv
 
 
 def test_film_load_is_the_plate_pressure_and_its_tangent_is_exact():
@@ -227,35 +228,73 @@ def test_film_load_is_the_plate_pressure_and_its_tangent_is_exact():
     assert np.linalg.norm(fd - D @ d) < 1e-6 * np.linalg.norm(fd)
 
 
-def test_pin_load_is_the_weight_the_film_does_not_carry():
-    """pin_load: with no film the pole's support carries the whole weight (1); a film
-    pressure whose vertical load is half the weight (gravity down, the film up) leaves half,
-    unless the film's load is balanced (scaled to the weight, as the solve applies it): then
-    the support carries nothing and the transfer error is the half that was missing."""
-    from leidensweep.models import fem
-    from leidensweep.models.neohookean import pin_load, transfer_error
+def test_film_load_radial_total_is_minus_P_times_the_deformed_slope():
+    """On a prescribed deformed surface (u_z = 0.05 r^2, u_r = 0.02 r (1 - r)) the film's radial
+    load totals int -P(rho) Z'(rho) rho d rho over the plate (F_r = -P Z' per unit plate area),
+    by an independent quadrature on the analytic surface; its vertical total is int P rho d rho.
+    The sign of the slope term is what the inward push of the flattened contact depends on."""
+    el, body, load, rv = _coarse_film_sphere()
+    a, b = 0.05, 0.02
+    X = np.zeros(body.n)
+    X[load.iz] = a * rv**2
+    X[load.ir] = b * rv * (1 - rv)
 
+    def pressure(rho):
+        return np.where(rho < 0.6, 1.0 - (rho / 0.6) ** 2, 0.0)
+
+    F, _ = load.follower(pressure(rv))(X, False)      # the plate nodes are at rv (the fixture)
+    ur_dofs = np.r_[body.ub.nodal_dofs[0], body.ub.facet_dofs[0]]
+    uz_dofs = np.r_[body.ub.nodal_dofs[1], body.ub.facet_dofs[1]]
+    r = np.linspace(0.0, 0.97, 200001)
+    rho = r + b * r * (1 - r)                          # where the reference point r sits
+    dZ = r / np.sqrt(1.0 - r**2) + 2 * a * r           # dZ/dr of z(r) = 1 - sqrt(1 - r^2) plus u_z
+    drho = 1.0 + b * (1 - 2 * r)
+    P = pressure(rho)
+    radial = trapezoid(-P * (dZ / drho) * rho * drho, r)     # d rho = drho/dr dr
+    vertical = trapezoid(P * rho * drho, r)
+    assert radial < 0 < vertical                       # the film pushes the slope inwards and up
+    assert np.sum(F[ur_dofs]) == pytest.approx(radial, rel=3e-2)
+    assert np.sum(F[uz_dofs]) == pytest.approx(vertical, rel=3e-2)
+
+
+def test_the_balanced_load_carries_the_weight_and_the_transfer_error_what_was_missing():
+    """A film pressure whose vertical load is half the weight: balanced (scaled to the weight,
+    as the solve applies it) its vertical total is the weight, and the transfer error is the
+    half that was missing."""
     el, body, load, rv = _coarse_film_sphere()
     lr, nu = 0.5, 0.5
     X = np.zeros(body.n)
-    assert pin_load(body, el, X, load, np.zeros(rv.size), lr, nu, balanced=False) == pytest.approx(1.0, abs=1e-12)
-    f = fem.hertzian_factors(lr, nu)
+    f = material.hertzian_factors(lr, nu)
     z = np.r_[body.ub.nodal_dofs[1], body.ub.facet_dofs[1].ravel()]
     shape = np.where(rv < 0.6, 1.0 - (rv / 0.6) ** 2, 0.0)
     unit = np.sum(load.follower(shape * f["PH"])(X, False)[0][z])
     weight = -np.sum(el.gravity_load(f["grav"])[z])
     assert unit > 0 and weight > 0   # the film pushes up, gravity pulls down
     half = shape * 0.5 * weight / unit
-    assert pin_load(body, el, X, load, half, lr, nu, balanced=False) == pytest.approx(0.5, abs=1e-12)
-    assert pin_load(body, el, X, load, half, lr, nu) == pytest.approx(0.0, abs=1e-12)
-    assert transfer_error(body, el, X, load, half, lr, nu) == pytest.approx(0.5, abs=1e-12)
+    assert np.sum(load.follower(half * f["PH"], weight)(X, False)[0][z]) == pytest.approx(weight, rel=1e-12)
+    assert transfer_error(load, X, half * f["PH"], weight) == pytest.approx(0.5, abs=1e-12)
+
+
+def test_the_equilibrium_residual_tells_an_unsolved_sphere_from_a_solved_one():
+    """Coupling.equilibrium_residual at rest under the film's balanced load and gravity is of
+    order one (nothing balances them); after the FE Newton under the same loads it is at the
+    Newton's tolerance.  (pin_load, which it replaces, read round-off on both.)"""
+    st = SolverSettings()
+    c = Coupling(1e-2, 0.5, 0.5, NeoHookeanSpec(n_contact=3.0, n_neck=2.0), st, math.inf)
+    f, Fg, weight = c.loads(0.5)
+    rho = c.rho_n
+    P = np.where(rho < 0.6, 1.0 - (rho / 0.6) ** 2, 0.0)
+    P = P * weight / np.sum(c.load.follower(P * f["PH"])(np.zeros(c.body.n), False)[0][c.load.zdofs])
+    assert c.equilibrium_residual(np.zeros(c.body.n), P) > 0.1
+    X, rep = c.body.solve(Fg, c.el.fixed, steps=2, follower=c.load.follower(P * f["PH"], weight))
+    assert rep.converged
+    assert c.equilibrium_residual(X, P) < 1e-8
 
 
 def test_an_element_inverted_in_its_plane_and_through_the_axis_is_not_a_state():
     """u_r = -2 r, u_z = z: the in-plane block diag(-1, 2) and the hoop stretch -1 are both
     inverted, yet J = 2 > 0.  The residual must be undefined there (Newton backs off), and the
     smallest principal stretch negative; the mirror image (u_r = r / 2) is an ordinary state."""
-    from leidensweep.models.neohookean import principal_stretches
 
     el, body, load, rv = _coarse_film_sphere()
     loc = body.ub.doflocs
@@ -273,7 +312,6 @@ def test_an_element_inverted_in_its_plane_and_through_the_axis_is_not_a_state():
 def test_hermite_weights_reproduce_the_interpolant():
     """hermite_matrix is the linear map of hermite (C1 cubic, slopes by np.gradient): it
     reproduces a cubic's values to its interpolation error and extends by the `outside` value."""
-    from leidensweep.models.neohookean import hermite, hermite_matrix
 
     x = np.sort(np.r_[0.0, np.random.default_rng(0).uniform(0, 1, 30), 1.0])
     y = np.sin(3 * x)
@@ -304,8 +342,6 @@ def test_neohookean_bad_input_is_one_line_naming_the_limit(capsys):
 
 def test_neohookean_time_cap_is_reported_not_a_number():
     """A solve stopped by its wall-time cap says so and carries no heights."""
-    from leidensweep.models.neohookean import solve_neohookean
-    from leidensweep.settings import SolverSettings
 
     s = solve_neohookean(1e-4, 0.3, settings=SolverSettings(max_time_s=0.05))
     assert not s.converged and "time cap" in s.message and np.isnan(s.h_center)
@@ -332,15 +368,14 @@ def test_neohookean_approaches_the_linear_sphere_at_first_order_in_lH_over_R():
     from the linear finite sphere's (same FE mesh) by O(l_H/R): halving l_H/R halves the
     difference in h_center (measured order 1 +- 0.3), and at l_H/R = 0.05 it is below 1 %.  Each coupled
     solve converges in a few passes to a gap mismatch of 1e-8."""
-    from leidensweep.models.neohookean import solve_neohookean
 
     d = {}
     for lr in (0.05, 0.1):
         s = solve_neohookean(1e-4, lr)
         assert s.converged and s.extras["outer_passes"] <= 6 and s.extras["coupling_error"] < 1e-8
-        # the balanced film load leaves the pole's pin nothing; what the FE surface received
-        # before the balance is the weight to within the transfer's discretisation error
-        assert s.extras["pin_load"] < 1e-9 and 0 < s.extras["transfer_error"] < 1e-3
+        # the sphere is in equilibrium under the film's final pressure; what the FE surface
+        # received before the balance is the weight to within the transfer's discretisation error
+        assert s.extras["equilibrium_residual"] < 1e-8 and 0 < s.extras["transfer_error"] < 1e-3
         d[lr] = {q: getattr(s, q) / s.extras[f"linear_{q}"] - 1.0 for q in ("h_center", "h_neck")}
     # h_center: first order (the material's stiffening); h_neck mixes that with the lateral
     # coupling, second order at nu = 0.5 (docs/fem.md): measured 1.29 here, 1.73 at 1e-8

@@ -4,8 +4,8 @@ a reported failure (never a warning or a NaN number) where it does not."""
 import numpy as np
 import pytest
 
-from leidensweep.models.halfspace import solve_halfspace
-from leidensweep.models.picard import solve_picard
+from leidensweep.halfspace import solve_halfspace
+from leidensweep.picard import solve_picard
 from leidensweep.settings import SolverSettings
 
 

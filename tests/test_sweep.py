@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from leidensweep import solve
+from leidensweep import checkpoints, solve
 from leidensweep.config import loads
 from leidensweep.sweep import OutputConflict, part_dir, run
 
@@ -330,7 +330,7 @@ def test_disk_full_keeps_finished_work(tmp_path, monkeypatch, where):
     cfg = loads(FAST_CFG, name="d")
     with monkeypatch.context() as m:
         if where == "checkpoint":
-            real = sweep._encode_chunk
+            real = checkpoints.encode_chunk
             calls = []
 
             def encode(*a):  # the fourth checkpoint finds the disk full
@@ -339,7 +339,7 @@ def test_disk_full_keeps_finished_work(tmp_path, monkeypatch, where):
                     full()
                 return real(*a)
 
-            m.setattr(sweep, "_encode_chunk", encode)
+            m.setattr(checkpoints, "encode_chunk", encode)
         else:
             m.setattr(sweep, "write_atomic", full)
         with pytest.raises(OutputError, match="No space left"):
@@ -441,8 +441,8 @@ def test_mistyped_or_oversized_checkpoints_are_refused_before_decoding(tmp_path,
     arrs["converged"] = np.array(["False"] * arrs["converged"].size)
     with open(files[0], "wb") as fh:
         np.savez(fh, **arrs)
-    monkeypatch.setattr(sweep, "MAX_CHUNK_BYTES", 64)
-    monkeypatch.setattr(sweep, "_CHUNK_BYTES_PER_POINT", 0)
+    monkeypatch.setattr(checkpoints, "MAX_CHUNK_BYTES", 64)
+    monkeypatch.setattr(checkpoints, "_CHUNK_BYTES_PER_POINT", 0)
     rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
     assert rep.n_from_checkpoint == 0 and rep.n_solved == 9
     err = capsys.readouterr().err

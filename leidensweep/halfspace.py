@@ -9,7 +9,7 @@ The first guess comes from the rigid rung at max(lam, LAM_START); below it the s
 down in lambda (at most PATH_FACTOR per step), on a half-resolution mesh first when the
 target mesh is large, and finishes on the target mesh from the interpolated solution.
 `method = "picard"` hands the same problem to the paper's fixed-point scheme instead
-(:mod:`leidensweep.models.picard`).
+(:mod:`leidensweep.picard`).
 """
 
 from __future__ import annotations
@@ -20,13 +20,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from .. import geometry as geo
-from ..film import FilmProblem, SolveResult, newton
-from ..kernels import DeadlineExceeded
-from ..mesh import make_mesh
-from ..settings import PRESETS, SolverSettings, settings_for  # noqa: F401  (re-exported)
+from . import geometry as geo
+from .film import FilmProblem, SolveResult, newton
+from .kernels import DeadlineExceeded
+from .mesh import make_mesh
+from .settings import Method, SolverSettings
 from . import picard
-from ..solution import Solution
+from .solution import Solution
 
 #: the name this driver's results carry (`Solution.model`)
 NAME = "halfspace"
@@ -88,7 +88,7 @@ def solve_halfspace(
     t0 = time.perf_counter()
     st = settings
     g = geo.get(geometry)
-    if st.method == "picard":
+    if st.method is Method.PICARD:
         return picard.solve_picard(lam, st, r=r, geometry=g)
     # One wall-time cap for everything below: operator builds, the coarse pre-solve, Newton.
     t_end = t0 + st.max_time_s
@@ -101,6 +101,7 @@ def solve_halfspace(
     res = None
     extra_it = 0
     note = ""
+    from_coarse = False
     if guess is None and lam < LAM_START and prob.n > COARSE_NODES:
         # Walk the continuation path on a mesh of half the resolution (an eighth of the LU
         # cost), then finish here from the interpolated solution.
@@ -108,11 +109,11 @@ def solve_halfspace(
         half = replace(st, mesh=replace(st.mesh, refine=0.5 * st.mesh.refine), max_time_s=left)
         coarse = solve_halfspace(lam, half, geometry=g)
         if coarse.converged:
-            guess = coarse
+            guess, from_coarse = coarse, True
     if guess is not None:
         res = newton(prob, prob.from_solution(guess), lam, st, t_end)
         extra_it = res.iterations
-        if res.converged and guess.model == NAME and guess.lam == lam:
+        if res.converged and from_coarse:
             extra_it += guess.iterations
             note = f" (started from a {guess.n_nodes}-node solution)"
     if res is None or not res.converged:

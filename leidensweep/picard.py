@@ -28,9 +28,9 @@ import time
 import numpy as np
 from scipy.linalg import solve_banded
 
-from .. import geometry as geo
-from ..film import FilmProblem, SolveResult, State
-from ..mesh import make_mesh
+from . import geometry as geo
+from .film import FilmProblem, SolveResult, State
+from .mesh import make_mesh
 
 
 def pressure_for_gap(prob, h: np.ndarray, lam: float) -> np.ndarray:

@@ -1,0 +1,207 @@
+"""One drop, from the scene to its judged result: where the integration starts, the run in
+the drop's Hertzian units, and :class:`DropRun`, the run in SI units with its outcome, event
+times, evidence and validity (what `leidensweep drop` prints and saves; docs/dynamics.md)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .. import validity
+from ..coupling.compliance import HALFSPACE, Compliance, compliance_of
+from ..geometry import SPHERE
+from ..scales import Material, Scales
+from ..settings import SolverSettings
+from ..solution import Solution
+from .integrator import DropResult, integrate
+from .scene import DropScene, DropSettings, NDScene, Units
+
+#: the quasi-static elasticity needs the film's time scale >= this many elastic transit times
+MIN_QUASI_STATIC_RATIO = 10.0
+
+
+def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float, float, float]:
+    """(D, downward speed, free-fall time) where the integration starts, all SI.
+
+    Far from the plate the film force is negligible: the sphere falls freely from the release
+    height H (at V) until the rigid squeeze force 6 pi eta R^2 v / D reaches `start_force` of
+    its weight; the integration starts there, at the speed of the free fall.  A string-held
+    sphere starts at H at rest (the string carries it), as does a release below that point."""
+    m = units.material
+    W = units.scales.F
+    if scene.string or not scene.with_inertia:  # held, or in force balance (no free fall)
+        return scene.height, 0.0, 0.0
+    c = 6.0 * math.pi * m.eta * m.R**2 / (st.start_force * W)
+    g_eff = m.g * (1.0 - scene.support_fraction)
+    D = scene.height
+    for _ in range(60):  # D = c v(D), v(D)^2 = V^2 + 2 g_eff (H - D): a contraction
+        v = math.sqrt(scene.velocity**2 + 2.0 * g_eff * max(scene.height - D, 0.0))
+        D_new = min(scene.height, max(c * v, 1e-12))
+        if abs(D_new - D) <= 1e-12 * scene.height:
+            break
+        D = D_new
+    v = math.sqrt(scene.velocity**2 + 2.0 * g_eff * max(scene.height - D, 0.0))
+    t_fall = (v - scene.velocity) / g_eff if g_eff > 0 and scene.height > D else 0.0
+    return D, v, t_fall
+
+
+def run(material: Material, scale: Scales, scene: DropScene, compliance: "str | Compliance" = HALFSPACE,
+        settings=None, drop_settings: DropSettings = DropSettings(), fixed_dt: float | None = None,
+        progress=None) -> DropResult:
+    """One drop (dimensional scene; see the module docstring).  Returns a DropResult in
+    Hertzian units with its Units attached (times in T, lengths in delta_H and l_H).
+    progress: callable(str), told the simulated time, steps and gap every few seconds."""
+    st = settings or SolverSettings()
+    u = Units.of(material, scale)
+    lam = scale.lam
+    gap = compliance_of(compliance).build(lam, scale.lH_over_R, material.nu, st)
+    D, v, t_fall = start_state(u, scene, drop_settings)
+    dH, T = scale.delta_H, u.T
+    h_est = (6.0 * lam) ** 0.25 if lam < 1.0 else SPHERE.h0_rigid(lam)
+    # the velocity scale of the error control: the float's oscillation speed (or, without
+    # inertia, the rigid drainage rate 1/9 per T) at an estimate of its gap
+    omega = math.sqrt(4.0 * u.Gamma / h_est) if scene.with_inertia else 1.0 / 9.0
+    nd = NDScene(height=scene.height / dH, string_speed=None if not scene.string else scene.string_speed * T / dH,
+                 string_stiffness=None if not scene.string else scene.string_stiffness * dH / scale.F,
+                 support_fraction=scene.support_fraction, contact_height=scene.contact_height / dH,
+                 t_end=max(scene.t_end / T - t_fall / T, 0.0), inertia=scene.with_inertia,
+                 evaporation=scene.evaporation, ablation=scene.ablation, v_scale=max(v * T / dH, 1e-3 * h_est * omega))
+
+    def tell(t, steps, gap):
+        progress(f"t = {(t * T + t_fall) * 1e3:.4g} ms of {scene.t_end * 1e3:.4g} ms, {steps} steps,"
+                 f" min gap {gap * dH * 1e6:.4g} um")
+
+    res = integrate(gap, lam, u.Gamma, u.eps, nd, {"h0": D / dH, "V": -v * T / dH}, drop_settings, fixed_dt,
+                    tell if progress is not None else None)
+    return replace(res, units=u, t_start=t_fall / T)
+
+
+@dataclass(frozen=True)
+class DropRun:
+    """A drop in SI units: the outcome, its times, the final state, validity and evidence
+    (what `leidensweep drop` prints and saves; the run itself in `result`)."""
+
+    result: DropResult
+    scene: DropScene
+    compliance: str
+    warnings: tuple = ()
+
+    @property
+    def units(self) -> Units:
+        return self.result.units
+
+    def _s(self, t_nd: float) -> float:
+        """Time since release [s] of a time in film units of the integration."""
+        return (t_nd + self.result.t_start) * self.units.T if math.isfinite(t_nd) else math.nan
+
+    @property
+    def outcome(self) -> str:
+        return self.result.outcome
+
+    @property
+    def t_touch(self) -> float:
+        return self._s(self.result.t_touch)
+
+    @property
+    def t_settle(self) -> float:
+        return self._s(self.result.t_settle)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return (self.result.history.t + self.result.t_start) * self.units.T
+
+    @property
+    def min_gap_m(self) -> float:
+        return float(np.min(self.result.history.min_gap)) * self.units.scales.delta_H
+
+    @property
+    def quasi_static_ratio(self) -> float:
+        """Shortest time scale of the gap motion, min h(0)/|dh(0)/dt| over the run, against the
+        elastic wave transit time R/sqrt(E/rho_s); the quasi-static elasticity needs >= 10."""
+        H = self.result.history
+        if H.t.size < 2:
+            return math.inf
+        rate = np.abs(np.diff(H.h_center) / np.diff(H.t))
+        hc = 0.5 * (H.h_center[1:] + H.h_center[:-1])
+        with np.errstate(divide="ignore"):
+            t_film = float(np.min(np.where(rate > 0, hc / rate, np.inf))) * self.units.T
+        return t_film / self.units.elastic_transit_s
+
+    @property
+    def energy_error(self) -> float:
+        """|kinetic + gravitational - film work - support work| change over the run, in units
+        of the largest of those terms (the trapezoid rule of the works: O(dt^2))."""
+        H = self.result.history
+        total = H.kinetic + H.gravity - H.film_work - H.support_work
+        big = max(float(np.max(np.abs(H.kinetic))), float(np.ptp(H.gravity)), 1e-300)
+        return float(np.max(np.abs(total - total[0]))) / big
+
+    @property
+    def valid(self) -> bool:
+        return not self.warnings
+
+    def solution(self) -> Solution:
+        """The run as a steady-contract result: the final profiles (Hertzian units) and the
+        outcome, event times [s], min gap [m] and evidence as extras; its validity its own."""
+        r, H = self.result, self.result.history
+        extras = {"outcome": r.outcome, "t_touch": self.t_touch, "t_settle": self.t_settle,
+                  "min_gap_m": self.min_gap_m, "steps": float(r.steps),
+                  "supported_fraction": float(H.force[-1]), "quasi_static_ratio": self.quasi_static_ratio,
+                  "energy_error": self.energy_error}
+        return Solution(lam=r.lam, r=r.r, h=H.frame_h[-1], p=H.frame_p[-1], h0=float(H.h0[-1]), model="drop",
+                        converged=r.outcome in ("touch", "float", "running", "stopped"), iterations=r.newton_iterations,
+                        residual=float(np.max(H.residual)), mass_error=float(np.max(H.mass_error)),
+                        wall_time_s=r.wall_time_s, message=r.message, settings={"compliance": self.compliance},
+                        warnings=self.warnings, valid=not self.warnings, extras=extras)
+
+    def final(self) -> dict:
+        H, sc = self.result.history, self.units.scales
+        return {"h_center_m": float(H.h_center[-1]) * sc.delta_H, "h_neck_m": float(H.h_neck[-1]) * sc.delta_H,
+                "r_neck_m": float(H.r_neck[-1]) * sc.l_H, "D_m": float(H.h0[-1]) * sc.delta_H,
+                "supported_fraction": float(H.force[-1]), "support_fraction": float(H.support[-1])}
+
+    def summary(self) -> dict:
+        """The JSON contract of `leidensweep drop --format json` (docs/datasets.md)."""
+        r = self.result
+        out = {"outcome": r.outcome, "t_touch": self.t_touch, "t_settle": self.t_settle,
+               "t_apex": [self._s(t) for t in r.t_apex], "min_gap_m": self.min_gap_m, "steps": r.steps,
+               "rejected_steps": r.rejected, "newton_iterations": r.newton_iterations,
+               "wall_time_s": r.wall_time_s, "final": self.final(), "lam": r.lam, "compliance": self.compliance,
+               "quasi_static_ratio": self.quasi_static_ratio, "energy_error": self.energy_error,
+               "mass_error_max": float(np.max(r.history.mass_error)), "valid": self.valid,
+               "warnings": list(self.warnings), "message": r.message,
+               "film_time_s": self.units.T, "elastic_transit_s": self.units.elastic_transit_s}
+        return _finite(out)
+
+
+def _finite(v):
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_finite(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def run_scene(material: Material, scale: Scales, scene: DropScene, compliance: "str | Compliance" = HALFSPACE,
+              settings: SolverSettings | None = None, drop_settings: DropSettings = DropSettings(),
+              progress=None) -> DropRun:
+    """One drop, judged: the run with the warnings of its assumptions -- quasi-static
+    elasticity (the film time scale against the elastic transit time, >= 10), the
+    compliance's l_H/R range, and a thin film at the closest approach."""
+    comp = compliance_of(compliance)
+    res = run(material, scale, scene, comp, settings, drop_settings, progress=progress)
+    out = DropRun(res, scene, comp.name)
+    warns = []
+    if out.quasi_static_ratio < MIN_QUASI_STATIC_RATIO:
+        warns.append(f"film time scale / elastic transit time = {out.quasi_static_ratio:.3g} <"
+                     f" {MIN_QUASI_STATIC_RATIO:g}: the gap moves too fast for quasi-static"
+                     " elasticity (elastic inertia matters)")
+    lr = scale.lH_over_R
+    k = int(np.argmin(res.history.min_gap))  # the film is judged where it matters most
+    slender = validity.slenderness(float(res.history.h_center[k]), scale.lam, lr)
+    warns += comp.warnings(lr) + validity.film_warnings(slender)
+    return replace(out, warnings=tuple(warns))
