@@ -20,7 +20,7 @@ from .dynamics.scene import PARAM, DropScene, DropSettings, split_keywords
 from .models import registry
 from .models.registry import Point
 from .scales import Material, scales
-from .scene import GEOMETRIES, MODELS, PRESET_NAMES, Scene
+from .scene import GEOMETRIES, MODELS, PRESET_NAMES, SCENE_FIELDS, Scene
 from .settings import PRESETS, SolverSettings
 from .solution import Solution
 from .threads import pinned
@@ -32,54 +32,60 @@ def scene_point(lam, scene: Scene, params: dict | None = None, material: dict | 
     return scene.model_obj.point(lam, params, material, scene.geo, scene.support_fraction)
 
 
+def scene_of(scene: Scene | None, keywords: dict) -> tuple[Scene, dict]:
+    """The scene of a call and the keywords left (point parameters, material): a given Scene,
+    or one built from the keywords that name Scene fields; both at once is refused."""
+    given = {k: keywords.pop(k) for k in list(keywords) if k in SCENE_FIELDS}
+    if scene is not None and given:
+        k = sorted(given)[0]
+        raise ParameterError(k, given[k], "given by the scene, not also as a keyword")
+    return (scene if scene is not None else Scene(**given)), keywords
+
+
 @pinned()  # BLAS on one thread per process during a solve (leidensweep.threads)
-def solve(
-    lam: float | None = None,
-    *,
-    model: str = "halfspace",
-    geometry: str = "sphere",
-    preset: str = "default",
-    method: str = "newton",
-    settings: SolverSettings | None = None,
-    guess: Solution | None = None,
-    accuracy: float = 1e-3,
-    lH_over_R: float | None = None,
-    scene: Scene | None = None,
-    support_fraction: float = 0.0,
-    **material,
-) -> Solution:
+def solve(lam: float | None = None, *, scene: Scene | None = None, point: Point | None = None,
+          settings: SolverSettings | None = None, guess: Solution | None = None, **keywords) -> Solution:
     """Steady floating state for one scene.
 
     Parameters
     ----------
     lam : elastic Leidenfrost number (Eq. 4), 1e-20 <= lam <= 1e20; give either this or
         dimensional parameters.
-    model : "rigid" | "hertz" | "halfspace" | "auto" | "fem" (docs/physics.md).  "fem" is
-        the finite elastic sphere (:mod:`leidensweep.coupling.steady`); it needs l_H/R and nu,
-        taken from a dimensional call or given as `lH_over_R` (and `nu`) with `lam`.  "auto"
-        picks the cheapest rung whose measured error at this lambda meets `accuracy`
-        (:mod:`leidensweep.models.auto`); the choice is in `sol.rung`.
-    geometry : "sphere" | "cylinder" (:mod:`leidensweep.geometry`).
-    preset : accuracy preset of the film mesh ("fast", "default", "fine"); with model "fem",
-        "reference" takes the direct finite-element path (every FE film node a load; slow,
-        the accuracy reference of the default corrected path, docs/fem.md).
-    method : "newton" (default) or "picard" (the paper's fixed-point scheme, a baseline).
-    settings : explicit :class:`SolverSettings` (overrides preset and method).
+    scene : a validated :class:`~leidensweep.scene.Scene`; or its fields as keywords:
+        model : "rigid" | "hertz" | "halfspace" | "auto" | "fem" | "neohookean" | "drop"
+            (docs/physics.md).  "fem" is the finite elastic sphere
+            (:mod:`leidensweep.coupling.steady`); it needs l_H/R and nu, taken from a
+            dimensional call or given as `lH_over_R` (and `nu`) with `lam`.  "auto" picks the
+            cheapest rung whose measured error at this lambda meets `accuracy`
+            (:mod:`leidensweep.models.auto`); the choice is in `sol.rung`.  "drop" runs the
+            sphere in time (docs/dynamics.md; its keywords are :func:`drop`'s) and returns
+            its final state.
+        geometry : "sphere" | "cylinder" (:mod:`leidensweep.geometry`).
+        preset : accuracy preset of the film mesh ("fast", "default", "fine"); with model
+            "fem", "reference" takes the direct finite-element path and "deformed" the film on
+            the deformed surface (docs/fem.md).
+        method : "newton" (default) or "picard" (the paper's fixed-point scheme, a baseline).
+        accuracy, tol, max_iter, max_time_s, refine, relax, support_fraction: as
+            :class:`~leidensweep.scene.Scene` (a support carries the share F of the weight,
+            0 <= F < 1, dimensional calls: the steady state under (1 - F) W).
+    point : a validated :class:`~leidensweep.models.base.Point` (:func:`scene_point`), instead
+        of lam, the point parameters and the material.
+    settings : explicit :class:`SolverSettings` (overrides the scene's preset and method).
     guess : an earlier solution to continue from (sweeps).
-    scene : a validated :class:`~leidensweep.scene.Scene` (instead of model ... accuracy).
-    support_fraction : a support carries this share F of the weight (0 <= F < 1, dimensional
-        calls): the steady state under the weight (1 - F) W.
-    **material : R [m], E [Pa], nu, rho_solid [kg/m^3], g [m/s^2], eta [Pa s],
-        kappa [W/m/K], latent_heat [J/kg], rho_vapor [kg/m^3], delta_T [K]; unspecified
-        ones take the Table S2 defaults (:class:`leidensweep.scales.Material`).
+    **keywords : the model's point parameters (`lH_over_R`, `nu`; a drop's) and the material:
+        R [m], E [Pa], nu, rho_solid [kg/m^3], g [m/s^2], eta [Pa s], kappa [W/m/K],
+        latent_heat [J/kg], rho_vapor [kg/m^3], delta_T [K]; unspecified ones take the
+        Table S2 defaults (:class:`leidensweep.scales.Material`).
     """
-    if scene is None:
-        scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy,
-                      support_fraction=support_fraction)
-    params = {"lH_over_R": lH_over_R} if lH_over_R is not None else {}
-    pt = scene_point(lam, scene, params, material)
+    scene, rest = scene_of(scene, dict(keywords))
+    if point is None:
+        params = {k: rest.pop(k) for k in list(rest) if k == "lH_over_R"}
+        point = scene_point(lam, scene, params, rest)
+    elif lam is not None or rest:
+        raise ParameterError("point", point, "a validated Point alone (not with lambda, point parameters or a"
+                             " material)")
     st = settings if settings is not None else scene.settings()
-    return registry.solve_point(scene.model_obj, pt, scene, st, guess)
+    return registry.solve_point(scene.model_obj, point, scene, st, guess)
 
 
 @pinned()
@@ -117,5 +123,5 @@ def drop(scene: DropScene | None = None, *, settings: DropSettings | None = None
                      progress=progress)
 
 
-__all__ = ["solve", "drop", "scene_point", "MODELS", "GEOMETRIES", "PRESET_NAMES", "PRESETS", "Material", "scales",
+__all__ = ["solve", "drop", "scene_point", "scene_of", "MODELS", "GEOMETRIES", "PRESET_NAMES", "PRESETS", "Material", "scales",
            "Scene", "Point", "Solution", "SolverSettings"]

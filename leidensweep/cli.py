@@ -20,10 +20,10 @@ from .api import drop, solve
 from .config import ConfigError
 from .errors import ParameterError
 from .executors import Terminated, check_workers, interruptible, workers_killed
-from .dynamics.scene import DROP_PARAMS
+from .dynamics.scene import DROP_PARAMS, Outcome
 from .models import registry
 from .scales import LONG_NAMES, UNITS, Material
-from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, Scene
+from .scene import GEOMETRIES, METHODS, MODELS, PRESET_NAMES, SCENE_FIELDS, Scene
 from .checkpoints import OutputError
 from .sweep import OutputBusy, OutputConflict, check_writable
 
@@ -66,6 +66,8 @@ def _material_options(f):
 @click.option("--refine", type=float, default=None,
               help="extra uniform mesh refinement on top of the preset (halfspace)")
 @click.option("--tol", type=float, default=None, help="Newton tolerance on the scaled residual")
+@click.option("--max-time", "max_time_s", type=float, default=None,
+              help="wall-time cap of the solve [s] (default: the model's; not converged past it)")
 @click.option("--relax", type=float, default=None,
               help="under-relaxation of --method picard (default 0.5: converges for lambda >= 0.1;"
                    " 0.05 reaches 1e-4)")
@@ -78,17 +80,15 @@ def _material_options(f):
 @click.option("--save", type=click.Path(dir_okay=False), default=None,
               help="write r, h, p (with units) to this netCDF file")
 @click.option("--overwrite", is_flag=True, help="replace an existing --save file")
-def solve_cmd(lam, model, geometry, preset, method, accuracy, refine, tol, relax, lh_over_r, support_fraction, fmt,
-              save, overwrite, **mat):
+def solve_cmd(lam, lh_over_r, fmt, save, overwrite, **options):
     """Solve one scene: --lambda L, or dimensional --R/--E/... (Table S2 defaults)."""
-    material = {k: v for k, v in mat.items() if v is not None}
+    material = {k: v for k, v in options.items() if k not in SCENE_FIELDS and v is not None}
     if save is not None:
         check_writable(Path(save), "save", overwrite=overwrite)
         companion = Path(save).with_suffix(".displacement.nc")   # a FE field may go beside it
         if companion.exists() or companion.is_symlink():
             check_writable(companion, "save", overwrite=overwrite)
-    scene = Scene(model=model, geometry=geometry, preset=preset, method=method, accuracy=accuracy,
-                  refine=refine, tol=tol, relax=relax, support_fraction=support_fraction)
+    scene = Scene(**{k: v for k, v in options.items() if k in SCENE_FIELDS})
     if lam is None and not material:
         raise click.UsageError("give --lambda, or dimensional parameters such as --R and --E")
     sol = solve(lam, scene=scene, lH_over_R=lh_over_r, **material)
@@ -143,10 +143,7 @@ def drop_cmd(fmt, save, overwrite, quiet, **options):
     click.echo(json.dumps(run.summary(), indent=2) if fmt == "json" else reports.drop_text(run))
     if save:
         _saved(save, lambda: store.write_atomic(store.drop_dataset(run), save))
-    if run.outcome == "failed":
-        sys.exit(3)
-    if run.outcome == "stopped":
-        sys.exit(4)
+    sys.exit({Outcome.FAILED: 3, Outcome.STOPPED: 4}.get(run.outcome, 0))
 
 
 @cli.command("run")

@@ -299,6 +299,8 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError([f"{source}: not valid TOML: {e}"]) from None
+    except ValueError as e:   # a value TOML reads but Python refuses (an integer of 200,000 digits)
+        raise ConfigError([f"{source}: a value cannot be read: {str(e).split(';')[0]}"]) from None
     for k in raw:
         if k not in ("scene", "material", "point", "grid"):
             problems.append(f"{source}: [{k}]: unknown section{_near(k, ['scene', 'material', 'point', 'grid'])};"

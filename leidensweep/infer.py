@@ -257,13 +257,15 @@ def _check_names(fit, fixed):
         raise ParameterError("fit", "R", "a material parameter (R is measured: a data column or --fixed R=...)")
 
 
-def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model: str = "auto",
-          accuracy: float | None = None, start: dict | None = None, geometry: str = "sphere",
+def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, scene: Scene | None = None,
+          model: str = "auto", accuracy: float | None = None, start: dict | None = None, geometry: str = "sphere",
           preset: str = "default", intervals: bool = True, workers: int | None = None,
           max_time_s: float = MAX_TIME_S, progress=None) -> Inference:
     """Fit the parameters `fit` (names of :class:`Material` fields) to the observations.
 
     fixed: values of other Material fields (SI); the rest take the Table S2 defaults.
+    scene: a :class:`~leidensweep.scene.Scene` (its model, geometry, preset and accuracy), or
+    those as the keywords model, geometry, preset and accuracy (not both).
     model: a rung of the ladder or "auto" (the finite sphere where the measured finite-size
     error exceeds `accuracy`, which defaults to :func:`default_accuracy`).
     start: starting values of fitted parameters (default: Table S2).
@@ -272,6 +274,13 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, model
     them on stderr).
     """
     t0 = time.perf_counter()
+    if scene is not None:
+        given = {k: v for k, v, d in (("model", model, "auto"), ("geometry", geometry, "sphere"),
+                                      ("preset", preset, "default"), ("accuracy", accuracy, None)) if v != d}
+        if given:
+            k = sorted(given)[0]
+            raise ParameterError(k, given[k], "given by the scene, not also as a keyword")
+        model, geometry, preset, accuracy = scene.model, scene.geometry, scene.preset, scene.accuracy
     check_options(fit, start, model, accuracy, workers, max_time_s)
     fixed, defaults = _checked_inputs(obs, fit, fixed, model, geometry, preset)
     acc = default_accuracy(obs) if accuracy is None else float(accuracy)

@@ -199,18 +199,28 @@ def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0, progres
     return lines
 
 
+def num(v, spec: str, scale: float = 1.0, unit: str = "") -> str:
+    """A number as printed, or "n/a" where there is none (None in JSON, NaN, inf): a result
+    without a value prints as one, never fails to print."""
+    if v is None or not math.isfinite(v):
+        return "n/a"
+    return format(v * scale, spec) + unit
+
+
 def drop_text(run) -> str:
     """`leidensweep drop`'s text: outcome, events, final state, evidence, warnings."""
     d, f = run.summary(), run.final()
-    ms = lambda v: "n/a" if v is None else f"{v * 1e3:.4g} ms"  # noqa: E731
-    lines = [f"drop ({run.compliance} compliance), lambda = {d['lam']:.4g}: {run.outcome} [{d['message']};"
+    ms = lambda v: num(v, ".4g", 1e3, " ms")  # noqa: E731
+    um = lambda v: num(v, ".3f", 1e6, " um")  # noqa: E731
+    lines = [f"drop ({run.compliance} compliance), lambda = {num(d['lam'], '.4g')}: {run.outcome} [{d['message']};"
              f" {d['steps']} steps, {d['rejected_steps']} rejected, {d['wall_time_s']:.2f} s]",
              f"  touchdown {ms(d['t_touch'])}, settled {ms(d['t_settle'])}, apexes "
-             + (", ".join(ms(t) for t in d["t_apex"]) or "none") + f"; min gap {d['min_gap_m'] * 1e6:.3f} um",
-             f"  final: contact {f['h_center_m'] * 1e6:.3f} um, neck {f['h_neck_m'] * 1e6:.3f} um, the film carries"
-             f" {100 * f['supported_fraction']:.2f} % of the weight, the support {100 * f['support_fraction']:.2f} %",
-             f"  evidence: max vapour mass-balance error {d['mass_error_max']:.1e}, energy balance"
-             f" {d['energy_error']:.1e}, film time / elastic transit {d['quasi_static_ratio']:.3g}"]
+             + (", ".join(ms(t) for t in d["t_apex"]) or "none") + f"; min gap {um(d['min_gap_m'])}",
+             f"  final: contact {um(f['h_center_m'])}, neck {um(f['h_neck_m'])}, the film carries"
+             f" {num(f['supported_fraction'], '.2f', 100, ' %')} of the weight, the support"
+             f" {num(f['support_fraction'], '.2f', 100, ' %')}",
+             f"  evidence: max vapour mass-balance error {num(d['mass_error_max'], '.1e')}, energy balance"
+             f" {num(d['energy_error'], '.1e')}, film time / elastic transit {num(d['quasi_static_ratio'], '.3g')}"]
     lines += [f"  warning: {w}" for w in run.warnings]
     return "\n".join(lines)
 
@@ -240,9 +250,6 @@ def infer_text(obs, res, fixed) -> str:
 def solution_text(sol) -> str:
     """`leidensweep solve`'s text: the result, its evidence, scales, strains and warnings."""
     status = "converged" if sol.converged else "NOT CONVERGED"
-
-    def num(v, fmt):
-        return format(v, fmt) if v == v else "n/a"  # NaN: the solver produced no value
 
     lines = [
         f"model {sol.model} ({sol.geometry}), lambda = {sol.lam:.4g}: {status}"

@@ -119,4 +119,7 @@ class Scene:
         return asdict(self)
 
 
-__all__ = ["Scene", "MODELS", "GEOMETRIES", "PRESET_NAMES", "METHODS", "check_field"]
+#: the fields of a Scene (keywords of the API that build one)
+SCENE_FIELDS = tuple(f.name for f in fields(Scene))
+
+__all__ = ["Scene", "SCENE_FIELDS", "MODELS", "GEOMETRIES", "PRESET_NAMES", "METHODS", "check_field"]

@@ -10,12 +10,12 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 from .errors import ParameterError
 from .mesh import MeshSpec
 
-class Method(str, Enum):
+class Method(StrEnum):
     """The film solver: Newton (the solver) or the paper's Picard fixed point (a baseline)."""
 
     NEWTON = "newton"

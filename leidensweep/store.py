@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, code_digest
+from .dynamics.scene import Outcome
+from .models import registry
 from .scales import LONG_NAMES as MATERIAL_LONG_NAMES
 from .scales import UNITS as MATERIAL_UNITS
 
@@ -50,33 +52,15 @@ VARIABLES = {
     "slenderness": ("1", "film slenderness: gap / lateral film scale, h(0) / (a l_H)"),
     "valid": ("1", "1: the scene is inside the assumptions of the model used; 0: not (see warning)"),
     "warning": ("1", "why the point is not valid for its model (empty when valid)"),
-    "outcome": ("1", "drop: touch, float (no touch), running (t_end first) or failed"),
-    "t_touch": ("s", "drop: time of touchdown since release (NaN: none)"),
-    "t_settle": ("s", "drop: time the float settled since release (NaN: not settled)"),
-    "min_gap_m": ("m", "drop: smallest gap of the run"),
-    "steps": ("1", "drop: accepted time steps"),
-    "supported_fraction": ("1", "drop: share of the weight the film carries at the end"),
-    "quasi_static_ratio": ("1", "drop: film time scale / elastic transit time (quasi-static elasticity needs >= 10)"),
-    "energy_error": ("1", "drop: energy balance error of the run"),
-    "outer_passes": ("1", "neohookean: coupling passes (film Newton on the sphere's tangent compliance)"),
-    "continuation_steps": ("1", "neohookean: l_H/R continuation steps (1: solved directly)"),
-    "neohookean_iterations": ("1", "neohookean: FE Newton iterations over all passes"),
-    "coupling_error": ("1", "neohookean: max |h0 + deformed surface - h| / h at the end"),
-    "max_stretch": ("1", "neohookean: largest principal stretch in the sphere"),
-    "min_stretch": ("1", "neohookean: smallest principal stretch in the sphere"),
-    "loaded_slope": ("1", "neohookean: steepest deformed surface slope inside the radius carrying 99 % of the film force"),
-    "equilibrium_residual": ("1", "neohookean: FE residual of the sphere under the film's final pressure, relative to the loads"),
-    "transfer_error": ("1", "neohookean: |film load received by the FE surface / weight - 1| before its balancing scale"),
-    "linear_h_center": ("1", "neohookean: h_center of the linear finite sphere on the same mesh [delta_H]"),
-    "linear_h_neck": ("1", "neohookean: h_neck of the linear finite sphere on the same mesh [delta_H]"),
-    "fe_dofs": ("1", "neohookean: FE unknowns (P2 displacement, P1 solid pressure)"),
-    "film_nodes": ("1", "neohookean: film nodes (the FE film vertices)"),
     **{f"error_{q}": ("1", f"measured relative error of {q} for the rung used at this point (discretisation,"
                            " finite size, lateral coupling; NaN: not measured)")
        for q in ("h_center", "h_neck", "r_neck", "p_max")},
 }
 for _k, _u in MATERIAL_UNITS.items():
     VARIABLES[_k] = (_u, MATERIAL_LONG_NAMES[_k])
+# each model's own per-point results (its extras), as the model declares them
+for _m in registry.REGISTRY.values():
+    VARIABLES.update({_k: (_u, f"{_m.name}: {_ln}") for _k, (_u, _ln) in _m.variables.items()})
 
 
 def git_commit() -> str:
@@ -268,7 +252,7 @@ def drop_dataset(run):
     data["p"] = (("frame", "node"), H.frame_p * sc.P_H)
     data["a"] = (("frame", "node"), H.frame_a * dH)
     data["r"] = ("node", res.r * lH)
-    data["converged"] = ((), np.int8(res.outcome != "failed"))
+    data["converged"] = ((), np.int8(res.outcome != Outcome.FAILED))
     summ = run.summary()
     attrs = {**provenance("drop", {"compliance": run.compliance, **res.settings}),
              "outcome": res.outcome, "message": res.message, "steps": res.steps,

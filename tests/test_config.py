@@ -161,3 +161,12 @@ def test_cylinder_needs_a_sphere_free_model(model):
 def test_lambda_axis_outside_accepted_range():
     with pytest.raises(ConfigError, match="1e-20 <= lambda <= 1e\\+20"):
         loads("[grid]\nlam = [1e-30, 1.0]\n")
+
+
+def test_a_value_python_cannot_read_is_one_line():
+    """An integer of 200,000 digits is valid TOML that Python refuses to convert: one line
+    naming the config, not an internal error."""
+    from leidensweep.config import ConfigError, loads
+
+    with pytest.raises(ConfigError, match="cannot be read"):
+        loads('[scene]\nmodel = "halfspace"\n[grid]\nR = [' + "9" * 200000 + "]\n")

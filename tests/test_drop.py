@@ -10,6 +10,7 @@ import pytest
 
 from leidensweep import drop, solve
 from leidensweep.cli import main
+from leidensweep.config import ConfigError, loads
 from leidensweep.coupling.compliance import HALFSPACE, RIGID
 from leidensweep.dynamics.integrator import integrate
 from leidensweep.dynamics.modes import sphere_mode
@@ -253,3 +254,76 @@ def test_unstable_float_grows_at_the_eigenvalue():
         peaks = [i for i in range(1, V.size - 1) if V[i] > V[i - 1] and V[i] >= V[i + 1]]
         rate[per] = np.polyfit(t[peaks], np.log(V[peaks]), 1)[0]
     assert (8 * rate[800] - rate[400]) / 7 / mu.real == pytest.approx(1.0, abs=1e-2)  # measured 1.0013
+
+
+def test_a_capped_drop_stops_and_says_so_never_another_outcome(capsys):
+    """A cap is a resource limit: a drop throttled to a tiny wall-time cap, or a few steps,
+    ends `stopped` with the state it reached and a message naming the cap (exit status 4),
+    where the same drop uncapped is decided; the capped run is the start of the full one."""
+    kw = dict(R=7e-3, E=50e3, height=1e-3, velocity=0.1, preset="fast", rtol=1e-3)
+    full = drop(**kw)
+    assert full.outcome in ("float", "touch")
+    cut = drop(**kw, max_time_s=1e-9)
+    assert cut.outcome == "stopped" and "wall-time cap" in cut.result.message
+    few = drop(DropScene(height=1e-3, velocity=0.1), settings=DropSettings(rtol=1e-3, max_steps=5),
+               R=7e-3, E=50e3, preset="fast")
+    assert few.outcome == "stopped" and "step cap" in few.result.message and few.result.steps == 5
+    n = few.result.history.h0.size
+    assert np.array_equal(few.result.history.h0, full.result.history.h0[:n])
+    assert main(["drop", "--velocity", "0.1", "--preset", "fast", "--max-time", "1e-9", "--quiet"]) == 4
+    assert "stopped" in capsys.readouterr().out
+
+
+def test_a_free_fall_that_outlasts_t_end_reports_where_the_sphere_is():
+    """A drop still falling freely at t_end (a 5 m release, or a support carrying all but a
+    millionth of the weight) reports its height at t_end, H - g (1 - F) t^2 / 2, typed here;
+    never the integration's start state."""
+    r = drop(R=7e-3, E=50e3, height=5.0, t_end=1.0)
+    assert r.outcome == "running" and r.min_gap_m == pytest.approx(5.0 - 0.5 * 9.81 * 1.0**2, rel=1e-12)
+    r = drop(R=7e-3, E=50e3, height=1e-3, t_end=1.0, support_fraction=0.5, preset="fast")
+    assert r.outcome in ("float", "touch")   # 2.2 ms of free fall at g/2 are well inside t_end
+    txt = main(["drop", "--height", "5", "--quiet"])   # no steps at all: text mode prints, exit 0
+    assert txt == 0
+
+
+def test_a_drop_sweep_with_a_support_stores_what_the_api_computes(tmp_path):
+    """A support acts in the drop's dynamics, not in its scales: a sweep with support_fraction
+    stores the heights, lambda and scales of the run the API computes for the same scene, and
+    solve(model="drop") counts the support once."""
+    import xarray as xr
+
+    from leidensweep.sweep import run as run_sweep
+
+    cfg = loads('[scene]\nmodel = "drop"\npreset = "fast"\nsupport_fraction = 0.5\n[material]\nR = "7 mm"\n'
+                'E = "50 kPa"\n[point]\nheight = "0.1 mm"\nrtol = 1e-3\n[grid]\nvelocity = [0.01, 0.02]\n',
+                name="support")
+    out = tmp_path / "support.nc"
+    assert run_sweep(cfg, out, workers=1, quiet=True).exit_code == 0
+    with xr.open_dataset(out) as ds:
+        for j, V in enumerate(ds.velocity.values):
+            api = drop(R=7e-3, E=50e3, height=1e-4, velocity=float(V), support_fraction=0.5, preset="fast",
+                       rtol=1e-3)
+            assert float(ds.h_center_m.values[j]) == pytest.approx(api.final()["h_center_m"], rel=1e-9)
+            assert float(ds.lam.values[j]) == pytest.approx(SC.lam, rel=1e-12)   # the full weight's
+    sol = solve(model="drop", R=7e-3, E=50e3, height=1e-4, velocity=0.01, support_fraction=0.5, preset="fast",
+                rtol=1e-3)
+    api = drop(R=7e-3, E=50e3, height=1e-4, velocity=0.01, support_fraction=0.5, preset="fast", rtol=1e-3)
+    assert sol.h_center_m == pytest.approx(api.final()["h_center_m"], rel=1e-9)
+
+
+def test_drop_configs_validate_as_the_cli_does():
+    """The one table: a config's [point] is checked like the CLI's options, when it is read
+    (rtol 0.5, ablation 0.5, velocity = true), its combinations before the sweep (a string
+    with only its speed), and tol is refused for a drop."""
+    head = '[scene]\nmodel = "drop"\n[material]\nR = "7 mm"\n[point]\n'
+    for bad, field in (("rtol = 0.5", "rtol"), ("ablation = 0.5", "ablation"), ("velocity = true", "velocity"),
+                       ('stop_at = "never"', "stop_at"), ('compliance = "elastic"', "compliance")):
+        with pytest.raises(ConfigError, match=field):
+            loads(head + bad + "\n[grid]\nE = [5e4]\n")
+    from leidensweep.errors import ParameterError
+    from leidensweep.sweep import plan
+
+    with pytest.raises(ParameterError, match="string"):    # at planning: exit 2, before any solve
+        plan(loads(head + "string_speed = 1e-3\n[grid]\nE = [5e4]\n"))
+    with pytest.raises(ConfigError, match="tol"):
+        loads('[scene]\nmodel = "drop"\ntol = 0.5\n[material]\nR = "7 mm"\n[grid]\nE = [5e4]\n')

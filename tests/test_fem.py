@@ -330,3 +330,12 @@ def test_film_spread_over_the_flank_is_invalid():
     s = solve(1e4, model="fem", lH_over_R=0.3)
     assert not s.valid and any("flank" in w for w in s.warnings)
     assert solve(1e-4, model="fem", lH_over_R=0.1).valid
+
+
+def test_picard_is_refused_for_the_finite_spheres_not_replaced():
+    from leidensweep.errors import ParameterError
+    from leidensweep.scene import Scene
+
+    for model in ("fem", "neohookean"):
+        with pytest.raises(ParameterError, match="newton for model"):
+            Scene(model=model, method="picard")

@@ -275,3 +275,13 @@ def test_work_estimate_and_cap(truth_heights):
     assert res.converged
     assert lines[0].startswith("infer: 20 sphere(s)") and "estimated" in lines[0]
     assert any("fitted in" in ln for ln in lines[1:])
+
+
+def test_infer_refuses_a_model_without_a_steady_gap():
+    """A drop's result is where a run ended, not a steady state: infer refuses model drop in
+    one line, before reading the data."""
+    from leidensweep.errors import ParameterError
+    from leidensweep.infer import check_options
+
+    with pytest.raises(ParameterError, match="steady model"):
+        check_options(["E"], {}, model="drop")

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..coupling.compliance import Gap
 from ..solution import neck_of
-from .scene import DropSettings, NDScene, StopAt, Units
+from .scene import DropSettings, NDScene, Outcome, StopAt, Units
 from .system import DropSystem, History
 
 #: A long run tells its progress this often [s of wall time].
@@ -137,7 +137,7 @@ class Touchdown:
             hp = float(np.min(x.h))
             frac = (hp - it.nd.contact_height) / (hp - hm) if hp > hm else 1.0
             self.t = x.t + frac * dt
-            return "touch", "min gap below the contact height"
+            return Outcome.TOUCH, "min gap below the contact height"
         return None
 
 
@@ -151,7 +151,7 @@ class Apex:
         if it.nd.inertia and x.V > 0.0 >= new.V:
             self.times.append(x.t + dt * x.V / (x.V - new.V) if x.V != new.V else new.t)
             if it.st.stop_at is StopAt.APEX:
-                return "float", "rebound apex reached without touching (stop_at = apex)"
+                return Outcome.FLOAT, "rebound apex reached without touching (stop_at = apex)"
         return None
 
 
@@ -169,7 +169,10 @@ class Settled:
         if ((not nd.string or new.s == 0.0) and abs(new.f - 1.0 + new.s) < tol
                 and abs(new.V) < tol * h[0] * omega and float(np.max(np.abs(hdot) / h)) < tol * omega):
             self.t = new.t
-            return "float", "settled on the film"
+            if new.f < 0.5:   # a support carries the most of the weight
+                return Outcome.FLOAT, (f"settled in force balance, the film carrying {100 * new.f:.3g} % of the"
+                                       " weight and the support the rest")
+            return Outcome.FLOAT, "settled on the film"
         return None
 
 
@@ -289,12 +292,12 @@ class Integrator:
         reached, never given an outcome it did not reach."""
         st = self.st
         if time.perf_counter() - t0w > st.max_time_s:
-            return "stopped", (f"stopped by the wall-time cap of {st.max_time_s:g} s (max_time_s, --max-time)"
+            return Outcome.STOPPED, (f"stopped by the wall-time cap of {st.max_time_s:g} s (max_time_s, --max-time)"
                                f" at t = {x.t:.4g} T, before touchdown, an apex or settling")
         if self.steps >= st.max_steps:
-            return "stopped", f"stopped by the step cap of {st.max_steps} steps at t = {x.t:.4g} T"
+            return Outcome.STOPPED, f"stopped by the step cap of {st.max_steps} steps at t = {x.t:.4g} T"
         if x.t >= self.nd.t_end * (1 - 1e-12):
-            return "running", "t_end reached before touchdown or settling"
+            return Outcome.RUNNING, "t_end reached before touchdown or settling"
         return None
 
     def run(self, x: StepState, t0w: float, progress=None):
@@ -313,7 +316,7 @@ class Integrator:
             new, hdot, shrink = self.try_step(x, dt)
             if new is None:
                 if (self.fixed_dt is not None and shrink == 0.25) or dt < 1e-14:
-                    return x, "failed", f"a step's Newton solve failed at t = {x.t:.4g} T (dt = {dt:.3g})"
+                    return x, Outcome.FAILED, f"a step's Newton solve failed at t = {x.t:.4g} T (dt = {dt:.3g})"
                 dt *= shrink
                 self.rejected += 1
                 continue

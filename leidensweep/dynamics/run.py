@@ -16,7 +16,7 @@ from ..scales import Material, Scales
 from ..settings import SolverSettings
 from ..solution import Solution
 from .integrator import DropResult, integrate
-from .scene import DropScene, DropSettings, NDScene, Units
+from .scene import DropScene, DropSettings, NDScene, Outcome, Units
 
 #: the quasi-static elasticity needs the film's time scale >= this many elastic transit times
 MIN_QUASI_STATIC_RATIO = 10.0
@@ -26,14 +26,17 @@ def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float
     """(D, downward speed, free-fall time) where the integration starts, all SI.
 
     Far from the plate the film force is negligible: the sphere falls freely from the release
-    height H (at V) until the rigid squeeze force 6 pi eta R^2 v / D reaches `start_force` of
-    its weight; the integration starts there, at the speed of the free fall.  A string-held
-    sphere starts at H at rest (the string carries it), as does a release below that point."""
+    height H (at V) under its net weight (1 - F) W until the rigid squeeze force
+    6 pi eta R^2 v / D reaches `start_force` of that net weight; the integration starts there,
+    at the speed of the free fall.  A free fall that outlasts t_end ends where the sphere is at
+    t_end (D = H - V t - g (1 - F) t^2 / 2): the run then reports that state, not one it never
+    reached.  A string-held sphere starts at H at rest (the string carries it), as does a
+    release below that point."""
     m = units.material
-    W = units.scales.F
+    W_net = units.scales.F * (1.0 - scene.support_fraction)
     if scene.string or not scene.with_inertia:  # held, or in force balance (no free fall)
         return scene.height, 0.0, 0.0
-    c = 6.0 * math.pi * m.eta * m.R**2 / (st.start_force * W)
+    c = 6.0 * math.pi * m.eta * m.R**2 / (st.start_force * W_net)
     g_eff = m.g * (1.0 - scene.support_fraction)
     D = scene.height
     for _ in range(60):  # D = c v(D), v(D)^2 = V^2 + 2 g_eff (H - D): a contraction
@@ -44,6 +47,9 @@ def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float
         D = D_new
     v = math.sqrt(scene.velocity**2 + 2.0 * g_eff * max(scene.height - D, 0.0))
     t_fall = (v - scene.velocity) / g_eff if g_eff > 0 and scene.height > D else 0.0
+    if t_fall > scene.t_end:   # still falling freely at t_end
+        t = scene.t_end
+        return scene.height - scene.velocity * t - 0.5 * g_eff * t * t, scene.velocity + g_eff * t, t
     return D, v, t_fall
 
 
@@ -151,7 +157,7 @@ class DropRun:
                   "supported_fraction": float(H.force[-1]), "quasi_static_ratio": self.quasi_static_ratio,
                   "energy_error": self.energy_error}
         return Solution(lam=r.lam, r=r.r, h=H.frame_h[-1], p=H.frame_p[-1], h0=float(H.h0[-1]), model="drop",
-                        converged=r.outcome in ("touch", "float", "running", "stopped"), iterations=r.newton_iterations,
+                        converged=r.outcome != Outcome.FAILED, iterations=r.newton_iterations,
                         residual=float(np.max(H.residual)), mass_error=float(np.max(H.mass_error)),
                         wall_time_s=r.wall_time_s, message=r.message, settings={"compliance": self.compliance},
                         warnings=self.warnings, valid=not self.warnings, extras=extras)

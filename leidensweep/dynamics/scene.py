@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from enum import Enum
+from enum import Enum, StrEnum
 
 from ..coupling.compliance import COMPLIANCES
 from ..errors import ParameterError
@@ -14,7 +14,7 @@ from ..scales import Material, Scales
 from ..settings import PRESETS
 
 
-class StopAt(str, Enum):
+class StopAt(StrEnum):
     """When a free drop's float is decided: at its first rebound apex (the default: a float
     rings with Q ~ 2700 on its vapour cushion, so settling can take longer than any cap),
     or when it has settled.  A drop without inertia (on a string) has no apex and is always
@@ -22,6 +22,18 @@ class StopAt(str, Enum):
 
     SETTLE = "settle"
     APEX = "apex"
+
+
+class Outcome(StrEnum):
+    """How a run ended: touched down, floated (decided at an apex or settled), still running
+    at t_end, stopped at a cap (wall time, steps: a resource limit, not a result), or failed
+    (a step's Newton could not be solved)."""
+
+    TOUCH = "touch"
+    FLOAT = "float"
+    RUNNING = "running"
+    STOPPED = "stopped"
+    FAILED = "failed"
 
 
 @dataclass(frozen=True)

@@ -142,6 +142,8 @@ class Model:
                                     # second preset estimates their mesh error: fit's mesh check)
     reports_evidence: bool = False  # a numerical solve: residual and balances are worth printing
     steady: bool = True             # its result is a steady state (infer fits those; a drop's is not)
+    #: its own per-point results (Solution.extras) as datasets store them: name -> (units, long_name)
+    variables: dict = {}
 
     # -- points --------------------------------------------------------------------------
     def params(self, geometry: Geometry) -> tuple[Param, ...]:

@@ -20,7 +20,7 @@ from ..film import FilmProblem
 from ..halfspace import solve_halfspace
 from ..mesh import band, make_mesh
 from ..scales import Material
-from ..settings import PRESETS
+from ..settings import PRESETS, Method
 from . import auto as ladder
 from .base import LH_OVER_R, MESH_PRESETS, NU, Model, Param
 
@@ -76,6 +76,14 @@ class Halfspace(Model):
         return FilmProblem.halfspace(make_mesh(point.lam, settings.mesh, scene.geo), scene.geo)
 
 
+def _newton_only(model: Model, scene):
+    """The finite spheres' couplings are Newton's: the Picard baseline is refused, not replaced."""
+    if scene.method != Method.NEWTON:
+        return ("method", scene.method, f"newton for model {model.name} (the paper's Picard scheme is the"
+                " half-space film's baseline)")
+    return None
+
+
 class Fem(Model):
     """The finite elastic sphere (axisymmetric linear elasticity coupled to the film)."""
 
@@ -110,6 +118,9 @@ class Fem(Model):
         lam_band = band(point.lam, settings.mesh.band_decades)
         return self.name, self.COSTS["point"], ("FE", lam_band, point.lH_over_R, point.get("nu", 0.5)), self.COSTS["build"]
 
+    def scene_problem(self, scene):
+        return _newton_only(self, scene)
+
     def measured_errors(self, raw, point, preset, nu):
         path = (raw.settings.get("fem") or {}).get("path")
         deformed = path == "deformed"
@@ -141,6 +152,21 @@ class Neohookean(Model):
     reports_evidence = True
     judges_itself = True     # one solve per point; its own result says where the film is loaded
     own_extent = True        # the film-extent rule is measured on the deformed surface (finish)
+    variables = {
+        "outer_passes": ("1", "coupling passes (film Newton on the sphere's tangent compliance)"),
+        "continuation_steps": ("1", "l_H/R continuation steps (1: solved directly)"),
+        "neohookean_iterations": ("1", "FE Newton iterations over all passes"),
+        "coupling_error": ("1", "max |h0 + deformed surface - h| / h at the end"),
+        "max_stretch": ("1", "largest principal stretch in the sphere"),
+        "min_stretch": ("1", "smallest principal stretch in the sphere"),
+        "loaded_slope": ("1", "steepest deformed surface slope inside the radius carrying 99 % of the film force"),
+        "equilibrium_residual": ("1", "FE residual of the sphere under the film's final pressure, relative to the loads"),
+        "transfer_error": ("1", "|film load received by the FE surface / weight - 1| before its balancing scale"),
+        "linear_h_center": ("1", "h_center of the linear finite sphere on the same mesh [delta_H]"),
+        "linear_h_neck": ("1", "h_neck of the linear finite sphere on the same mesh [delta_H]"),
+        "fe_dofs": ("1", "FE unknowns (P2 displacement, P1 solid pressure)"),
+        "film_nodes": ("1", "film nodes (the FE film vertices)"),
+    }
     #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~130 s on one core;
     #: 0.975 below lambda = 1e-4, the lambda continuation: 200-340 s on a shared core)
     DEFAULT_CAP_S = 900.0
@@ -153,6 +179,9 @@ class Neohookean(Model):
 
     def label(self, scene, settings, chosen_preset=None):
         return f"{self.name}:{scene.preset if scene.preset in self.presets else 'default'}"
+
+    def scene_problem(self, scene):
+        return _newton_only(self, scene)
 
     def settings_for_scene(self, scene, settings):
         return settings if scene.max_time_s is not None else replace(settings, max_time_s=self.DEFAULT_CAP_S)
@@ -208,6 +237,16 @@ class Drop(Model):
     geometries = ("sphere",)
     judges_itself = True  # validity from the run (quasi-static ratio, closest approach)
     steady = False        # its result is where a run ended, not a steady state
+    variables = {
+        "outcome": ("1", "touch, float (no touch), running (t_end first), stopped (at a cap) or failed"),
+        "t_touch": ("s", "time of touchdown since release (NaN: none)"),
+        "t_settle": ("s", "time the float settled since release (NaN: not settled)"),
+        "min_gap_m": ("m", "smallest gap of the run"),
+        "steps": ("1", "accepted time steps"),
+        "supported_fraction": ("1", "share of the weight the film carries at the end"),
+        "quasi_static_ratio": ("1", "film time scale / elastic transit time (quasi-static elasticity needs >= 10)"),
+        "energy_error": ("1", "energy balance error of the run"),
+    }
     PARAMS = tuple(_point_param(p) for p in DROP_PARAMS if p.sweep)
 
     def cost(self, point, scene, settings):
