@@ -3,13 +3,18 @@
 installed CLI.  Writes docs/times.md and the README's block between the `times` markers
 (tests/test_docs.py checks that the two agree and that every timed command is documented).
 
-Usage:  python scripts/readme_times.py [--skip-make]
+Usage:  python scripts/readme_times.py [--skip-make] [--clone DIR]
+
+--clone DIR keeps the clean clone there (a new folder) instead of a temporary one, so that
+`git -C DIR status` afterwards shows which tracked results and figures `make figures`
+changed.
 Run it on a quiet machine: the load average before and after is part of the table.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import signal
@@ -83,12 +88,16 @@ def write(text: str) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-make", action="store_true", help="time only the commands (make figures already run)")
+    ap.add_argument("--clone", default=None, help="keep the clean clone in this new folder")
     args = ap.parse_args(argv)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        clone = Path(tmp) / "leidensweep"
+    keep = Path(args.clone).resolve() if args.clone else None
+    if keep is not None and keep.exists():
+        raise SystemExit(f"--clone {keep}: exists; give a new folder")
+    with (contextlib.nullcontext(str(keep.parent)) if keep else tempfile.TemporaryDirectory()) as tmp:
+        clone = keep if keep else Path(tmp) / "leidensweep"
         subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
         env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
         env["PATH"] = f"{clone / '.venv' / 'bin'}{os.pathsep}{env.get('PATH', '')}"
