@@ -70,7 +70,7 @@ LAYERS = [
     ("geometries", ["geometry", "validity"]),
     ("numerics", ["threads", "mesh", "settings"]),
     ("solid", ["solid/__init__", "solid/material", "solid/meshes", "solid/linear", "solid/newton",
-               "solid/neohookean", "solid/contact"]),
+               "solid/neohookean", "solid/contact", "solid/modes"]),
     ("the film problem", ["film", "picard", "halfspace"]),
     ("coupling", ["coupling/__init__", "coupling/surface", "coupling/condensed", "coupling/compliance",
                   "coupling/steady", "coupling/tangent"]),

@@ -80,6 +80,13 @@ def sphere_mesh(rho_c: float, d_neck: float, spec: MeridianSpec = MeridianSpec()
     return refine_meridian(m, target, check, max_rounds=60)
 
 
+def uniform_sphere_mesh(size: float = 0.1):
+    """The whole meridian (a half disk), every element no larger than `size` [R]: the free
+    sphere's vibration, which has no contact to resolve."""
+    m = _seed(np.linspace(-np.pi / 2, np.pi / 2, 13), [[0.0, -0.5], [0.0, 0.5]])
+    return refine_meridian(m, lambda c: np.full(c.shape[1], size), max_rounds=60)
+
+
 def hemisphere_mesh(rho_c: float, n_contact: float = 12.0, grading: float = 0.25, max_size: float = MAX_SIZE):
     """The lower half of the unit sphere's meridian (r >= 0, z <= 0: a quarter disk), graded
     towards the bottom pole: element size rho_c / n_contact within 1.5 rho_c of it, growing
