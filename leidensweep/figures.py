@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import regimes
+from .regimes import FitRegime
 from .fit import chain_factor, quantities
 from .geometry import get as get_geometry
 from .laws import exponents, hertz, rigid
@@ -385,7 +386,7 @@ def crossover(ds, outdir):
 
 def cylinder(ds, outdir, rows):
     """Cylinder: contact and neck height vs R (E = 50 kPa) with the 5/8 law and fitted slopes."""
-    fits = {(r.quantity, r.fit): r for r in rows if r.regime == "hertz"}
+    fits = {(r.quantity, r.fit): r for r in rows if r.regime == FitRegime.HERTZ}
 
     def extra(ax, x):
         ok = ds.converged.values.astype(bool)
@@ -488,7 +489,7 @@ def effective_exponents(ds_lam, rows_lam, outdir, ds_cyl=None, rows_cyl=None, ds
             lm, s = _local(lam[sel], y[sel])
             ax.plot(lm, s, "o-", ms=2.5, lw=0.8, color=color, label=name)
             ax.axhline(theory, color=color, ls=":", lw=1)
-            r = next((r for r in rows or [] if r.quantity == q and r.fit == "asymptotic" and r.regime == "hertz"), None)
+            r = next((r for r in rows or [] if r.quantity == q and r.fit == "asymptotic" and r.regime == FitRegime.HERTZ), None)
             if r is not None and np.isfinite(r.exponent):
                 a = r.exponent if axis == "lam" else r.exponent / float(_dlog(ds, axis))
                 e = r.stderr if axis == "lam" else r.stderr / abs(float(_dlog(ds, axis)))
@@ -523,9 +524,9 @@ def _dimensional_slopes(ax, ds, rows, letter):
         ax.plot(rm, s, "o-", ms=2.5, lw=0.8, color=color, label=name)
         for r in rows or []:
             if r.quantity == q and r.fit == "asymptotic":
-                ax.axhline(r.theory, color=color if r.regime == "hertz" else C_RIGID, ls=":", lw=1)
+                ax.axhline(r.theory, color=color if r.regime == FitRegime.HERTZ else C_RIGID, ls=":", lw=1)
                 if np.isfinite(r.exponent):
-                    ax.errorbar([rm.max() * 1.6 if r.regime == "hertz" else rm.min() / 1.6], [r.exponent],
+                    ax.errorbar([rm.max() * 1.6 if r.regime == FitRegime.HERTZ else rm.min() / 1.6], [r.exponent],
                                 yerr=[r.stderr], fmt="s", ms=4, color=color, capsize=3)
     rig = get_geometry(ds.attrs.get("geometry", "sphere")).rigid_exponent
     # the rigid law in R at fixed E: h ~ lam^(1/2) delta_H, carried by the chain rule

@@ -32,6 +32,8 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from . import regimes
+from .regimes import FitRegime
+from .settings import Preset
 from .errors import ParameterError
 from .geometry import get as get_geometry
 from .laws import exponents
@@ -41,7 +43,7 @@ from .models import registry
 #: Exponents of the non-dimensional laws (docs/physics.md), per quantity and regime.
 THEORY_LAM = exponents.LAMBDA
 CORRECTED = ("h_neck", "neck_offset", "p_neck")
-REGIMES = {"hertz": (0.0, regimes.FIT_HERTZIAN_MAX), "rigid": (regimes.FIT_RIGID_MIN, math.inf)}
+REGIMES = {FitRegime.HERTZ: (0.0, regimes.FIT_HERTZIAN_MAX), FitRegime.RIGID: (regimes.FIT_RIGID_MIN, math.inf)}
 HEIGHTS_M = {"h_center": "h_center_m", "h_neck": "h_neck_m"}
 
 
@@ -193,7 +195,7 @@ def _curve(model, t, s, start, w, terms):
     return curve_fit(f, t, s, p0=start[: 2 + (terms == 2)], maxfev=20000)
 
 
-def asymptotic_exponent(lam, q, regime: str = "hertz", min_slopes: int = 6) -> Asymptote:
+def asymptotic_exponent(lam, q, regime: str = FitRegime.HERTZ, min_slopes: int = 6) -> Asymptote:
     """Extrapolate the local exponent s = d ln q / d ln lambda to lambda -> 0 ("hertz") or
     lambda -> infinity ("rigid") with the leading corrections to scaling,
     s = a + c t^w + d t^(2w), t = lambda (or 1/lambda), the correction exponent w fitted.
@@ -211,7 +213,7 @@ def asymptotic_exponent(lam, q, regime: str = "hertz", min_slopes: int = 6) -> A
     lam, q = lam[o], q[o]
     s = np.diff(np.log(q)) / np.diff(np.log(lam))
     lm = np.sqrt(lam[1:] * lam[:-1])
-    t = lm if regime == "hertz" else 1.0 / lm
+    t = lm if regime == FitRegime.HERTZ else 1.0 / lm
     o = np.argsort(t)
     t, s = t[o], s[o]
     nan = float("nan")
@@ -258,7 +260,7 @@ def _end_slopes(lam, q, regime: str) -> float:
     o = np.argsort(lam)
     lam, q = np.asarray(lam, float)[o], np.asarray(q, float)[o]
     s = np.diff(np.log(q)) / np.diff(np.log(lam))
-    return float(np.mean(s[:3] if regime == "hertz" else s[-3:]))
+    return float(np.mean(s[:3] if regime == FitRegime.HERTZ else s[-3:]))
 
 
 _CMP = re.compile(r"^\s*(?:([0-9.eE+-]+)\s*(<=?)\s*)?([A-Za-z_]+)\s*(?:(<=?|>=?)\s*([0-9.eE+-]+))?\s*$")
@@ -413,7 +415,7 @@ def _prepare(ds, window, settle, include_invalid, mesh_check, progress=None) -> 
     ok = ds.converged.values.astype(bool)
     if "valid" in ds and not include_invalid:
         ok &= ds.valid.values.astype(bool)
-    preset = ds.attrs.get("preset", "default")
+    preset = ds.attrs.get("preset", Preset.DEFAULT)
     film_mesh = registry.get(ds.attrs.get("model", "halfspace")).film_mesh and preset in registry.MESH_PRESETS
     return _Sweep(ds=ds, geometry=geometry, axis=axis, x=x,
                   lam=np.asarray(ds.lam.values if "lam" in ds.variables else x, float), ok=ok,
@@ -422,7 +424,7 @@ def _prepare(ds, window, settle, include_invalid, mesh_check, progress=None) -> 
                   dlam=chain_factor(ds, axis, "lam") if axis != "lam" else 1.0,
                   ddel=chain_factor(ds, axis, "delta_H") if dimensional else 0.0,
                   window=window, override=parse_window(window) if window else None, settle=settle,
-                  preset=preset, other_preset="default" if preset == "fine" else "fine",
+                  preset=preset, other_preset=Preset.DEFAULT if preset == Preset.FINE else Preset.FINE,
                   mesh_check=mesh_check and film_mesh, progress=progress)
 
 
@@ -442,7 +444,7 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
         for base in ("h_center", "h_neck", "neck_offset", "p_neck"):
             if (base, regime) not in THEORY_LAM:
                 continue
-            if base != "h_center" and regime == "rigid":
+            if base != "h_center" and regime == FitRegime.RIGID:
                 continue  # no neck in the rigid regime (the minimum is at the centre)
             if base != "h_center" and not np.any(in_reg & (sw.ds.r_neck.values > 0)):
                 continue  # no neck anywhere in this regime's points
@@ -457,7 +459,7 @@ def fit_dataset(ds, window: str | None = None, settle: float = 0.02,
 def _theory_lam(sw: _Sweep, base: str, regime: str) -> float:
     # the geometry's rigid law (the cylinder's is Lam^(2/5)); its Hertzian laws share the
     # sphere's powers of lambda (docs/cylinder.md)
-    return sw.geometry.rigid_exponent if regime == "rigid" else THEORY_LAM[(base, regime)]
+    return sw.geometry.rigid_exponent if regime == FitRegime.RIGID else THEORY_LAM[(base, regime)]
 
 
 def _window(sw: _Sweep, y, regime: str, in_reg) -> np.ndarray:
@@ -476,7 +478,7 @@ def _window(sw: _Sweep, y, regime: str, in_reg) -> np.ndarray:
     if sel.sum() >= 3:
         idx = np.nonzero(sel)[0]
         lam_sorted_low = sw.lam[idx[0]] < sw.lam[idx[-1]]
-        start = "low" if (regime == "hertz") == lam_sorted_low else "high"
+        start = "low" if (regime == FitRegime.HERTZ) == lam_sorted_low else "high"
         sub = auto_window(sw.x[idx], y[idx], start, sw.settle)
         sel = np.zeros_like(sel)
         sel[idx[sub]] = True
@@ -499,7 +501,7 @@ def _rows(sw: _Sweep, base: str, name: str, regime: str, in_reg) -> list[FitRow]
     out = [FitRow(**row, fit="line", exponent=lf.slope, stderr=lf.stderr,
                   deviation_sigma=(lf.slope - theory) / lf.stderr if lf.stderr > 0 else float("inf"),
                   prefactor=C, prefactor_err=C * lf.intercept_stderr, bias=lf.slope - theory)]
-    if base in CORRECTED and regime == "hertz":
+    if base in CORRECTED and regime == FitRegime.HERTZ:
         cf = corrected_fit(x[sel], y[sel], sw.lam[sel], lf.slope)
         if cf is not None:
             a, se, w = cf

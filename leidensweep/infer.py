@@ -46,6 +46,7 @@ from .models import registry
 from .scales import UNITS as MATERIAL_UNITS, Material
 from .lambda_table import ModelFailure, spline, table_for
 from .scene import Scene, check_field
+from .settings import Preset
 
 #: Fitted parameters may move this factor from their start, each way (log parameters).
 SPAN = 1e3
@@ -122,7 +123,7 @@ class Forward:
     """m(theta): the model gap of every observation, in metres."""
 
     def __init__(self, obs: Observations, base: dict, model: str, accuracy: float, geometry: str = "sphere",
-                 preset: str = "default", workers: int | None = None):
+                 preset: str = Preset.DEFAULT, workers: int | None = None):
         self.obs, self.base, self.accuracy = obs, dict(base), accuracy
         self.model = registry.get(model)
         g = Scene(geometry=geometry).geo
@@ -130,7 +131,7 @@ class Forward:
         # is the half-space table times the finite sphere's factors where they matter
         table_model = self.model if not self.model.params(g) else registry.HALFSPACE
         self.scene = Scene(model=table_model.name, geometry=geometry,
-                           preset=preset if preset in table_model.presets else "default")
+                           preset=preset if preset in table_model.presets else Preset.DEFAULT)
         self.auto = Scene(model=model, geometry=geometry, preset=preset, accuracy=accuracy)
         self.preset = preset
         self.table = table_for(self.scene, obs.kind == "profiles")
@@ -188,7 +189,7 @@ class Forward:
                 continue
             fam = registry.family(rung)
             scene = Scene(model=fam.name, geometry=self.scene.geometry,
-                          preset=self.preset if self.preset in fam.presets else "default")
+                          preset=self.preset if self.preset in fam.presets else Preset.DEFAULT)
             _, per_point, _, build = fam.cost(fam.point(material=mat.asdict(), geometry=self.scene.geo), scene,
                                               scene.settings())
             out.append(per_point + build)

@@ -20,6 +20,8 @@ Numerical thresholds that are not regimes (the continuation start, the mesh's co
 live with the code that uses them and say so.
 """
 
+from enum import StrEnum
+
 HERTZIAN = 1e-3
 RIGID = 10.0
 FIT_HERTZIAN_MAX = 1e-4
@@ -47,3 +49,11 @@ NH_MAX_LH_OVER_R = 0.975
 #: force: the slope of the undeformed sphere at the linear models' film-extent limit, 0.6 R
 #: (0.6 / 0.8).
 MAX_LOADED_SLOPE = 0.75
+
+
+class FitRegime(StrEnum):
+    """The two ends of the lambda axis that exponents are fitted at: the Hertzian regime
+    (lambda -> 0) and the rigid one (lambda -> infinity)."""
+
+    HERTZ = "hertz"
+    RIGID = "rigid"

@@ -17,6 +17,7 @@ import numpy as np
 
 from . import drop_figures, figures, fit_figures, power
 from .errors import ParameterError
+from .regimes import FitRegime
 from .fit import fit_dataset, invalid_points, table_markdown
 from .models import registry
 from .models.auto import finite_strain_table
@@ -88,7 +89,7 @@ def _fig2a_fig3(d, out):
 
 def _figS3(d, out):
     ds = d("figS3")
-    rows = [r for r in fit_dataset(ds, mesh_check=False) if r.quantity == "h_neck_m" and r.fit == "line" and r.regime == "hertz"]
+    rows = [r for r in fit_dataset(ds, mesh_check=False) if r.quantity == "h_neck_m" and r.fit == "line" and r.regime == FitRegime.HERTZ]
     return figures.figS3(ds, out, rows[0] if rows else None)
 
 

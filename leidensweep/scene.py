@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from . import geometry as geo
 from .errors import ParameterError
 from .models import registry
-from .settings import METHODS, Method, SolverSettings, settings_for
+from .settings import METHODS, Method, Preset, SolverSettings, settings_for
 
 #: The model ladder, cheapest first (docs/physics.md), from the registry.
 MODELS = registry.NAMES
@@ -64,7 +64,7 @@ class Scene:
 
     model: str = "halfspace"
     geometry: str = "sphere"
-    preset: str = "default"
+    preset: str = Preset.DEFAULT
     method: str = "newton"
     accuracy: float = 1e-3
     tol: float | None = None
@@ -109,7 +109,7 @@ class Scene:
     def settings(self) -> SolverSettings:
         """The SolverSettings of this scene: the preset plus explicit overrides."""
         over = {k: getattr(self, k) for k in ("tol", "max_iter", "max_time_s", "relax") if getattr(self, k) is not None}
-        mesh_preset = self.preset if self.preset in registry.MESH_PRESETS else "default"
+        mesh_preset = self.preset if self.preset in registry.MESH_PRESETS else Preset.DEFAULT
         st = settings_for(mesh_preset, method=self.method, **over)
         if self.refine is not None:
             st = replace(st, mesh=replace(st.mesh, refine=st.mesh.refine * self.refine))

@@ -61,15 +61,27 @@ class SolverSettings:
         return d
 
 
+class Preset(StrEnum):
+    """The accuracy presets: the film-mesh families (fast, default, fine), and the finite
+    sphere's FE paths (reference: the film on the FE mesh's own nodes; deformed: that path
+    with the film on the deformed surface)."""
+
+    FAST = "fast"
+    DEFAULT = "default"
+    FINE = "fine"
+    REFERENCE = "reference"
+    DEFORMED = "deformed"
+
+
 #: Named accuracy presets (mesh families).
 PRESETS = {
-    "fast": MeshSpec(n_core=40.0, n_neck=12.0, grading=0.12, far_growth=0.12, trunc=200.0),
-    "default": MeshSpec(),
-    "fine": MeshSpec(refine=2.0),
+    Preset.FAST: MeshSpec(n_core=40.0, n_neck=12.0, grading=0.12, far_growth=0.12, trunc=200.0),
+    Preset.DEFAULT: MeshSpec(),
+    Preset.FINE: MeshSpec(refine=2.0),
 }
 
 
-def settings_for(preset: str = "default", **overrides) -> SolverSettings:
+def settings_for(preset: str = Preset.DEFAULT, **overrides) -> SolverSettings:
     """SolverSettings for a named preset; keyword overrides go to SolverSettings."""
     if preset not in PRESETS:
         raise ParameterError("preset", preset, "one of " + ", ".join(PRESETS))

@@ -134,3 +134,16 @@ def test_importing_the_package_loads_no_solver():
             "print(sorted(m for m in sys.modules if m.startswith('leidensweep')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "halfspace" not in out and "fem" not in out and "matplotlib" not in out, out
+
+
+def test_the_readme_layer_table_is_the_enforced_one():
+    """The README's layout table lists the layers of scripts/code_metrics.py, with the same
+    modules in the same order (the package's own __init__ files aside)."""
+    readme = (PKG.parent / "README.md").read_text()
+    section = readme[readme.index("## Layout"):]
+    rows = [ln for ln in section.splitlines() if ln.startswith("| ") and "`" in ln.split("|")[2]
+            and not ln.startswith("| layer |")]
+    table = [(r.split("|")[1].strip(), re.findall(r"`([\w/*]+)(?:\.py)?`", r.split("|")[2])) for r in rows]
+    want = [(name, [m for m in mods if not m.endswith("__init__")]) for name, mods in _metrics().LAYERS]
+    got = [(name, [m[:-3] if m.endswith(".py") else m for m in mods]) for name, mods in table]
+    assert got == want

@@ -18,7 +18,7 @@ from ..film import FilmProblem, State, newton
 from ..geometry import SPHERE
 from ..halfspace import solve_halfspace
 from ..kernels import DeadlineExceeded, check_deadline
-from ..settings import SolverSettings
+from ..settings import Preset, SolverSettings
 from ..solid.material import hertzian_factors
 from ..solution import Solution
 from .condensed import FAST, REFERENCE, Correction, CorrectionSpec, FemProblem, FemSolution, FemSpec, corrected_problem
@@ -68,7 +68,7 @@ def _solve_fem(lam, lH_over_R, nu, spec, st, start, correction, t0, t_end) -> Fe
     res = newton(prob, prob.from_solution(hs), lam, st, t_end)
     msg = (f"{res.message} (FE mesh {fp.mesh.p.shape[1]} vertices, {fp.el.K.shape[0]} dofs;"
            f" elasticity build {fp.build_time_s:.1f} s)")
-    return prob.solution(res, lam, t0, {"fem": {"path": "reference", **spec.__dict__}, **st.asdict()}, "fem",
+    return prob.solution(res, lam, t0, {"fem": {"path": Preset.REFERENCE.value, **spec.__dict__}, **st.asdict()}, "fem",
                          message=msg, cls=FemSolution, field=fp.field(res.state.P))
 
 
@@ -134,7 +134,7 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     msg = (f"{res.message} (reference fem, film on the deformed surface: {n_outer} outer passes,"
            f" last change {change:.1e})")
     res = type(res)(state=res.state, iterations=res.iterations, residual=res.residual, converged=ok, message=msg)
-    sol = prob.solution(res, lam, t0, {"fem": {"path": "deformed", **spec.__dict__}, **st.asdict()},
+    sol = prob.solution(res, lam, t0, {"fem": {"path": Preset.DEFORMED.value, **spec.__dict__}, **st.asdict()},
                         "fem", message=msg, cls=FemSolution, field=el.field(X, lH_over_R, nu))
     contact = load.rv <= 1.5 * lH_over_R
     return sol, {"max_ur_over_lH": float(np.max(np.abs(X[load.ir][contact])) / lH_over_R), "outer": n_outer,

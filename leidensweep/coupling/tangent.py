@@ -21,7 +21,7 @@ from ..film import FilmProblem, SolveResult, State, newton
 from ..geometry import SPHERE
 from ..halfspace import solve_halfspace
 from ..kernels import DeadlineExceeded
-from ..settings import SolverSettings
+from ..settings import Preset, SolverSettings
 from ..solid.material import check_nu, hertzian_factors
 from ..solid.neohookean import NeoHookeanBody, principal_stretches
 from .condensed import FemProblem, FemSolution, FemSpec
@@ -58,8 +58,8 @@ class NeoHookeanSpec:
 
 DEFAULT = NeoHookeanSpec()
 #: the FE mesh of each accuracy preset (the mesh study of docs/neohookean.md)
-PRESET_MESHES = {"fast": NeoHookeanSpec(n_contact=6.0, n_neck=4.5), "default": DEFAULT,
-                 "fine": NeoHookeanSpec(n_contact=12.0, n_neck=9.0)}
+PRESET_MESHES = {Preset.FAST: NeoHookeanSpec(n_contact=6.0, n_neck=4.5), Preset.DEFAULT: DEFAULT,
+                 Preset.FINE: NeoHookeanSpec(n_contact=12.0, n_neck=9.0)}
 
 
 def _quiet_newton(prob, state, lam, st, t_end):

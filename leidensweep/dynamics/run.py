@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -87,7 +88,9 @@ def run(material: Material, scale: Scales, scene: DropScene, compliance: "str | 
 @dataclass(frozen=True)
 class DropRun:
     """A drop in SI units: the outcome, its times, the final state, validity and evidence
-    (what `leidensweep drop` prints and saves; the run itself in `result`)."""
+    (what `leidensweep drop` prints and saves; the run itself in `result`).  The derived
+    values that scan the history (min gap, quasi-static ratio, energy balance) are computed
+    once."""
 
     result: DropResult
     scene: DropScene
@@ -118,11 +121,11 @@ class DropRun:
     def time_s(self) -> np.ndarray:
         return (self.result.history.t + self.result.t_start) * self.units.T
 
-    @property
+    @cached_property
     def min_gap_m(self) -> float:
         return float(np.min(self.result.history.min_gap)) * self.units.scales.delta_H
 
-    @property
+    @cached_property
     def quasi_static_ratio(self) -> float:
         """Shortest time scale of the gap motion, min h(0)/|dh(0)/dt| over the run, against the
         elastic wave transit time R/sqrt(E/rho_s); the quasi-static elasticity needs >= 10."""
@@ -135,7 +138,7 @@ class DropRun:
             t_film = float(np.min(np.where(rate > 0, hc / rate, np.inf))) * self.units.T
         return t_film / self.units.elastic_transit_s
 
-    @property
+    @cached_property
     def energy_error(self) -> float:
         """|kinetic + gravitational - film work - support work| change over the run, in units
         of the largest of those terms (the trapezoid rule of the works: O(dt^2))."""

@@ -18,7 +18,7 @@ from importlib import resources
 import numpy as np
 
 from ..regimes import FEM_MAX_LH_OVER_R, NH_MAX_LH_OVER_R, NH_MIN_LH_OVER_R
-from ..settings import presets_digest
+from ..settings import Preset, presets_digest
 
 
 @lru_cache(maxsize=1)
@@ -249,12 +249,12 @@ def finite_strain_table() -> dict:
 #: 2.8e-3); default lies between it and the middle mesh (8.1e-5, 2.9e-4, 2.7e-5; the default
 #: itself measured 1.6e-4 at 0.975); fine between the two finer ones, given the middle's
 #: error or the finest's last change (2.9e-4 at 0.9), whichever is larger.
-NEOHOOKEAN_ERROR_AT = {"fast": ((0.5, 0.9, 0.975), (7e-4, 8e-4, 3e-3)),
-                       "default": ((0.5, 0.9, 0.975), (3e-4, 6e-4, 6e-4)),
-                       "fine": ((0.5, 0.9, 0.975), (1.5e-4, 3e-4, 3e-4))}
+NEOHOOKEAN_ERROR_AT = {Preset.FAST: ((0.5, 0.9, 0.975), (7e-4, 8e-4, 3e-3)),
+                       Preset.DEFAULT: ((0.5, 0.9, 0.975), (3e-4, 6e-4, 6e-4)),
+                       Preset.FINE: ((0.5, 0.9, 0.975), (1.5e-4, 3e-4, 3e-4))}
 
 
-def neohookean_error(lH_over_R: float, preset: str = "default") -> float:
+def neohookean_error(lH_over_R: float, preset: str = Preset.DEFAULT) -> float:
     """The neo-Hookean sphere's measured discretisation error (h_center, h_neck) at l_H/R."""
     return float(np.interp(lH_over_R, *NEOHOOKEAN_ERROR_AT[preset]))
 
@@ -318,7 +318,7 @@ def halfspace_errors(preset: str, lam: float) -> dict:
 def fem_errors(reference: bool = False) -> dict:
     """The finite sphere's measured discretisation error per quantity: the largest over the
     benchmark scenes, of the default (corrected) path or the reference path."""
-    return dict(accuracy_table()["fem"]["reference" if reference else "default"])
+    return dict(accuracy_table()["fem"][Preset.REFERENCE if reference else Preset.DEFAULT])
 
 
 def with_model_errors(errs: dict, lam: float, lH_over_R: float | None, nu: float,

@@ -20,7 +20,7 @@ from ..film import FilmProblem
 from ..halfspace import solve_halfspace
 from ..mesh import band, make_mesh
 from ..scales import Material
-from ..settings import PRESETS, Method
+from ..settings import PRESETS, Method, Preset
 from . import auto as ladder
 from .base import LH_OVER_R, MESH_PRESETS, NU, Model, Param
 
@@ -90,7 +90,7 @@ class Fem(Model):
     name = "fem"
     rank = 4
     geometries = ("sphere",)
-    presets = MESH_PRESETS + ("reference", "deformed")
+    presets = MESH_PRESETS + (Preset.REFERENCE, Preset.DEFORMED)
     reports_evidence = True
 
     def params(self, geometry):
@@ -103,17 +103,17 @@ class Fem(Model):
                                  f" {regimes.FEM_MAX_LH_OVER_R} for model fem (or a dimensional call; below,"
                                  " the half-space model is the finite sphere)")
         st = replace(settings, method="newton")
-        if scene.preset == "deformed":  # the film on the deformed surface (the paper's FE model)
+        if scene.preset == Preset.DEFORMED:  # the film on the deformed surface (the paper's FE model)
             return steady.solve_fem_deformed(point.lam, lr, point.get("nu", 0.5), settings=st)[0]
-        spec = condensed.REFERENCE if scene.preset == "reference" else condensed.FAST
+        spec = condensed.REFERENCE if scene.preset == Preset.REFERENCE else condensed.FAST
         return steady.solve_fem(point.lam, lr, point.get("nu", 0.5), spec=spec, settings=st, start=None)
 
     #: seconds: one FE build of the corrected path's correction, a point that reuses it,
     #: a reference-path solve, a deformed-surface solve (docs/benchmarks_fem.md, docs/fem.md)
-    COSTS = {"build": 2.0, "point": 0.025, "reference": 15.0, "deformed": 40.0}
+    COSTS = {"build": 2.0, "point": 0.025, Preset.REFERENCE: 15.0, Preset.DEFORMED: 40.0}
 
     def cost(self, point, scene, settings):
-        if scene.preset in ("reference", "deformed"):
+        if scene.preset in (Preset.REFERENCE, Preset.DEFORMED):
             return self.name, self.COSTS[scene.preset], None, 0.0
         lam_band = band(point.lam, settings.mesh.band_decades)
         return self.name, self.COSTS["point"], ("FE", lam_band, point.lH_over_R, point.get("nu", 0.5)), self.COSTS["build"]
@@ -123,7 +123,7 @@ class Fem(Model):
 
     def measured_errors(self, raw, point, preset, nu):
         path = (raw.settings.get("fem") or {}).get("path")
-        deformed = path == "deformed"
+        deformed = path == Preset.DEFORMED   # the FE paths carry their preset's name
         return ladder.with_model_errors(ladder.fem_errors(reference=path != "corrected"), raw.lam,
                                         point.lH_over_R, nu, finite_size=False, lateral=not deformed)
 
@@ -193,7 +193,7 @@ class Neohookean(Model):
                                         settings=st)
 
     def cost(self, point, scene, settings):
-        scale = {"fast": 0.5, "default": 1.0, "fine": 2.5}.get(scene.preset, 1.0)
+        scale = {Preset.FAST: 0.5, Preset.DEFAULT: 1.0, Preset.FINE: 2.5}.get(scene.preset, 1.0)
         seconds = float(np.interp(point.lH_over_R, self.COST_LR, self.COST_S)) * scale
         if point.lH_over_R > tangent.CONTINUE_FROM and point.lam < tangent.LAM_CONTINUE:
             # the continuation in lambda by decades below LAM_CONTINUE (Fig 2b's sweep, fast
@@ -205,7 +205,7 @@ class Neohookean(Model):
         return validity.neohookean_warnings(lH_over_R) + validity.film_warnings(slender)
 
     def measured_errors(self, raw, point, preset, nu):
-        e = ladder.neohookean_error(point.lH_over_R, preset if preset in ladder.NEOHOOKEAN_ERROR_AT else "default")
+        e = ladder.neohookean_error(point.lH_over_R, preset if preset in ladder.NEOHOOKEAN_ERROR_AT else Preset.DEFAULT)
         return {"h_center": e, "h_neck": e}
 
     def finish(self, raw, point, rung, note=""):
