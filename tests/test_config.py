@@ -170,3 +170,11 @@ def test_a_value_python_cannot_read_is_one_line():
 
     with pytest.raises(ConfigError, match="cannot be read"):
         loads('[scene]\nmodel = "halfspace"\n[grid]\nR = [' + "9" * 200000 + "]\n")
+
+
+def test_one_value_in_two_units_is_a_repeated_axis_value():
+    """7 mm and 0.7 cm are one radius: refused as a repeat, not solved twice."""
+    from leidensweep.config import ConfigError, loads
+
+    with pytest.raises(ConfigError, match="repeated values"):
+        loads('[scene]\nmodel = "halfspace"\n[grid]\nR = ["7 mm", "0.7 cm"]\n')

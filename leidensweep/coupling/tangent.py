@@ -102,6 +102,7 @@ class Coupling:
         sv = self.load.sv
         # gravity sag per (l_H/R)^3, in R, / l_H/R^2
         self.ug1 = (self.prob0.base - sv / lH_over_R**2) / lH_over_R
+        self._loads: dict = {}
 
     def linear_problem(self, lr: float) -> FilmProblem:
         """The linear finite sphere on this mesh at l_H/R = lr (its compliance and sag rescaled)."""
@@ -109,10 +110,12 @@ class Coupling:
                            self.load.sv / lr**2 + self.ug1 * lr, SPHERE)
 
     def loads(self, lr: float):
-        """(Hertzian factors, gravity load, weight) at l_H/R = lr."""
-        f = hertzian_factors(lr, self.nu)
-        Fg = self.el.gravity_load(f["grav"])
-        return f, Fg, self.load.weight(Fg)
+        """(Hertzian factors, gravity load, weight) at l_H/R = lr, assembled once per lr."""
+        if lr not in self._loads:
+            f = hertzian_factors(lr, self.nu)
+            Fg = self.el.gravity_load(f["grav"])
+            self._loads[lr] = (f, Fg, self.load.weight(Fg))
+        return self._loads[lr]
 
     def sphere(self, res, X, lr):
         """(1) the sphere under the film's pressure, the load following the deformed surface
