@@ -21,7 +21,7 @@ MODELS = registry.NAMES
 GEOMETRIES = geo.NAMES
 #: Every preset some model accepts ("reference": the finite sphere's direct FE path, with the
 #: film mesh of "default"; "deformed": that path with the film on the deformed surface).
-PRESET_NAMES = tuple(dict.fromkeys(p for m in registry.REGISTRY.values() for p in m.presets))
+PRESET_NAMES = tuple(dict.fromkeys(str(p) for m in registry.REGISTRY.values() for p in m.presets))
 
 
 def _real(v) -> bool:

@@ -81,6 +81,7 @@ def test_no_valid_model_is_said_not_recommended():
     assert not any("use model = fem" in w for w in s.warnings)
 
 
+@pytest.mark.slow  # 7 s of refine-6 solves: the table itself is measured by scripts/accuracy_table.py (make bench)
 def test_results_carry_their_measured_accuracy():
     """Every halfspace result says its measured error per quantity (the shipped table, from
     scripts/accuracy_table.py); checked here against an independent refine-6 solve: the

@@ -199,7 +199,7 @@ def test_drop_json_dataset_and_sweep(tmp_path, capsys):
     with xr.open_dataset(out) as ds:
         assert ds.D.attrs["units"] == "m" and ds.h.dims == ("frame", "node") and ds.time.size == d["steps"] + 1
         assert float(ds.min_gap.min()) == pytest.approx(d["min_gap_m"], rel=1e-12)
-    cfg = loads('[scene]\nmodel = "drop"\npreset = "fast"\n[point]\nheight = 1e-3\nstop_at = \"apex\"\n'
+    cfg = loads('[scene]\nmodel = "drop"\npreset = "fast"\n[point]\nheight = 1e-3\nstop_at = \"apex\"\nrtol = 1e-3\n'
                 '[grid]\nvelocity = [0.1, 3.0]\ndelta_T = [20.0, 200.0]\n', name="phase")
     rep = run(cfg, tmp_path / "phase.nc", workers=1, quiet=True)
     assert rep.n_points == 4 and not rep.failures

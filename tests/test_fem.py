@@ -98,6 +98,7 @@ def test_dry_hertz_approaches_halfspace(problems):
     assert dev[0.13] < 0.3 * dev[0.38]
 
 
+@pytest.mark.slow  # 7 s: tests/test_registry.py's test_fem_reduces_to_halfspace_as_the_sphere_grows runs in make test
 def test_coupled_converges_to_halfspace():
     lam = 1e-4
     hs = solve_halfspace(lam)
@@ -181,9 +182,10 @@ def test_fast_converges_to_halfspace_at_second_order():
 
 
 def test_correction_is_shared_within_a_band():
-    a = condensed.correction_for(1.1e-6, 0.2, 0.5)
-    b = condensed.correction_for(2.9e-6, 0.2, 0.5)   # the same half-decade band
-    c = condensed.correction_for(2.9e-6, 0.21, 0.5)  # another l_H/R
+    coarse = condensed.CorrectionSpec(n_contact=4.0, n_neck=0.0)   # the cache, not the correction, is tested
+    a = condensed.correction_for(1.1e-6, 0.2, 0.5, coarse)
+    b = condensed.correction_for(2.9e-6, 0.2, 0.5, coarse)   # the same half-decade band
+    c = condensed.correction_for(2.9e-6, 0.21, 0.5, coarse)  # another l_H/R
     assert a is b and c is not a
 
 

@@ -15,8 +15,9 @@ from leidensweep.solid.modes import free_modes, lamb_roots
 #: the table they were computed for; n = 2 and n = 0 at nu = 0.25 are Lamb's published roots
 TABLE = {0.25: {2: "2.6399", 1: "3.4245", 0: "4.4400"}, 0.45: {2: "2.6615", 1: "3.7975", 0: "10.005"},
          0.4999: {2: "2.6656"}}
-#: the default mesh of the free sphere's modes (element size, units of R)
-DEFAULT_SIZE = 0.1
+#: the default mesh of the free sphere's modes (element size, units of R; 0.1 in docs/dynamics.md's
+#: table too)
+DEFAULT_SIZE = 0.2
 
 
 def _lowest(modes, n):

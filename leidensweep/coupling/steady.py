@@ -117,7 +117,9 @@ def solve_fem_deformed(lam: float, lH_over_R: float, nu: float = 0.5, spec: FemS
     load = FilmLoad.on(el, fp.keep, rho_n, fd_step=1e-6 * lH_over_R**2)
     Fg = el.gravity_load(f["grav"])
     res = newton(prob0, prob0.from_solution(solve_halfspace(lam, st)), lam, st, time.perf_counter() + st.max_time_s)
-    extra, change, n_outer, X = np.zeros(prob0.n), np.inf, 0, np.zeros(el.n)
+    # started from the linear sphere under the film (the undeformed-radius model): its surface
+    # slope, not the undeformed sphere's, is the first pass's
+    extra, change, n_outer, X = np.zeros(prob0.n), np.inf, 0, fp.displacement(res.state.P)
     while n_outer < max_outer and res.converged:
         n_outer += 1
         X = el.solve(load.follower(res.state.P * f["PH"])(X, False)[0] + Fg)[:, 0]

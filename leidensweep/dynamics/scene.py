@@ -122,7 +122,7 @@ DROP_PARAMS: tuple[DropParam, ...] = (
     DropParam("evaporation", True, "1", "0 (the squeeze film alone) or 1", "evaporation", flag=True, cli=False, sweep=False),
     DropParam("compliance", "halfspace", "1", " | ".join(COMPLIANCES), "elastic compliance of the underbelly",
               choices=tuple(COMPLIANCES), target="run"),
-    DropParam("preset", "default", "1", " | ".join(PRESETS), "film mesh preset", choices=tuple(PRESETS),
+    DropParam("preset", "default", "1", " | ".join(PRESETS), "film mesh preset", choices=tuple(map(str, PRESETS)),
               target="run", sweep=False),
     DropParam("rtol", 1e-4, "1", "local error per step, 0 < rtol < 0.1", "local error per time step",
               0.0, 0.1, target="settings"),

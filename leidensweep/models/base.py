@@ -36,7 +36,7 @@ from . import auto as ladder
 
 #: the film-mesh presets every model accepts; "reference" is the finite sphere's direct path,
 #: "deformed" that path with the film on the deformed surface (lateral coupling, docs/fem.md)
-MESH_PRESETS = tuple(PRESETS)
+MESH_PRESETS = tuple(str(p) for p in PRESETS)   # plain names: choices, messages, configs
 
 
 @dataclass(frozen=True)
