@@ -6,6 +6,9 @@ allowed range, so the CLI can print it as a single line and exit non-zero.
 """
 
 
+import math
+
+
 class ParameterError(ValueError):
     """A user-supplied value is outside its allowed range.
 
@@ -27,3 +30,22 @@ class ParameterError(ValueError):
         if hint:
             msg += f" ({hint})"
         super().__init__(msg)
+
+
+def within(v: float, low: float, high: float, low_open: bool = True, high_open: bool = True) -> bool:
+    """v is finite and inside the range (each end open or closed): the one range rule of the
+    scene's parameters."""
+    above = v > low if low_open else v >= low
+    below = v < high if high_open else v <= high
+    return bool(math.isfinite(v) and above and below)
+
+
+def named(table: dict, name, field: str, cls):
+    """The object of a name in a registry's table (or the object itself, an instance of cls);
+    an unknown name is refused as `field`, naming the allowed ones."""
+    if isinstance(name, cls):
+        return name
+    try:
+        return table[name]
+    except (KeyError, TypeError):
+        raise ParameterError(field, name, " | ".join(map(str, table))) from None

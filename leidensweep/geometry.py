@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from . import kernels
-from .errors import ParameterError
+from .errors import named
 from .laws import cylinder, exponents, hertz, rigid
 from .scales import Material, Scales, check_lambda, cylinder_scales, scales
 
@@ -186,9 +186,4 @@ NAMES = tuple(REGISTRY)
 
 def get(geometry: "str | Geometry") -> Geometry:
     """The geometry of a name (or the object itself); unknown names are refused here."""
-    if isinstance(geometry, Geometry):
-        return geometry
-    try:
-        return REGISTRY[geometry]
-    except (KeyError, TypeError):
-        raise ParameterError("geometry", geometry, "one of " + ", ".join(NAMES)) from None
+    return named(REGISTRY, geometry, "geometry", Geometry)

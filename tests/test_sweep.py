@@ -291,11 +291,17 @@ def test_second_run_on_same_output_is_refused(tmp_path):
     cfgfile = tmp_path / "slow.toml"
     cfgfile.write_text(SLOW_CFG)
     out = tmp_path / "slow.nc"
-    p = _cli(["run", str(cfgfile), "-o", str(out), "--workers", "1", "--quiet"], start_new_session=True)
+    ready = tmp_path / "ready"
+    # the first run paused after its first checkpoint (tests/_paused_run.py): it holds the output
+    # until it is killed, however busy the machine is
+    p = subprocess.Popen([sys.executable, str(Path(__file__).with_name("_paused_run.py")), str(ready), "1",
+                          "run", str(cfgfile), "-o", str(out), "--workers", "1", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     t0 = time.time()
-    while time.time() - t0 < 60 and not part_dir(out).exists():
+    while not ready.exists() and p.poll() is None and time.time() - t0 < 300:
         time.sleep(0.05)
     try:
+        assert ready.exists()
         with pytest.raises(OutputBusy, match="busy"):
             run(loads(SLOW_CFG, name="slow"), out, workers=1, quiet=True)
         r = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfgfile), "-o", str(out),

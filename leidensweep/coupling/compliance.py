@@ -26,7 +26,7 @@ from typing import Callable
 import numpy as np
 
 from .. import regimes, validity
-from ..errors import ParameterError
+from ..errors import ParameterError, named
 from ..film import FilmProblem
 from ..geometry import SPHERE
 from ..mesh import make_mesh
@@ -125,9 +125,4 @@ COMPLIANCES: dict[str, Compliance] = {c.name: c for c in (HALFSPACE, CORRECTED, 
 
 def compliance_of(name: "str | Compliance") -> Compliance:
     """The compliance of a name (or the compliance itself); unknown names are refused here."""
-    if isinstance(name, Compliance):
-        return name
-    try:
-        return COMPLIANCES[name]
-    except (KeyError, TypeError):
-        raise ParameterError("compliance", name, " | ".join(COMPLIANCES)) from None
+    return named(COMPLIANCES, name, "compliance", Compliance)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, fields
 from enum import Enum, StrEnum
 
 from ..coupling.compliance import COMPLIANCES
-from ..errors import ParameterError
+from ..errors import ParameterError, within
 from ..scales import Material, Scales
 from ..settings import PRESETS
 
@@ -88,9 +88,7 @@ class DropParam:
             v = float(value)
         except OverflowError:   # a 200,000-digit integer
             raise self._bad("a number too large for a float") from None
-        above = v > self.low if self.low_open else v >= self.low
-        below = v < self.high if self.high_open else v <= self.high
-        if not (math.isfinite(v) and above and below):
+        if not within(v, self.low, self.high, self.low_open, self.high_open):
             raise self._bad(value)
         return v
 

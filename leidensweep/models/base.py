@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass, replace
 
 from .. import regimes, validity
-from ..errors import ParameterError
+from ..errors import ParameterError, within
 from ..geometry import SPHERE, Geometry
 from ..geometry import get as get_geometry
 from ..scales import Material, Scales, check_lambda
@@ -69,9 +69,7 @@ class Param:
             v = float(value)
         except (TypeError, ValueError):
             raise ParameterError(self.name, value, self.allowed) from None
-        above = v > self.low if self.low_open else v >= self.low
-        below = v < self.high if self.high_open else v <= self.high
-        if not (math.isfinite(v) and above and below):
+        if not within(v, self.low, self.high, self.low_open, self.high_open):
             raise ParameterError(self.name, value, self.allowed)
         return v
 

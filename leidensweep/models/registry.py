@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from .. import regimes
-from ..errors import ParameterError
+from ..errors import named
 from ..geometry import get as get_geometry
 from ..scales import Scales
 from ..settings import PRESETS, SolverSettings
@@ -69,12 +69,7 @@ NAMES = tuple(REGISTRY)
 
 def get(model: "str | Model") -> Model:
     """The model of a name (or the object itself); unknown names are refused here."""
-    if isinstance(model, Model):
-        return model
-    try:
-        return REGISTRY[model]
-    except (KeyError, TypeError):
-        raise ParameterError("model", model, " | ".join(NAMES)) from None
+    return named(REGISTRY, model, "model", Model)
 
 
 def for_geometry(geometry) -> tuple[str, ...]:
