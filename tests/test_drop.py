@@ -228,6 +228,7 @@ def test_checkpoint_chunks_keep_the_extras(tmp_path):
     assert back["warnings"] == list(sol.warnings) and back["warnings"]
 
 
+@pytest.mark.slow  # 5 s: a step-convergence study (400 and 800 steps a period); make test-all / make bench
 def test_unstable_float_grows_at_the_eigenvalue():
     """Large soft spheres at low superheat (R 40 mm, E 10 kPa, delta_T 20 K, lambda 1.8e-10;
     docs/stability_map.md): the linearised float is weakly unstable (Re mu / |mu| = +5.7e-6,

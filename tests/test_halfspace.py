@@ -15,8 +15,9 @@ from conftest import loglog_slope
 
 
 def test_cold_start_log_grid():
-    """60 lambdas over [1e-12, 1e6], each from a cold start: converged, balanced, h > 0."""
-    lams = np.geomspace(1e-12, 1e6, 60)
+    """30 lambdas over [1e-12, 1e6], each from a cold start: converged, balanced, h > 0
+    (60 in the slow set's sweeps)."""
+    lams = np.geomspace(1e-12, 1e6, 30)
     hc = []
     for lam in lams:
         s = solve(lam=lam)
