@@ -161,7 +161,9 @@ def read_chunk(file: Path, meta: dict, keys: list[tuple]) -> list[dict] | None:
                 if [tuple(r["key"]) for r in recs] != [tuple(k) for k in keys]:
                     why = "its grid points are not this chunk's"
     except ValueError as e:
-        why = str(e) if str(e) else "unreadable (ValueError)"
+        # numpy's own text suggests allow_pickle=True: a checkpoint is never loaded that way
+        why = ("it holds Python objects (pickled data), which a checkpoint never loads" if "pickle" in str(e)
+               else str(e) if str(e) else "unreadable (ValueError)")
     except Exception as e:  # damaged files come in every shape: zip, npy, json, key errors
         why = f"unreadable ({type(e).__name__})"
     if why is not None:

@@ -412,6 +412,10 @@ def _prepare(ds, window, settle, include_invalid, mesh_check, progress=None) -> 
     dimensional = "delta_H" in ds
     ds = ds.isel({axis: np.argsort(ds[axis].values)})
     x = np.asarray(ds[axis].values, float)
+    if not np.all(np.isfinite(x) & (x > 0)):
+        # the exponents are slopes in log-log: an axis through zero or below has none
+        raise ParameterError(f"the axis {axis}", f"{x.min():g}..{x.max():g}", "positive coordinates (a power law"
+                             " is fitted in log-log; sweep a positive quantity, e.g. nu is not one)")
     ok = ds.converged.values.astype(bool)
     if "valid" in ds and not include_invalid:
         ok &= ds.valid.values.astype(bool)

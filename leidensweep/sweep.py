@@ -49,7 +49,7 @@ import numpy as np
 from . import __version__, cache, code_digest
 from .config import Config
 from .errors import ParameterError
-from .executors import check_workers, default_workers, executor
+from .executors import check_workers, connect_timeout, default_workers, executor
 from .models import registry
 from .scales import Material
 from .checkpoints import OutputError, chunk_file, part_dir, read_chunk, remove_entry, write_chunk
@@ -296,6 +296,8 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     t0 = time.perf_counter()
     path = Path(out) if out is not None else Path("data") / f"{cfg.name}.nc"
     workers = check_workers(workers) or default_workers()
+    if executor_kind == "dask":
+        connect_timeout()   # a bad LEIDENSWEEP_CONNECT_TIMEOUT_S is refused before anything is planned or said
     check_writable(path, inputs=tuple(p for p in (cfg.source,) if p and Path(p).exists()))
     settings = cfg.scene.settings()
     digest, rdigest = cfg.digest(), run_digest(cfg, settings)

@@ -204,3 +204,17 @@ def test_r_axis_contact_error_covers_the_law(tmp_path):
     assert r.theory == pytest.approx(7 / 12)
     assert abs(r.bias) <= 2 * r.stderr, (r.exponent, r.stderr, r.note)
     assert "at its bound" in r.note and r.stderr < 3e-4
+
+
+def test_an_axis_with_non_positive_coordinates_is_refused(tmp_path):
+    """A Poisson-ratio sweep through zero has no log-log slope: one line naming the axis and
+    exit status 2, not a NaN table and exit 0."""
+    from leidensweep.cli import main
+    from leidensweep.config import loads
+    from leidensweep.sweep import run
+
+    out = tmp_path / "nu.nc"
+    cfg = loads('[scene]\nmodel = "halfspace"\npreset = "fast"\n[material]\nR = "7 mm"\n[grid]\nnu = [-0.2, 0.0, 0.3]\n',
+                name="nu")
+    assert run(cfg, out, workers=1, quiet=True).exit_code == 0
+    assert main(["fit", str(out), "-o", str(tmp_path / "res"), "--quiet"]) == 2

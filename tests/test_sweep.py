@@ -523,3 +523,28 @@ def test_start_line_estimates_the_cost_of_the_chosen_rungs(tmp_path, capsys):
     lam_cfg = loads("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0]\n")
     run(lam_cfg, tmp_path / "r.nc", workers=1, quiet=False)
     assert "; estimated" in capsys.readouterr().err
+
+
+def test_a_pickled_checkpoint_is_refused_without_suggesting_pickle(tmp_path, capsys):
+    """A crafted chunk that holds a Python object is solved again with a notice; the notice
+    never relays numpy's hint to load it with allow_pickle."""
+    out, files = _prepare_checkpoints(tmp_path)
+    with np.load(files[0], allow_pickle=False) as z:
+        arrs = {k: z[k] for k in z.files}
+    arrs["message"] = np.array([object()] * arrs["message"].size, dtype=object)
+    with open(files[0], "wb") as fh:
+        np.savez(fh, **arrs)
+    rep = run(loads(FAST_CFG, name="c"), out, workers=1, quiet=True)
+    assert rep.n_solved >= 1 and rep.n_solved + rep.n_from_checkpoint == rep.n_points and rep.exit_code == 0
+    err = capsys.readouterr().err
+    assert "Python objects" in err and "allow_pickle" not in err
+
+
+def test_a_bad_dask_timeout_is_refused_before_anything_is_planned(tmp_path, capsys, monkeypatch):
+    from leidensweep.errors import ParameterError
+
+    monkeypatch.setenv("LEIDENSWEEP_CONNECT_TIMEOUT_S", "inf")
+    with pytest.raises(ParameterError, match="CONNECT_TIMEOUT"):
+        run(loads(FAST_CFG, name="d"), tmp_path / "d.nc", workers=1, executor_kind="dask")
+    captured = capsys.readouterr()
+    assert captured.out == "" and "solve" not in captured.err and not (tmp_path / "d.nc").exists()
