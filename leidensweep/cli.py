@@ -97,7 +97,7 @@ def solve_cmd(lam, lh_over_r, fmt, save, overwrite, **options):
     else:
         click.echo(reports.solution_text(sol))
     if save:  # after the result is printed: a full disk loses the file, not the solve
-        paths = _saved(save, lambda: store.save_solution(sol, save))
+        paths = _saved(save, lambda: store.save_solution(sol, save, overwrite))
         if len(paths) > 1:  # on stderr: --format json keeps stdout pure JSON
             click.echo(f"wrote {' and '.join(map(str, paths))}", err=True)
     if not sol.converged:
@@ -142,7 +142,7 @@ def drop_cmd(fmt, save, overwrite, quiet, **options):
     # printed before the file is written: a full disk loses the file, not the result
     click.echo(json.dumps(run.summary(), indent=2) if fmt == "json" else reports.drop_text(run))
     if save:
-        _saved(save, lambda: store.write_atomic(store.drop_dataset(run), save))
+        _saved(save, lambda: store.write_atomic(store.drop_dataset(run), save, overwrite))
     sys.exit({Outcome.FAILED: 3, Outcome.STOPPED: 4}.get(run.outcome, 0))
 
 
@@ -180,10 +180,8 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
         rep = sweep.run(cfg, output, workers=workers, executor_kind=executor_kind,
                         scheduler=scheduler, overwrite=overwrite, quiet=quiet)
     except KeyboardInterrupt as e:
-        out = output or f"data/{cfg.name}.nc"
-        how = "terminated" if isinstance(e, Terminated) else "interrupted"
-        click.echo(f"leidensweep: {how}; finished chunks are kept beside {out}:"
-                   " re-run the same command (or add --resume) to continue", err=True)
+        click.echo(reports.interrupted_text(Path(output or f"data/{cfg.name}.nc"), isinstance(e, Terminated)),
+                   err=True)
         code = 143 if isinstance(e, Terminated) else 130
         if workers_killed():  # the interpreter's exit could hang on the killed pool
             sys.stdout.flush()
@@ -245,6 +243,9 @@ def _saved(path, write):
     """Run a --save write; a failure (disk full, permissions) is one line naming the file."""
     try:
         return write()
+    except FileExistsError:
+        raise OutputError(f"cannot write {path}: it was created meanwhile (by another run?); nothing was replaced"
+                          " (--overwrite replaces it)") from None
     except OSError as e:
         raise OutputError(f"cannot write {path}: {e.strerror or e}") from None
 

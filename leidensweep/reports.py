@@ -22,7 +22,7 @@ from .fit import fit_dataset, invalid_points, table_markdown
 from .models import registry
 from .models.auto import finite_strain_table
 from .store import open_result
-from .checkpoints import OutputError
+from .checkpoints import OutputError, part_dir
 
 #: The experiment-design grid of Fig S2: dataset sizes and height noise [m].
 POWER_NS = np.arange(4, 61, 2)
@@ -293,4 +293,15 @@ def run_text(rep) -> str:
         lines.append(f"{len(rep.failures)} lambda(s) failed to converge:")
         lines += [f"  lam = {lam:.6g}: {msg}" for lam, msg in rep.failures[:20]]
     return "\n".join(lines)
+
+
+def interrupted_text(out: Path, terminated: bool) -> str:
+    """What an interrupted `run` says of its checkpoints: what is on disk, not what should be."""
+    how = "terminated" if terminated else "interrupted"
+    pdir = part_dir(out)
+    n = len(list(pdir.glob("chunk-*.npz"))) if pdir.is_dir() else 0
+    if n == 0:
+        return f"leidensweep: {how}; no finished chunk is kept ({pdir} holds none): a re-run starts again"
+    return (f"leidensweep: {how}; {n} finished chunk(s) are kept in {pdir}: re-run the same command (or add"
+            " --resume) to continue")
 

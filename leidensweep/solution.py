@@ -205,7 +205,8 @@ def _json(v):
 def neck_of(r: np.ndarray, h: np.ndarray) -> tuple[float, float]:
     """(h_min, r_min) with a parabolic refinement through the three nodes around the minimum.
 
-    Returns (h[0], 0) when the minimum sits at the centre (no neck).
+    Returns (h[0], 0) when the minimum sits at the centre (no neck), and the nodal minimum
+    where the parabola would dip to a gap <= 0.
     """
     i = int(np.argmin(h))
     if i == 0:
@@ -223,4 +224,8 @@ def neck_of(r: np.ndarray, h: np.ndarray) -> tuple[float, float]:
     xv = 0.5 * (x0 + x1) - d01 / (2.0 * c2)
     xv = min(max(xv, x0), x2)
     yv = y1 + d01 * (xv - x1) + c2 * (xv - x0) * (xv - x1)
+    if yv <= 0.0:
+        # a gap is positive: a parabola through a kink (a touchdown's V) that dips below zero
+        # is no model of it, and the nodal minimum is the measurement
+        return float(y1), float(x1)
     return float(yv), float(xv)

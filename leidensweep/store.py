@@ -287,31 +287,48 @@ def displacement_dataset(sol):
     )
 
 
-def save_solution(sol, path) -> list[Path]:
+def save_solution(sol, path, overwrite: bool = True) -> list[Path]:
     """`solve --save`: the solution's dataset at `path`, and for a fem solution that kept its
     FE field (the reference path) the displacement field beside it (`.displacement.nc`)."""
-    out = [write_atomic(solution_to_dataset(sol), path)]
+    out = [write_atomic(solution_to_dataset(sol), path, overwrite)]
     if getattr(sol, "field", None) is not None:
-        out.append(write_atomic(displacement_dataset(sol), Path(path).with_suffix(".displacement.nc")))
+        out.append(write_atomic(displacement_dataset(sol), Path(path).with_suffix(".displacement.nc"), overwrite))
     return out
 
 
-def fsync_replace(tmp: Path, final: Path) -> None:
-    """Flush a finished temporary file to disk, then rename it over `final` (atomic)."""
+def fsync_replace(tmp: Path, final: Path, overwrite: bool = True) -> None:
+    """Flush a finished temporary file to disk, then rename it over `final` (atomic).  With
+    overwrite False it is published only if `final` does not exist at that instant (a hard
+    link, atomic: of two writers racing for one new name, one wins and the other gets
+    FileExistsError); where hard links are not supported, the name is claimed by an
+    exclusive create first."""
     with open(tmp, "rb+") as fh:
         os.fsync(fh.fileno())
-    os.replace(tmp, final)
+    if overwrite:
+        os.replace(tmp, final)
+        return
+    try:
+        os.link(tmp, final)
+    except FileExistsError:
+        raise
+    except OSError:   # no hard links here: claim the name, then replace our own claim
+        os.close(os.open(final, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+        os.replace(tmp, final)
+        return
+    os.unlink(tmp)
 
 
-def write_atomic(ds, path: str | os.PathLike) -> Path:
+def write_atomic(ds, path: str | os.PathLike, overwrite: bool = True) -> Path:
     """Write a Dataset to netCDF4 under a temporary name, fsync it, then rename it into place
-    (a reader never sees a half-written file; a crash leaves the old file or none)."""
+    (a reader never sees a half-written file; a crash leaves the old file or none).  With
+    overwrite False an existing file is never replaced, even one created meanwhile
+    (FileExistsError; fsync_replace)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
-        fsync_replace(tmp, path)
+        fsync_replace(tmp, path, overwrite)
     finally:
         if tmp.exists():
             tmp.unlink()

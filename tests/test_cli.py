@@ -222,7 +222,7 @@ def test_json_stdout_is_only_json_when_a_field_is_saved(tmp_path, capsys, monkey
     from leidensweep.cli import main
 
     real = store.save_solution
-    monkeypatch.setattr(store, "save_solution", lambda sol, path: real(sol, path) + [tmp_path / "x.displacement.nc"])
+    monkeypatch.setattr(store, "save_solution", lambda sol, path, *a: real(sol, path, *a) + [tmp_path / "x.displacement.nc"])
     assert main(["solve", "--lambda", "1", "--model", "rigid", "--save", str(tmp_path / "x.nc"), "--format", "json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out)["model"] == "rigid" and "wrote" in out.err

@@ -50,3 +50,14 @@ def test_a_finite_sphere_field_is_read_only():
                  triangles=np.zeros((1, 3), int), lH_over_R=0.1, nu=0.5)
     with pytest.raises(ValueError):
         f.u_z[0] = 1.0
+
+
+def test_the_neck_refinement_never_reports_a_negative_gap():
+    """A touchdown's V-shaped minimum: the parabola through its three nodes dips below zero
+    (to -0.008 here); the nodal minimum is reported instead.  A smooth minimum is refined."""
+    from leidensweep.solution import neck_of
+
+    assert neck_of(np.array([0.0, 1.0, 1.1, 2.0]), np.array([10.0, 0.01, 0.02, 5.0])) == (0.01, 1.0)
+    r = np.linspace(0.0, 2.0, 21)
+    h, r0 = neck_of(r, 1.0 + (r - 1.234) ** 2)
+    assert h == pytest.approx(1.0, abs=1e-12) and r0 == pytest.approx(1.234, abs=1e-12)

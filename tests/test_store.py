@@ -48,3 +48,31 @@ def test_open_result_refuses_foreign_files(tmp_path):
     for p in ("f.nc", "g.nc", "missing.nc"):
         with pytest.raises(ValueError, match="not a"):
             open_result(tmp_path / p)
+
+
+def test_a_save_never_replaces_a_file_created_meanwhile(tmp_path, monkeypatch, capsys):
+    """Two `--save` calls racing for one new name: the existence check passes for both, and
+    the second publish must not replace the first's file.  The write without --overwrite
+    publishes only if the name is still free (atomically); the CLI then says so in one line,
+    after the result is printed, and the other file is untouched."""
+    import xarray as xr
+
+    from leidensweep import cli, store
+
+    p = tmp_path / "a.nc"
+    store.write_atomic(xr.Dataset({"x": ("i", [1.0])}), p, overwrite=False)
+    with pytest.raises(FileExistsError):
+        store.write_atomic(xr.Dataset({"x": ("i", [2.0])}), p, overwrite=False)
+    with xr.open_dataset(p) as ds:
+        assert float(ds.x[0]) == 1.0
+    assert not list(tmp_path.glob(".a.nc.tmp-*"))     # no temporary left behind
+    target = tmp_path / "b.nc"
+
+    def check_then_race(path, *args, **kwargs):       # the other run creates it after the check
+        target.write_bytes(b"the other run's file")
+
+    monkeypatch.setattr(cli, "check_writable", check_then_race)
+    assert cli.main(["solve", "--lambda", "1e-2", "--save", str(target)]) == 1
+    out, err = capsys.readouterr()
+    assert "h~(0)" in out and "created meanwhile" in err and len(err.strip().splitlines()) == 1
+    assert target.read_bytes() == b"the other run's file"

@@ -548,3 +548,17 @@ def test_a_bad_dask_timeout_is_refused_before_anything_is_planned(tmp_path, caps
         run(loads(FAST_CFG, name="d"), tmp_path / "d.nc", workers=1, executor_kind="dask")
     captured = capsys.readouterr()
     assert captured.out == "" and "solve" not in captured.err and not (tmp_path / "d.nc").exists()
+
+
+def test_an_interrupted_run_reports_the_checkpoints_on_disk(tmp_path):
+    """The interrupt's line counts the chunks that are there: none when the folder is gone
+    (it said "kept" before), and the number when they are."""
+    from leidensweep.reports import interrupted_text
+
+    out = tmp_path / "x.nc"
+    assert "no finished chunk" in interrupted_text(out, False)
+    part_dir(out).mkdir()
+    (part_dir(out) / "chunk-00000.npz").write_bytes(b"")
+    (part_dir(out) / "chunk-00001.npz").write_bytes(b"")
+    line = interrupted_text(out, True)
+    assert line.startswith("leidensweep: terminated; 2 finished chunk(s) are kept") and "re-run" in line
