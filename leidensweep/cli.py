@@ -182,12 +182,7 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
     except KeyboardInterrupt as e:
         click.echo(reports.interrupted_text(Path(output or f"data/{cfg.name}.nc"), isinstance(e, Terminated)),
                    err=True)
-        code = 143 if isinstance(e, Terminated) else 130
-        if workers_killed():  # the interpreter's exit could hang on the killed pool
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
-        sys.exit(code)
+        sys.exit(143 if isinstance(e, Terminated) else 130)
     click.echo(reports.run_text(rep))
     sys.exit(rep.exit_code)
 
@@ -341,7 +336,12 @@ def main(argv=None) -> int:
 
 
 def _entry():
-    sys.exit(main())
+    code = main()
+    if workers_killed():  # after any failure that killed a pool: the interpreter's exit could hang on it
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

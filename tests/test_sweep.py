@@ -562,3 +562,19 @@ def test_an_interrupted_run_reports_the_checkpoints_on_disk(tmp_path):
     (part_dir(out) / "chunk-00001.npz").write_bytes(b"")
     line = interrupted_text(out, True)
     assert line.startswith("leidensweep: terminated; 2 finished chunk(s) are kept") and "re-run" in line
+
+
+def test_a_full_disk_at_a_checkpoint_with_chunks_queued_exits(tmp_path):
+    """The disk fills at the second checkpoint of a 2-worker run while later chunks are still
+    queued: one line naming the checkpoint, exit status 1, and the process ends.  (Reported to
+    hang at exit 4 times in 5 when only interrupts left by the pool-safe path; the old path did
+    not hang in 5 tries on this machine, so this guards the contract, not the race itself.)"""
+    cfgfile = tmp_path / "slow.toml"
+    cfgfile.write_text(SLOW_CFG)
+    out = tmp_path / "slow.nc"
+    for _ in range(3):
+        r = subprocess.run([sys.executable, str(Path(__file__).with_name("_full_disk_run.py")), "2", "run",
+                            str(cfgfile), "-o", str(out), "--workers", "2", "--quiet", "--overwrite"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 1 and "No space left" in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
