@@ -125,10 +125,11 @@ class Coupling:
         X1, rep = self.body.solve(Fg, self.el.fixed, X0=X, steps=4 if X is None else 1, follower=follower)
         return X1, rep, follower
 
-    def tangent(self, X, res, lr, follower) -> np.ndarray:
+    def tangent(self, X, res, lr, follower, B) -> np.ndarray:
         """(2) the tangent surface compliance at this state, G_T = d h(rho) / d P: follower
         stiffness included, so it is the exact derivative of the deformed gap in the plate
-        pressure (the balanced load's scale held, as in the FE tangent)."""
+        pressure (the balanced load's scale held, as in the FE tangent).  B: this state's surface
+        map, hermite_matrix(rho_n, rho) (the pass built it for the deformed gap)."""
         f, Fg, weight = self.loads(lr)
         free, body, load = self.el.free, self.body, self.load
         K = body.equations(X, Fg, True, follower)[1]
@@ -138,7 +139,7 @@ class Coupling:
         dX[free] = lu.solve(np.ascontiguousarray(L[free]))
         rho_v, z_v = load.surface(X)
         slope = np.gradient(z_v, rho_v)
-        return hermite_matrix(self.rho_n, rho_v) @ (dX[load.iz] - slope[:, None] * dX[load.ir]) / f["deltaH"]
+        return B @ (dX[load.iz] - slope[:, None] * dX[load.ir]) / f["deltaH"]
 
     def film(self, res, h_def, G_T, lr, lam_k):
         """(3) the film with the linearised sphere about this state.  The new deformed surface
@@ -175,14 +176,15 @@ class Coupling:
             rho_v, z_v = self.load.surface(X)
             if np.any(np.diff(rho_v) <= 0):
                 return Pass(res, X, passes, its, err, "the deformed lower surface folds over (rho not increasing with r)")
-            h_def = hermite_matrix(self.rho_n, rho_v) @ z_v / hertzian_factors(lr, self.nu)["deltaH"]
+            B = hermite_matrix(self.rho_n, rho_v)   # the surface map of this pass (the gap and G_T)
+            h_def = B @ z_v / hertzian_factors(lr, self.nu)["deltaH"]
             s = res.state
             err = float(np.max(np.abs(s.h0 + h_def - s.h) / s.h))
             if err < self.spec.tol:
                 return Pass(res, X, passes, its, err, "")
             if passes >= self.spec.max_outer or time.perf_counter() > self.t_end:
                 return Pass(res, X, passes, its, err, f"coupling not converged after {passes} passes (gap mismatch {err:.1e})")
-            res = self.film(res, h_def, self.tangent(X, res, lr, follower), lr, lam_k)
+            res = self.film(res, h_def, self.tangent(X, res, lr, follower, B), lr, lam_k)
         return Pass(res, X, passes, its, err, res.message)
 
     def equilibrium_residual(self, X, P) -> float:
