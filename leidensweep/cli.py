@@ -198,18 +198,19 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
 @click.option("--no-mesh-check", is_flag=True,
               help="skip re-solving the regimes on another mesh preset (the mesh part of the"
                    " asymptotic rows' systematic error)")
+@click.option("--no-figure", is_flag=True, help="write the tables only (no overview figure)")
 @click.option("--quiet", is_flag=True, help="no progress lines on stderr")
-def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check, quiet):
+def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check, no_figure, quiet):
     """Fit scaling exponents (with standard errors) of a 1-D sweep; tables + figure in OUTDIR."""
     stem = Path(data).stem
     progress = None if quiet else (lambda msg: click.echo(f"leidensweep fit {stem}: {msg}", err=True))
     md, note = reports.fit_report(reports.open_dataset(data), outdir, stem, window=window, settle=settle,
                                   include_invalid=include_invalid, mesh_check=not no_mesh_check,
-                                  progress=progress)
+                                  figure=not no_figure, progress=progress)
     if note:
         click.echo(f"leidensweep: notice: {note}", err=True)
     click.echo(md)
-    click.echo(f"wrote {outdir}/{stem}_fit.{{csv,md,json,png,pdf}}")
+    click.echo(f"wrote {outdir}/{stem}_fit.{{csv,md,json{'' if no_figure else ',png,pdf'}}}")
 
 
 @cli.command("figures")

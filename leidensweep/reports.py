@@ -57,8 +57,9 @@ def open_dataset(path):
 
 
 def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float = 0.02,
-               include_invalid: bool = False, mesh_check: bool = True, progress=None) -> tuple[str, str]:
-    """Exponent table of a 1-D sweep as CSV, JSON and Markdown, and its overview figure.
+               include_invalid: bool = False, mesh_check: bool = True, figure: bool = True,
+               progress=None) -> tuple[str, str]:
+    """Exponent table of a 1-D sweep as CSV, JSON and Markdown, and (figure) its overview figure.
     Returns (the Markdown table, a note on the points left out as invalid); progress, a
     callable(str), hears of the mesh check's re-solves."""
     rows = fit_dataset(ds, window=window, settle=settle, include_invalid=include_invalid, mesh_check=mesh_check,
@@ -77,7 +78,8 @@ def fit_report(ds, outdir, stem: str, window: str | None = None, settle: float =
     (out / f"{stem}_fit.json").write_text(df.to_json(orient="records", indent=2))
     md = table_markdown(rows)
     (out / f"{stem}_fit.md").write_text(f"# Exponents of {stem}\n\n" + (f"{note}.\n\n" if note else "") + f"{md}\n")
-    fit_figures.fit_overview(ds, rows, out, f"{stem}_fit")
+    if figure:
+        fit_figures.fit_overview(ds, rows, out, f"{stem}_fit")
     return md, note
 
 

@@ -202,7 +202,8 @@ def test_fit_figures_power_refuse_foreign_or_empty_data(tmp_path, cli):
 def test_fit_window_bound_inclusive(tmp_path, cli):
     cfg = _cfg(tmp_path, "[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1e2, 1e3, 1e4, 1e5]\n")
     assert cli("run", cfg, "-o", str(tmp_path / "r.nc"), "--quiet").returncode == 0
-    p = cli("fit", str(tmp_path / "r.nc"), "-o", str(tmp_path / "res"), "--window", "lam>=1e3")
+    p = cli("fit", str(tmp_path / "r.nc"), "-o", str(tmp_path / "res"), "--window", "lam>=1e3",
+            "--no-figure")
     assert p.returncode == 0, p.stderr
     assert "| 3 |" in p.stdout  # 1e3, 1e4, 1e5: the bound itself is inside
 

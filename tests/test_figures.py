@@ -45,15 +45,22 @@ def test_figures_command(datadir, tmp_path, capsys):
     assert not bad, bad
 
 
-def test_fit_command_tables(datadir, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "fit", str(datadir / "fig2c.nc"), "-o",
-                        str(tmp_path)], capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr
+def test_fit_command_tables(datadir, tmp_path, capsys):
+    """`leidensweep fit` (in this process) writes the three tables and its overview figure,
+    which passes the layout check."""
+    from leidensweep import plotting
+    from leidensweep.cli import main
+
+    plotting.CHECKS.clear()
+    assert main(["fit", str(datadir / "fig2c.nc"), "-o", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "fig2c_fit.json").read_text())
     keys = {"quantity", "axis", "regime", "window", "n", "exponent", "stderr", "theory", "deviation_sigma"}
     assert rows and keys <= set(rows[0])
     assert (tmp_path / "fig2c_fit.csv").exists() and (tmp_path / "fig2c_fit.md").exists()
-    assert "| h_center_m | R | hertz |" in p.stdout
+    assert "| h_center_m | R | hertz |" in capsys.readouterr().out
+    for ext in ("png", "pdf"):
+        assert (tmp_path / f"fig2c_fit.{ext}").stat().st_size > 1000
+    assert not any(plotting.CHECKS["fig2c_fit"].values()), plotting.CHECKS["fig2c_fit"]
 
 
 def test_fit_bad_window_one_line(datadir):

@@ -34,7 +34,8 @@ def test_make_example_prints_the_readme_numbers(capsys):
 
 @pytest.fixture(scope="module")
 def fig2c_table(tmp_path_factory):
-    """The README's two commands, as typed, in a scratch folder (tests/test_docs.py runs the
+    """The README's two commands, as typed but for --no-figure (the fit's figure is drawn and
+    checked by tests/test_figures.py), in a scratch folder (tests/test_docs.py runs the
     README's other commands)."""
     tmp = tmp_path_factory.mktemp("fig2c")
     (tmp / "configs").symlink_to(ROOT / "configs")
@@ -42,7 +43,7 @@ def fig2c_table(tmp_path_factory):
     os.chdir(tmp)
     try:
         assert main(["run", "configs/fig2c.toml", "--workers", "2"]) == 0
-        assert main(["fit", "data/fig2c.nc", "-o", "out"]) == 0
+        assert main(["fit", "data/fig2c.nc", "-o", "out", "--no-figure"]) == 0
     finally:
         os.chdir(here)
     return (tmp / "out" / "fig2c_fit.md").read_text()

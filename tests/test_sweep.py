@@ -374,10 +374,11 @@ def test_validity_is_stored_per_point_and_fit_drops_invalid(tmp_path, capsys):
     n_bad = int((ds.valid == 0).sum())
     ds.close()
     # (the mesh check re-solves on the fine preset: not what this test is about)
-    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--no-mesh-check"]) == 0
+    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--no-mesh-check", "--no-figure"]) == 0
     err = capsys.readouterr().err
     assert f"{n_bad} converged point(s) outside the validity of their model left out" in err
-    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--include-invalid", "--no-mesh-check"]) == 0
+    assert (tmp_path / "r" / "e_fit.md").exists() and not (tmp_path / "r" / "e_fit.png").exists()
+    assert main(["fit", str(tmp_path / "e.nc"), "-o", str(tmp_path / "r"), "--include-invalid", "--no-mesh-check", "--no-figure"]) == 0
     assert "kept (--include-invalid)" in capsys.readouterr().err
 
 
