@@ -161,7 +161,7 @@ def drop_cmd(fmt, save, overwrite, quiet, **options):
 @click.option("--overwrite", is_flag=True, help="replace an output that belongs to another config")
 @click.option("--quiet", is_flag=True, help="no progress bar or log lines")
 @click.option("--max-points", type=int, default=None,
-              help="largest grid accepted (default: what this machine's memory and free disk hold)")
+              help="largest grid accepted (default: what this machine's memory and the output's disk hold)")
 def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, overwrite, quiet, max_points):
     """Run the sweep described by CONFIG.toml (reference: docs/configs.md).
 
@@ -175,7 +175,7 @@ def run_cmd(config_path, output, workers, executor_kind, scheduler, resume, over
                              " --overwrite discards)")
     if max_points is not None and max_points < 1:
         raise ParameterError("max-points", max_points, ">= 1")
-    cfg = cfgmod.load(config_path, max_points=max_points)
+    cfg = cfgmod.load(config_path, max_points=max_points, folder=Path(output).parent if output else "data")
     try:
         rep = sweep.run(cfg, output, workers=workers, executor_kind=executor_kind,
                         scheduler=scheduler, overwrite=overwrite, quiet=quiet)

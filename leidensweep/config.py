@@ -57,25 +57,30 @@ _DISK_BYTES_PER_POINT = 11_000
 _SECONDS_PER_POINT = 0.02
 
 
-def _machine() -> tuple[float, float]:
-    """(physical memory, free disk in the working folder) in bytes."""
+def _machine(folder: str | os.PathLike = ".") -> tuple[float, float]:
+    """(physical memory, free disk of the file system that holds folder) in bytes; a folder
+    not yet made is measured at its nearest existing parent, where it will be made."""
     import shutil
 
     try:
         mem = float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
         mem = 8e9
+    where = Path(folder).absolute()
+    while not where.exists() and where != where.parent:
+        where = where.parent
     try:
-        disk = float(shutil.disk_usage(".").free)
+        disk = float(shutil.disk_usage(where).free)
     except OSError:  # pragma: no cover
         disk = 1e12
     return mem, disk
 
 
-def default_max_points() -> int:
+def default_max_points(folder: str | os.PathLike = ".") -> int:
     """The largest grid this machine holds: its records within half the physical memory
-    and its checkpoints within the free disk (the override is `--max-points`)."""
-    mem, disk = _machine()
+    and its checkpoints within the free disk of folder, where the output and its
+    checkpoints go (the override is `--max-points`)."""
+    mem, disk = _machine(folder)
     return int(max(1, min(0.5 * mem / _MEMORY_BYTES_PER_POINT, disk / _DISK_BYTES_PER_POINT)))
 
 
@@ -199,7 +204,7 @@ def _range_problem(name: str, v: float, free: dict | None = None) -> str | None:
     return None
 
 
-def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
+def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None, folder="."):
     si = free[name].unit if free and name in free else None
     try:
         if isinstance(spec, list):
@@ -229,7 +234,7 @@ def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
             if num < 1:
                 problems.append(f"{where}.num: empty grid: num = {num}, allowed >= 1")
                 return None
-            big = grid_size_problem(num, max_points)
+            big = grid_size_problem(num, max_points, folder=folder)
             if big:
                 problems.append(f"{where}.num: {big}")
                 return None
@@ -256,7 +261,7 @@ def _axis_values(name, spec, where, problems, max_points=MAX_POINTS, free=None):
     return np.asarray(vals, dtype=float)
 
 
-def load(path: str | Path, max_points: int | None = MAX_POINTS) -> Config:
+def load(path: str | Path, max_points: int | None = MAX_POINTS, folder: str | Path = ".") -> Config:
     path = Path(path)
     try:
         if not path.is_file():
@@ -272,28 +277,33 @@ def load(path: str | Path, max_points: int | None = MAX_POINTS) -> Config:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ConfigError([f"{path}: not UTF-8 text (byte {e.start}): a config is a TOML text file"]) from None
-    return loads(text, source=str(path), name=path.stem, max_points=max_points)
+    return loads(text, source=str(path), name=path.stem, max_points=max_points, folder=folder)
 
 
-def grid_size_problem(n: int, max_points: int | None = None, workers: int = 2) -> str | None:
+def grid_size_problem(n: int, max_points: int | None = None, workers: int = 2,
+                      folder: str | os.PathLike = ".") -> str | None:
     """The refusal of a grid of n points above max_points (None: :func:`default_max_points`,
-    what this machine's memory and disk hold), with its estimated cost."""
+    what this machine's memory and the disk of folder, the output's, hold), with its
+    estimated cost."""
     explicit = max_points is not None
-    limit = int(max_points) if explicit else default_max_points()
+    limit = int(max_points) if explicit else default_max_points(folder)
     if n <= limit:
         return None
-    mem, disk = _machine()
+    mem, disk = _machine(folder)
     need_mem, need_disk = n * _MEMORY_BYTES_PER_POINT / 1e9, n * _DISK_BYTES_PER_POINT / 1e9
     hours = n * _SECONDS_PER_POINT / workers / 3600
     why = ("the limit given" if explicit else
-           f"what this machine holds: half of its {mem / 1e9:.3g} GB of memory and its {disk / 1e9:.3g} GB of free disk")
+           f"what this machine holds: half of its {mem / 1e9:.3g} GB of memory and the {disk / 1e9:.3g} GB free"
+           f" on the output's disk ({folder})")
     return (f"{int(n):,} grid points exceed {limit:,}, {why} (they need about {need_mem:.3g} GB of memory,"
             f" {need_disk:.3g} GB of checkpoints and {hours:.3g} h of solving on {workers} workers);"
             " shrink the grid or raise the limit with --max-points")
 
 
-def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: int | None = MAX_POINTS) -> Config:
-    """Parse and validate a config; ConfigError lists every problem (one line each)."""
+def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: int | None = MAX_POINTS,
+          folder: str | os.PathLike = ".") -> Config:
+    """Parse and validate a config; ConfigError lists every problem (one line each).
+    folder: where the output and its checkpoints will go (the grid limit's disk)."""
     problems: list[str] = []
     try:
         raw = tomllib.loads(text)
@@ -313,8 +323,9 @@ def loads(text: str, source: str = "<string>", name: str = "sweep", max_points: 
     material = _read_material(raw.get("material", {}), source, problems)
     free = _free_params(scene)
     point = _read_point(raw.get("point", {}), free, source, problems)
-    axes, mode = _read_grid(dict(raw.get("grid", {})), source, {**material, **point}, max_points, problems, free)
-    _check_combination(axes, mode, scene, material, source, max_points, problems)
+    axes, mode = _read_grid(dict(raw.get("grid", {})), source, {**material, **point}, max_points, problems, free,
+                            folder)
+    _check_combination(axes, mode, scene, material, source, max_points, problems, folder)
     if problems:
         raise ConfigError(problems)
     return Config(name=name, text=text, scene=scene, material=material, axes=axes, mode=mode,
@@ -385,7 +396,7 @@ def _read_material(table: dict, source: str, problems: list) -> dict:
     return material
 
 
-def _read_grid(grid: dict, source: str, material: dict, max_points: int, problems: list, free: dict):
+def _read_grid(grid: dict, source: str, material: dict, max_points: int, problems: list, free: dict, folder):
     mode = grid.pop("mode", "product")
     if mode not in ("product", "zip"):
         problems.append(f"{source}: [grid] mode = {mode!r}: allowed \"product\" or \"zip\"")
@@ -400,7 +411,7 @@ def _read_grid(grid: dict, source: str, material: dict, max_points: int, problem
         if k in material:
             problems.append(f"{where}: also fixed in [material]; give it in one place")
             continue
-        vals = _axis_values(k, spec, where, problems, max_points, free)
+        vals = _axis_values(k, spec, where, problems, max_points, free, folder)
         if vals is not None:
             axes.append(Axis(k, vals))
     if not grid:
@@ -408,7 +419,7 @@ def _read_grid(grid: dict, source: str, material: dict, max_points: int, problem
     return axes, mode
 
 
-def _check_combination(axes, mode, scene, material, source, max_points, problems) -> None:
+def _check_combination(axes, mode, scene, material, source, max_points, problems, folder) -> None:
     names = [a.name for a in axes]
     if "lam" in names and len(names) > 1:
         problems.append(f"{source}: [grid] lam: cannot be mixed with dimensional axes ({', '.join(n for n in names if n != 'lam')})")
@@ -420,7 +431,7 @@ def _check_combination(axes, mode, scene, material, source, max_points, problems
         problems.append(f"{source}: [material]: a lam sweep is non-dimensional; remove [material]")
     n_points = (math.prod(a.values.size for a in axes) if mode == "product"
                 else max((a.values.size for a in axes), default=0))
-    big = grid_size_problem(n_points, max_points)
+    big = grid_size_problem(n_points, max_points, folder=folder)
     if big and axes:
         problems.append(f"{source}: [grid]: {big}")
     if mode == "zip" and len({a.values.size for a in axes}) > 1:

@@ -1,5 +1,7 @@
 """Config parsing: grids, units, and every validation error with its message."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -133,14 +135,42 @@ def test_default_grid_limit_is_what_the_machine_holds(monkeypatch):
     records, the free disk for the checkpoints; a machine with 20x the memory holds more."""
     from leidensweep import config
 
-    monkeypatch.setattr(config, "_machine", lambda: (24e9, 1e12))
+    monkeypatch.setattr(config, "_machine", lambda folder=".": (24e9, 1e12))
     small = config.default_max_points()
     assert small == int(0.5 * 24e9 / config._MEMORY_BYTES_PER_POINT) < 1_000_000
     msg = config.grid_size_problem(1_000_000)
     assert msg.startswith("1,000,000 grid points exceed 600,000")
-    monkeypatch.setattr(config, "_machine", lambda: (480e9, 5e9))   # disk-bound now
+    monkeypatch.setattr(config, "_machine", lambda folder=".": (480e9, 5e9))   # disk-bound now
     assert config.default_max_points() == int(5e9 / config._DISK_BYTES_PER_POINT)
     assert config.grid_size_problem(400_000) is None
+
+
+def test_the_grid_limit_is_measured_on_the_outputs_disk(tmp_path, monkeypatch, capsys):
+    """The checkpoints go beside the output, so its disk (not the working folder's) bounds the
+    grid: a nearly full output disk refuses a grid that the working folder's disk would hold."""
+    import shutil
+
+    from leidensweep.cli import main
+
+    full = tmp_path / "full"
+    full.mkdir()
+    real = shutil.disk_usage
+
+    def usage(p):
+        u = real(p)
+        return u._replace(free=5_000_000) if Path(p).resolve() == full.resolve() else u._replace(free=10**13)
+
+    monkeypatch.setattr(shutil, "disk_usage", usage)
+    text = "[scene]\nmodel = \"rigid\"\n[grid]\nR = { log = [1e-3, 1e-1], num = 40 }\nE = { log = [1e3, 1e6], num = 40 }\n"
+    cfg = tmp_path / "g.toml"
+    cfg.write_text(text)
+    assert loads(text, folder=tmp_path).shape == (40, 40)           # a roomy disk holds 1,600 points
+    with pytest.raises(ConfigError, match="1,600 grid points exceed 454"):
+        loads(text, folder=full / "not-yet" / "made")                # measured where it will be made
+    assert main(["run", str(cfg), "-o", str(full / "g.nc"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "output's disk" in err[0] and "1,600 grid points" in err[0], err
+    assert not (full / "g.nc").exists()
 
 
 def test_grid_limit_can_be_raised():
