@@ -312,9 +312,11 @@ def main(argv=None) -> int:
     except OutputError as e:
         click.echo(f"leidensweep: error: {e}", err=True)
         return 1
-    except click.exceptions.Abort:
-        click.echo("leidensweep: aborted", err=True)
-        return 130
+    except click.exceptions.Abort as e:   # click's form of an interrupt inside a command
+        cause = e.__cause__
+        word = "terminated" if isinstance(cause, Terminated) else "interrupted" if cause else "aborted"
+        click.echo(f"leidensweep: {word}", err=True)
+        return 143 if isinstance(cause, Terminated) else 130
     except click.ClickException as e:
         click.echo(f"leidensweep: error: {e.format_message()}", err=True)
         return e.exit_code if e.exit_code else 2
@@ -339,8 +341,7 @@ def main(argv=None) -> int:
 def _entry():
     code = main()
     if workers_killed():  # after any failure that killed a pool: the interpreter's exit could hang on it
-        sys.stdout.flush()
-        sys.stderr.flush()
+        sys.stdout.flush(), sys.stderr.flush()
         os._exit(code)
     sys.exit(code)
 

@@ -45,6 +45,7 @@ def alive(pid: int) -> bool:
 
 
 PAUSED = Path(__file__).with_name("_paused_run.py")
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def start_sweep(tmp_path, workers=2):
@@ -164,6 +165,47 @@ def test_sigint_stops_a_run_started_with_sigint_ignored(tmp_path):
     _, err = finish(p)
     assert p.returncode == 130 and "re-run" in err, err
     assert list(part_dir(out).glob("chunk-*.npz"))
+
+
+PAUSED_CMD = Path(__file__).with_name("_paused_cmd.py")
+
+
+@pytest.mark.parametrize("name,args", [("solve", ["solve", "--R", "7e-3", "--E", "50e3"]),
+                                       ("drop", ["drop"]),
+                                       ("infer", ["infer", "data/synthetic_heights.csv", "--fit", "E"])])
+def test_every_command_honours_sigint_started_ignored(tmp_path, name, args):
+    """`solve`, `drop` and `infer`, started with SIGINT ignored (as `run` is above), stop on
+    `kill -INT` with one line and exit 130 instead of computing on to the end."""
+    ready = tmp_path / "ready"
+
+    def ignore_sigint():
+        os.setsid()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    p = subprocess.Popen([sys.executable, str(PAUSED_CMD), str(ready), name, *args], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, preexec_fn=ignore_sigint, cwd=ROOT)
+    t0 = time.time()
+    while not ready.exists() and p.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.05)
+    assert ready.exists(), p.communicate(timeout=30)
+    os.kill(p.pid, signal.SIGINT)
+    _, err = finish(p)
+    assert p.returncode == 130 and err.strip().splitlines() == ["leidensweep: interrupted"], err
+
+
+def test_sigterm_stops_a_single_solve_as_a_termination(tmp_path):
+    """SIGTERM to `solve` is a termination (exit 143), not the interrupt's 130."""
+    ready = tmp_path / "ready"
+    p = subprocess.Popen([sys.executable, str(PAUSED_CMD), str(ready), "solve", "solve", "--R", "7e-3", "--E", "50e3"],
+                         stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, preexec_fn=os.setsid, cwd=ROOT)
+    t0 = time.time()
+    while not ready.exists() and p.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.05)
+    assert ready.exists(), p.communicate(timeout=30)
+    os.kill(p.pid, signal.SIGTERM)
+    _, err = finish(p)
+    assert p.returncode == 143 and err.strip().splitlines() == ["leidensweep: terminated"], err
 
 
 def test_connect_timeout_from_the_environment_is_checked(monkeypatch):
