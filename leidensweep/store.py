@@ -10,8 +10,10 @@ foreign files (:func:`open_result`).
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import json
 import os
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -333,12 +335,28 @@ def write_atomic(ds, path: str | os.PathLike, overwrite: bool = True) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+        try:
+            ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+        except RuntimeError as e:
+            raise _netcdf_write_error(e, path) from None
         fsync_replace(tmp, path, overwrite)
     finally:
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def _netcdf_write_error(e: RuntimeError, path: Path) -> OSError:
+    """The OSError for a failed netCDF write: the netCDF-C library reports a full disk as a
+    RuntimeError ("NetCDF: HDF error"), which says neither the file nor the cause."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:  # pragma: no cover - the folder went away meanwhile
+        free = 0
+    full = free < 16 << 20
+    return OSError(errno.ENOSPC if full else errno.EIO,
+                   f"the netCDF library could not write it ({e})"
+                   + (f": its disk is full ({free / 1e6:.3g} MB free)" if full else ""), str(path))
 
 
 def open_result(path: str | os.PathLike):

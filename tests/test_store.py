@@ -76,3 +76,58 @@ def test_a_save_never_replaces_a_file_created_meanwhile(tmp_path, monkeypatch, c
     out, err = capsys.readouterr()
     assert "h~(0)" in out and "created meanwhile" in err and len(err.strip().splitlines()) == 1
     assert target.read_bytes() == b"the other run's file"
+
+
+def _full_disk(monkeypatch, free=0):
+    """netCDF-C's answer to a full disk: the write raises RuntimeError("NetCDF: HDF error")
+    (as measured on a filled 200 kB tmpfs), and the disk reports `free` bytes."""
+    import shutil
+
+    real = shutil.disk_usage
+
+    def to_netcdf(self, path, *args, **kwargs):
+        with open(path, "wb") as fh:
+            fh.write(b"\x89HDF half a file")   # what it leaves behind
+        raise RuntimeError("NetCDF: HDF error")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", to_netcdf)
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=free))
+
+
+def test_a_full_disk_at_a_save_is_one_line_after_the_result(tmp_path, monkeypatch, capsys):
+    """`solve --save` on a full disk: the result is printed, then one line that names the file
+    and the full disk (exit 1), and no temporary is left; before, the HDF error was an
+    "internal error"."""
+    import errno
+
+    from leidensweep import cli
+
+    _full_disk(monkeypatch)
+    with pytest.raises(OSError) as e:
+        write_atomic(xr.Dataset({"x": ("i", [1.0])}), tmp_path / "a.nc")
+    assert e.value.errno == errno.ENOSPC and e.value.filename == str(tmp_path / "a.nc")
+    assert cli.main(["solve", "--lambda", "1e-2", "--save", str(tmp_path / "s.nc")]) == 1
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert "h~(0)" in out and len(lines) == 1 and "s.nc" in lines[0] and "disk is full" in lines[0], err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_full_disk_at_a_sweeps_dataset_keeps_its_chunks(tmp_path, monkeypatch, capsys):
+    """The sweep's final dataset on a full disk: one line, exit 1, every chunk kept, and the
+    re-run (space freed) only assembles them."""
+    from leidensweep.checkpoints import part_dir
+    from leidensweep.cli import main
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0, 3.0]\n")
+    out = tmp_path / "c.nc"
+    with monkeypatch.context() as m:
+        _full_disk(m, free=10_000_000)   # room for the grid limit, not for the dataset
+        assert main(["run", str(cfg), "-o", str(out), "--workers", "1", "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "disk is full" in err[0] and "kept" in err[0], err
+    assert list(part_dir(out).glob("chunk-*.npz")) and not out.exists()
+    assert main(["run", str(cfg), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    with open_result(out) as ds:
+        assert int(ds.converged.sum()) == 3
