@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from . import kernels
-from .errors import named
+from .errors import ParameterError, named
 from .laws import cylinder, exponents, hertz, rigid
 from .scales import Material, Scales, check_lambda, cylinder_scales, scales
 
@@ -46,9 +46,13 @@ class Geometry:
             sc = self.scales(material)
         except (OverflowError, ZeroDivisionError):
             sc = None
-        changed = ", ".join(f"{k} = {v:g}" for k, v in material.asdict().items()
-                            if v != getattr(Material(), k))
-        check_lambda(sc.lam if sc is not None else math.inf, changed or "the Table S2 scene")
+        lam = sc.lam if sc is not None else math.inf
+        try:
+            check_lambda(lam)
+        except ParameterError:   # the message names what differs from Table S2 (built only then)
+            table_s2 = Material()
+            changed = ", ".join(f"{k} = {v:g}" for k, v in material.asdict().items() if v != getattr(table_s2, k))
+            check_lambda(lam, changed or "the Table S2 scene")
         return sc
 
     def lateral_scale(self, lam: float) -> float:

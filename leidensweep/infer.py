@@ -43,7 +43,7 @@ from .errors import ParameterError
 from .executors import check_workers, default_workers, executor
 from .measurements import Observations
 from .models import registry
-from .scales import UNITS as MATERIAL_UNITS, Material
+from .scales import LAM_MAX, LAM_MIN, UNITS as MATERIAL_UNITS, Material, check_lambda
 from .lambda_table import ModelFailure, spline, table_for
 from .scene import Scene, check_field
 from .settings import Preset
@@ -119,6 +119,13 @@ def _json_safe(v):
     return v
 
 
+class _WithRadii:
+    """A validated Material's fields, with R an array of radii (for the vectorised scales)."""
+
+    def __init__(self, material: Material, radii: np.ndarray):
+        self.__dict__.update(material.asdict(), R=np.asarray(radii, float))
+
+
 class Forward:
     """m(theta): the model gap of every observation, in metres."""
 
@@ -135,6 +142,8 @@ class Forward:
         self.auto = Scene(model=model, geometry=geometry, preset=preset, accuracy=accuracy)
         self.preset = preset
         self.table = table_for(self.scene, obs.kind == "profiles")
+        # spheres of one radius are one scene: each is solved once, whatever the row count
+        self.radii, self.radius_of = np.unique(np.asarray(obs.R, float), return_inverse=True)
         self._solves0 = self.table.solves
         self.ratio = np.ones(obs.n)
         self.fem_solves = 0
@@ -143,33 +152,50 @@ class Forward:
         self.progress = lambda line: None
 
     def materials(self, theta: dict, radii=None) -> list[Material]:
-        """The scene of each sphere (radii: the data's unless given)."""
-        return [Material(**{**self.base, **theta, "R": float(R)}) for R in (self.obs.R if radii is None else radii)]
+        """The scene of each distinct radius (radii: the data's, :attr:`radii`, unless given)."""
+        return [Material(**{**self.base, **theta, "R": float(R)}) for R in (self.radii if radii is None else radii)]
 
     def scales(self, theta: dict, radii=None):
-        return [self.scene.geo.checked_scales(m) for m in self.materials(theta, radii)]
+        """The scales of each sphere (radii given: of each of those radii)."""
+        sc = [self.scene.geo.checked_scales(m) for m in self.materials(theta, radii)]
+        return sc if radii is not None else [sc[i] for i in self.radius_of]
+
+    def radius_scales(self, theta: dict):
+        """The scales of every distinct radius at once (a Scales of arrays): Eq. 4 and
+        Table S1 are products of powers, so one call maps them all.  The scene is validated
+        once (only R varies, and the data's radii are > 0); a lambda out of range is refused
+        as for that one radius."""
+        m = Material(**{**self.base, **theta, "R": float(self.radii[0])})
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            sc = self.scene.geo.scales(_WithRadii(m, self.radii))
+        bad = ~((sc.lam >= LAM_MIN) & (sc.lam <= LAM_MAX))
+        if bad.any():   # refused as `solve` refuses that radius, naming what differs from Table S2
+            i = int(np.argmax(bad))
+            self.scene.geo.checked_scales(m.replace(R=float(self.radii[i])))
+            check_lambda(float(sc.lam[i]), f"R = {self.radii[i]:g}")
+        return sc
 
     def predict(self, theta: dict, with_ratio: bool = True) -> np.ndarray:
         self.nfev += 1
-        sc = self.scales(theta)
         o = self.obs
-        lam = np.asarray([s.lam for s in sc])
-        dH = np.asarray([s.delta_H for s in sc])
+        sc = self.radius_scales(theta)
+        dH = sc.delta_H[self.radius_of]
         out = np.empty(o.n)
         if o.kind == "heights":
-            hc, hn = self.table.heights(lam)
+            hc, hn = self.table.heights(sc.lam)
+            hc, hn = hc[self.radius_of], hn[self.radius_of]
             q = np.where(o.quantity == "h_center", hc[o.sphere], hn[o.sphere])
             out[:] = q * dH[o.sphere]
         else:
-            for j, s in enumerate(sc):
+            for j, i in enumerate(self.radius_of):
                 m = o.sphere == j
-                out[m] = self.table.profile(s.lam, o.r[m] / s.l_H) * s.delta_H
+                out[m] = self.table.profile(sc.lam[i], o.r[m] / sc.l_H[i]) * sc.delta_H[i]
         return out * self.ratio if with_ratio else out
 
-    def rungs(self, theta: dict) -> list[str]:
-        """The rung each sphere needs at theta: the model's own resolution (auto: the same
-        choice as `solve`, from the measured maps); a half-space rung is this table's."""
+    def _radius_rungs(self, theta: dict) -> list[str]:
         table = self.scene.model_obj.label(self.scene, self.scene.settings())
+        if self.model is self.scene.model_obj:   # a model of lambda alone: every radius is the table's
+            return [table] * self.radii.size
         out = []
         for m in self.materials(theta):
             pt = self.model.point(material=m.asdict(), geometry=self.scene.geo)
@@ -179,12 +205,18 @@ class Forward:
             out.append(rung.label(self.auto, self.auto.settings()) if rung.params(self.scene.geo) else table)
         return out
 
+    def rungs(self, theta: dict) -> list[str]:
+        """The rung each sphere needs at theta: the model's own resolution (auto: the same
+        choice as `solve`, from the measured maps); a half-space rung is this table's."""
+        per_radius = self._radius_rungs(theta)
+        return [per_radius[i] for i in self.radius_of]
+
     def solve_seconds(self, theta: dict) -> list[float]:
-        """Cold seconds of each per-sphere solve at theta (the spheres whose rung needs one):
-        the rung's own cost estimate, its FE build included, since no two spheres share one
-        (fem about 2 s, neohookean 13-160 s by l_H/R: docs/neohookean.md)."""
+        """Cold seconds of each per-radius solve at theta (the distinct radii whose rung needs
+        one): the rung's own cost estimate, its FE build included, since no two radii share
+        one (fem about 2 s, neohookean 13-160 s by l_H/R: docs/neohookean.md)."""
         out = []
-        for rung, mat in zip(self.rungs(theta), self.materials(theta)):
+        for rung, mat in zip(self._radius_rungs(theta), self.materials(theta)):
             if not self.needs_solve(rung):
                 continue
             fam = registry.family(rung)
@@ -203,12 +235,16 @@ class Forward:
 
     def update_ratio(self, theta: dict, rungs: list[str]):
         """Finite-size factors m_fem / m_table at theta for the spheres that need the finite
-        sphere (one fem solve each, in parallel over the spheres)."""
+        sphere (one fem solve per distinct radius, in parallel over them)."""
         self.ratio = np.ones(self.obs.n)
         base = self.predict(theta, with_ratio=False)
         o = self.obs
-        todo = [(j, {**mat.asdict(), "model": registry.family(rung).name, "preset": self.preset})
-                for j, (rung, mat) in enumerate(zip(rungs, self.materials(theta))) if self.needs_solve(rung)]
+        first = {}   # a distinct radius -> its first sphere (whose rung stands for all of them)
+        for j, i in enumerate(self.radius_of):
+            first.setdefault(int(i), j)
+        mats = self.materials(theta)
+        todo = [(i, {**mats[i].asdict(), "model": registry.family(rungs[j]).name, "preset": self.preset})
+                for i, j in first.items() if self.needs_solve(rungs[j])]
         w = min(self.workers, len(todo))
         self.progress(f"infer: finite-size factors: {len(todo)} finite-sphere solve(s) on {max(w, 1)} worker(s)")
         if w > 1:
@@ -216,11 +252,11 @@ class Forward:
                 results = list(ex.map(_fem_solve, [m for _, m in todo]))
         else:
             results = [_fem_solve(m) for _, m in todo]
-        for (j, _), (ok, msg, hc, hn, r, h, l_H, dH) in zip(todo, results):
+        for (i, _), (ok, msg, hc, hn, r, h, l_H, dH) in zip(todo, results):
             self.fem_solves += 1
             if not ok:
-                raise ModelFailure(f"the finite-sphere solver did not converge for sphere {o.label[j]} ({msg})")
-            m = o.sphere == j
+                raise ModelFailure(f"the finite-sphere solver did not converge for sphere {o.label[first[i]]} ({msg})")
+            m = self.radius_of[o.sphere] == i
             if o.kind == "heights":
                 q = np.where(o.quantity[m] == "h_center", hc, hn)
             else:
@@ -286,10 +322,12 @@ def infer(obs: Observations, fit: list[str], fixed: dict | None = None, *, scene
     fixed, defaults = _checked_inputs(obs, fit, fixed, model, geometry, preset)
     acc = default_accuracy(obs) if accuracy is None else float(accuracy)
     fw = Forward(obs, {**defaults, **fixed}, model, acc, geometry, preset, workers)
+    say = progress or (lambda line: None)
+    # said before any model work: a large file is never silent
+    say(f"infer: read {obs.summary()} ({fw.radii.size} distinct radii); estimating the work")
     start = {**{k: getattr(Material(), k) for k in fit}, **(start or {})}
     _check_start_values(fit, start)
     obj = _Objective(fw, obs, fit, *_search_box(fit, start))
-    say = progress or (lambda line: None)
     _check_start(fw, obj.theta(obj.u0))
     est, line = work_estimate(fw, obj.theta(obj.u0), len(fit), intervals)
     if est > max_time_s:

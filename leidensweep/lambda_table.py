@@ -12,6 +12,7 @@ import numpy as np
 
 from .api import solve
 from .cache import Cache
+from .scales import LAM_MAX, LAM_MIN
 from .scene import Scene
 
 #: The fixed grid of reduced radii on which profiles are tabulated: dense around the neck.
@@ -19,6 +20,9 @@ from .scene import Scene
 R_GRID = np.r_[np.linspace(0, 0.8, 161)[:-1], np.linspace(0.8, 1.2, 801), np.linspace(1.2, 4, 561)[1:],
                np.linspace(4, 20, 161)[1:]]
 PER_DECADE = 16
+#: the table's nodes stay inside the accepted lambda range: its padding must not ask for
+#: a solve that a scene inside the range would never need
+K_MIN, K_MAX = math.ceil(PER_DECADE * math.log10(LAM_MIN)), math.floor(PER_DECADE * math.log10(LAM_MAX))
 
 
 class ModelFailure(RuntimeError):
@@ -50,8 +54,8 @@ class LambdaTable:
         self.solves = 0
 
     def _ensure(self, lam_lo: float, lam_hi: float):
-        k0 = math.floor(PER_DECADE * math.log10(lam_lo)) - 2
-        k1 = math.ceil(PER_DECADE * math.log10(lam_hi)) + 2
+        k0 = max(K_MIN, math.floor(PER_DECADE * math.log10(lam_lo)) - 2)
+        k1 = min(K_MAX, math.ceil(PER_DECADE * math.log10(lam_hi)) + 2)
         if self.nodes:
             k0, k1 = min(k0, min(self.nodes)), max(k1, max(self.nodes))
         missing = [k for k in range(k0, k1 + 1) if k not in self.nodes]
@@ -79,15 +83,25 @@ class LambdaTable:
                 self.nodes[k] = (math.log(sol.h_center), math.log(sol.h_neck), prof, sol)
                 guess = sol
 
-    def _hermite(self, lam: float, i: int):
-        """Cubic Hermite interpolation in ln lambda between the two nodes around lam, slopes by
+    def _hermite(self, lam, i: int) -> np.ndarray:
+        """Cubic Hermite interpolation in ln lambda between the two nodes around each lam
+        (an array: 10^6 spheres in one call; or one lambda with profile nodes), slopes by
         central differences: local (a node added far away changes nothing here, so the
-        objective stays fixed during a fit) and continuously differentiable."""
-        x = PER_DECADE * math.log10(lam)
-        k = math.floor(x)
+        objective stays fixed during a fit) and continuously differentiable; at the ends of
+        the lambda range, where the outer node would lie outside it, the slope is one-sided."""
+        x = PER_DECADE * np.log10(lam)
+        k = np.minimum(np.floor(x), K_MAX - 1).astype(int)
         t = x - k
-        f = [self.nodes[k + j][i] for j in (-1, 0, 1, 2)]
-        d0, d1 = (f[2] - f[0]) / 2.0, (f[3] - f[1]) / 2.0
+        k_lo = min(self.nodes)
+        col = np.asarray([self.nodes[j][i] for j in range(k_lo, max(self.nodes) + 1)])
+
+        def at(j):   # the nodes at k + j; NaN outside the lambda range
+            kk = k + j
+            return np.where((kk >= K_MIN) & (kk <= K_MAX), col[np.clip(kk - k_lo, 0, len(col) - 1)], np.nan)
+
+        f = [at(j) for j in (-1, 0, 1, 2)]
+        d0 = np.where(np.isnan(f[0]), f[2] - f[1], (f[2] - f[0]) / 2.0)
+        d1 = np.where(np.isnan(f[3]), f[2] - f[1], (f[3] - f[1]) / 2.0)
         t2, t3 = t * t, t * t * t
         return ((2 * t3 - 3 * t2 + 1) * f[1] + (t3 - 2 * t2 + t) * d0 + (-2 * t3 + 3 * t2) * f[2]
                 + (t3 - t2) * d1)
@@ -96,12 +110,10 @@ class LambdaTable:
         """(h~(0), min h~) at each lambda."""
         lam = np.asarray(lam, float)
         self._ensure(lam.min(), lam.max())
-        hc = np.asarray([self._hermite(v, 0) for v in lam])
-        hn = np.asarray([self._hermite(v, 1) for v in lam])
-        return np.exp(hc), np.exp(hn)
+        return np.exp(self._hermite(lam, 0)), np.exp(self._hermite(lam, 1))
 
     def profile(self, lam: float, rt: np.ndarray) -> np.ndarray:
         """h~ at reduced radii rt (<= 20) at one lambda."""
         self._ensure(lam, lam)
-        logh = self._hermite(lam, 2)
+        logh = self._hermite(np.float64(lam), 2)
         return np.exp(spline(R_GRID, logh)(np.clip(rt, 0.0, R_GRID[-1])))

@@ -18,6 +18,7 @@ left out.  Every problem is one :class:`~leidensweep.errors.ParameterError` nami
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -148,6 +149,37 @@ def parse_csv(text: str, source: str = "DATA", fixed_R: float | None = None) -> 
     dup = [c for c in cols if c in seen or seen.add(c)]  # linear: a header may be huge
     if dup:
         raise ParameterError(hdr, dup[0], "each column once")
+    fast = _numeric_rows(lines[h0 + 1:], h0 + 2, cols, factors)
+    if fast is not None:
+        arr, rows = fast
+    else:
+        arr, rows = _rows_one_by_one(lines, h0, cols, factors, source)
+    if "r" in arr or "h" in arr:
+        return _profiles(arr, rows, source, fixed_R)
+    return _heights(arr, rows, source, fixed_R)
+
+
+def _numeric_rows(body: list, first_line: int, cols: list, factors: list):
+    """(columns, line numbers) of an all-numeric data block without comments or blank lines,
+    read by numpy at C speed and without a Python object per cell (10^6 rows); None where
+    a label column, a comment, a blank line or a bad cell needs the line-by-line reader,
+    which names the line and column of any problem."""
+    if LABEL in cols or not body:
+        return None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")   # numpy warns (and skips) on an empty line
+            a = np.loadtxt(body, delimiter=",", comments=None, ndmin=2, dtype=float)
+    except (ValueError, UserWarning):
+        return None
+    if a.shape != (len(body), len(cols)):
+        return None
+    return {c: a[:, j] * f for j, (c, f) in enumerate(zip(cols, factors))}, np.arange(a.shape[0]) + first_line
+
+
+def _rows_one_by_one(lines: list, h0: int, cols: list, factors: list, source: str):
+    """(columns, line numbers) read line by line: comments, blank lines, labels, and the
+    first bad cell's line and column."""
     data = {c: [] for c in cols}
     lineno = []
     for i, ln in enumerate(lines[h0 + 1:], start=h0 + 2):
@@ -169,10 +201,7 @@ def parse_csv(text: str, source: str = "DATA", fixed_R: float | None = None) -> 
     if not lineno:
         raise ParameterError("DATA", source, "at least one data row under the header")
     arr = {c: (np.asarray(v, object) if c == LABEL else np.asarray(v, float)) for c, v in data.items()}
-    rows = np.asarray(lineno)
-    if "r" in arr or "h" in arr:
-        return _profiles(arr, rows, source, fixed_R)
-    return _heights(arr, rows, source, fixed_R)
+    return arr, np.asarray(lineno)
 
 
 def _where(rows, k, col):
@@ -241,17 +270,19 @@ def _heights(arr, rows, source, fixed_R) -> Observations:
             k = int(np.nonzero(bad)[0][0])
             raise ParameterError(_where(rows, k, "h_neck"), float(hn[k]),
                                  f"<= h_center = {hc[k]:.4g} m (the neck is the minimum of the gap)")
+    # column by column, in row order (arrays, not per-value objects: 10^6 rows stay small)
     sph, qty, y, sig = [], [], [], []
     for c in present:
         v = arr[c]
-        e = arr[f"{c}_err"] if f"{c}_err" in arr else arr["sigma"]
-        for k in np.nonzero(np.isfinite(v))[0]:
-            sph.append(k), qty.append(c), y.append(v[k]), sig.append(e[k])
-    if not y:
+        k = np.nonzero(np.isfinite(v))[0]
+        sph.append(k), qty.append(np.full(k.size, c)), y.append(v[k])
+        sig.append((arr[f"{c}_err"] if f"{c}_err" in arr else arr["sigma"])[k])
+    y = np.concatenate(y)
+    if not y.size:
         raise ParameterError("DATA", source, "at least one measured height (all cells are nan)")
     labels = tuple(str(s) for s in arr["sphere"]) if "sphere" in arr else tuple(f"line {r}" for r in rows)
-    return Observations("heights", np.asarray(R, float), labels, np.asarray(sph), np.asarray(qty),
-                        np.full(len(y), np.nan), np.asarray(y), np.asarray(sig), source)
+    return Observations("heights", np.asarray(R, float), labels, np.concatenate(sph), np.concatenate(qty),
+                        np.full(y.size, np.nan), y, np.concatenate(sig), source)
 
 
 def _profiles(arr, rows, source, fixed_R) -> Observations:

@@ -16,6 +16,8 @@ import math
 import numbers
 from dataclasses import asdict, dataclass, fields, replace
 
+import numpy as np
+
 from .errors import ParameterError
 
 #: Units of every dimensional input (SI).
@@ -115,7 +117,8 @@ class Scales:
 
 
 def scales(material: Material) -> Scales:
-    """Map a dimensional scene to (lambda, l_H, delta_H, P_H, Pi0, F); Eq. 4 and Table S1."""
+    """Map a dimensional scene to (lambda, l_H, delta_H, P_H, Pi0, F); Eq. 4 and Table S1.
+    Products of powers only: with R an array (infer's distinct radii) every field is one."""
     m = material
     Pi0 = m.kappa * m.delta_T * m.eta / (m.latent_heat * m.rho_vapor)
     F = 4.0 * math.pi / 3.0 * m.rho_solid * m.g * m.R**3
@@ -139,7 +142,7 @@ def cylinder_scales(material: Material) -> Scales:
     Pi0 = m.kappa * m.delta_T * m.eta / (m.latent_heat * m.rho_vapor)
     W = m.rho_solid * m.g * math.pi * m.R**2
     Ep = m.E / (1.0 - m.nu**2)
-    b = math.sqrt(4.0 * W * m.R / (math.pi * Ep))
+    b = np.sqrt(4.0 * W * m.R / (math.pi * Ep))   # numpy: R may be an array of radii (infer)
     delta = b**2 / m.R
     p0 = 2.0 * W / (math.pi * b)
     lam = Pi0 * b**2 / (p0 * delta**4)

@@ -72,6 +72,38 @@ def test_table_matches_direct_solves():
         assert np.max(np.abs(t.profile(lam, s.r[k]) / s.h[k] - 1)) < 2e-3
 
 
+@pytest.mark.parametrize("lam", [10 ** 19.97, 10 ** -19.97])
+def test_the_table_stays_inside_the_lambda_range_at_its_ends(lam):
+    """Within the table's padding of either end of the accepted lambda range (1e-20 ... 1e20)
+    the table solves no node outside it (before, its padding asked for lambda > 1e20 and the fit
+    was refused with "set --start"), and its one-sided end interval still meets direct solves."""
+    t = LambdaTable(Scene(model="halfspace"), profiles=False)
+    hc, hn = t.heights(np.array([lam]))
+    assert all(-320 <= k <= 320 for k in t.nodes)   # nodes at 10^(k/16): 1e-20 ... 1e20
+    s = solve(lam)
+    assert abs(hc[0] / s.h_center - 1) < 1e-4 and abs(hn[0] / s.h_neck - 1) < 1e-4
+
+
+def test_many_rows_of_few_spheres_cost_what_the_spheres_cost(truth_heights):
+    """Each of 20 spheres measured 500 times, with sigma sqrt(500) each: the same chi^2 as the
+    20 rows, so the same estimate, error and solves; spheres of one radius are one scene,
+    solved once (10^6 rows of 20 radii: 30 s, against over 300 s before)."""
+    hc, hn = truth_heights
+    one = heights_obs(hc, hn, np.random.default_rng(7))
+    k = 500
+    idx = np.concatenate([np.nonzero(one.sphere == j)[0] for j in range(R_H.size)])
+    copies = np.repeat(idx, k)                         # each measured value k times, sphere j*k + c
+    new_sphere = one.sphere[copies] * k + np.tile(np.arange(k), idx.size)
+    many = Observations("heights", np.repeat(R_H, k), tuple(map(str, range(R_H.size * k))), new_sphere,
+                        one.quantity[copies], one.r[copies], one.y[copies], one.sigma[copies] * np.sqrt(k))
+    a = infer(one, ["E"], {"delta_T": DT0}, model="halfspace", intervals=False)
+    b = infer(many, ["E"], {"delta_T": DT0}, model="halfspace", intervals=False)
+    assert b.converged and b.dof == 2 * R_H.size * k - 1
+    assert b.parameters["E"].value == pytest.approx(a.parameters["E"].value, rel=1e-7)
+    assert b.parameters["E"].stderr == pytest.approx(a.parameters["E"].stderr, rel=1e-6)
+    assert b.chi2 == pytest.approx(a.chi2, rel=1e-6) and b.model_used == {"halfspace:default": R_H.size * k}
+
+
 def test_recovers_E_heights(truth_heights):
     """delta_T fixed: E within its error bar, chi^2/dof near 1, Jacobian error near the
     profile-likelihood half-width (one parameter, nearly linear)."""
@@ -261,8 +293,9 @@ def test_estimate_at_the_search_box_is_not_converged(truth_heights):
 
 
 def test_work_estimate_and_cap(truth_heights):
-    """A fit estimates its work from a timed model evaluation before fitting, prints it, and
-    refuses (one error naming --max-time) when it exceeds the cap."""
+    """A fit says what it read before any model work, estimates its work from a timed model
+    evaluation before fitting, prints it, and refuses (one error naming --max-time) when it
+    exceeds the cap."""
     from leidensweep.errors import ParameterError
 
     hc, hn = truth_heights
@@ -273,8 +306,9 @@ def test_work_estimate_and_cap(truth_heights):
     assert e.value.field == "--max-time" and "model evaluations" in str(e.value)
     res = infer(obs, ["E"], {"delta_T": DT0}, model="halfspace", progress=lines.append, intervals=False)
     assert res.converged
-    assert lines[0].startswith("infer: 20 sphere(s)") and "estimated" in lines[0]
-    assert any("fitted in" in ln for ln in lines[1:])
+    assert lines[0].startswith("infer: read 20 sphere(s)") and "20 distinct radii" in lines[0]
+    assert lines[1].startswith("infer: 20 sphere(s)") and "estimated" in lines[1]
+    assert any("fitted in" in ln for ln in lines[2:])
 
 
 def test_infer_refuses_a_model_without_a_steady_gap():

@@ -222,3 +222,22 @@ def test_a_numeric_units_attribute_is_bad_data_not_an_internal_error(tmp_path):
     ds.to_netcdf(tmp_path / "units.nc")
     with pytest.raises(ParameterError, match="variable h.*units string"):
         read(tmp_path / "units.nc")
+
+
+def test_the_numeric_fast_path_reads_what_the_line_reader_reads():
+    """An all-numeric block is read by numpy (10^6 rows: 1 s and no object per cell); the
+    same rows with a comment among them go through the line-by-line reader.  Both give
+    bit-identical observations, and a bad cell in a numeric block is still named by its line."""
+    from leidensweep.measurements import parse_csv
+
+    rows = ["2, 8.08077 ,7.92108,0.1", "2.25768,8.66892,nan,0.1", "1.5e1,2.1E1,2.0e+01,1e-1",
+            " 3 ,9.5,9.25,0.125"]
+    head = "R [mm],h_center [um],h_neck [um],sigma [um]"
+    fast = parse_csv("\n".join([head, *rows]))
+    slow = parse_csv("\n".join([head, rows[0], "# a comment: the line reader", *rows[1:]]))
+    for k in ("R", "sphere", "quantity", "y", "sigma"):
+        assert np.array_equal(getattr(fast, k), getattr(slow, k)), k
+    assert fast.n == 7 and fast.R[2] == 15e-3 and fast.label[0] == "line 2" and slow.label[1] == "line 4"
+    with pytest.raises(ParameterError) as e:
+        parse_csv("\n".join([head, *rows, "4,9.9,9.8,0.1", "5,x,9.9,0.1"]))
+    assert e.value.field == "line 7, column h_center"
