@@ -40,10 +40,12 @@ MAX_FILM_EXTENT = FEM_MAX_LH_OVER_R
 #: below it the half-space model is the finite sphere to its own accuracy, and the mesh
 #: sizes underflow).
 FEM_MIN_LH_OVER_R = 1e-4
-#: The neo-Hookean sphere's range (coupling/tangent.py): measured to converge from 0.01 up to
+#: The neo-Hookean sphere's range (coupling/tangent.py): measured to converge from 0.05 up to
 #: 0.975 at lambda = 1e-8 and 1e-4 and on Fig 2b's axis (E = 1 kPa, R = 40 mm: l_H/R 0.974,
 #: lambda 4.7e-11), a sphere flattened to principal stretches 0.48..1.45 (docs/neohookean.md).
-NH_MIN_LH_OVER_R = 0.01
+#: At 0.01 (lambda = 1e-8) its load continuation failed after 406 s, 40,006 FE dofs: below
+#: 0.05 the linear finite sphere (strains ~ l_H/R) is the model.
+NH_MIN_LH_OVER_R = 0.05
 NH_MAX_LH_OVER_R = 0.975
 #: Largest slope of the deformed surface inside the radius that carries 99 % of the film
 #: force: the slope of the undeformed sphere at the linear models' film-extent limit, 0.6 R

@@ -332,6 +332,8 @@ def test_neohookean_bad_input_is_one_line_naming_the_limit(capsys):
     past = f"{regimes.NH_MAX_LH_OVER_R * 1.05:g}"
     for args, field, allowed in ((["--lH-over-R", past], "lH_over_R", f"<= {regimes.NH_MAX_LH_OVER_R:g}"),
                                  (["--lH-over-R", "0.005"], "lH_over_R", f"{regimes.NH_MIN_LH_OVER_R:g} <="),
+                                 # 0.01: measured to fail (406 s, load continuation), so refused
+                                 (["--lH-over-R", "0.01"], "lH_over_R", "0.05 <= l_H/R"),
                                  (["--lH-over-R", "0.3", "--nu", "0.6"], "nu", "-1 < nu <= 0.5"),
                                  (["--lH-over-R", "0.3", "--nu", "-1"], "nu", "-1 < nu <= 0.5"),
                                  ([], "lH_over_R", "neo-Hookean")):
