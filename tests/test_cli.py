@@ -17,6 +17,8 @@ def run(*args):
 
 
 def test_json_nondimensional():
+    """Through the console script's module, in its own process (the other tests run the CLI
+    in this process: no Python start-up each)."""
     p = run("solve", "--lambda", "1e-6", "--format", "json")
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
@@ -25,8 +27,8 @@ def test_json_nondimensional():
 
 
 @pytest.mark.parametrize("model", ["rigid", "hertz", "halfspace"])
-def test_json_dimensional(model):
-    p = run("solve", "--R", "7e-3", "--E", "50e3", "--model", model, "--format", "json")
+def test_json_dimensional(model, cli):
+    p = cli("solve", "--R", "7e-3", "--E", "50e3", "--model", model, "--format", "json")
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     assert (KEYS | DIM_KEYS) <= set(d)
@@ -40,8 +42,8 @@ def test_json_dimensional(model):
     assert d["P_H"] == pytest.approx(3 * F / (2 * math.pi * l_H**2), rel=1e-12)
 
 
-def test_text_summary_in_micrometres():
-    p = run("solve", "--R", "7e-3", "--E", "50e3")
+def test_text_summary_in_micrometres(cli):
+    p = cli("solve", "--R", "7e-3", "--E", "50e3")
     assert p.returncode == 0
     assert "contact height" in p.stdout and " um" in p.stdout
 
@@ -53,8 +55,8 @@ def test_text_summary_in_micrometres():
      (["--lambda", "1", "--model", "foo"], "--model"), (["--lambda", "abc"], "--lambda"),
      (["--lambda", "1", "--R", "1e-3"], "lambda"), (["--lambda", "1", "--preset", "x"], "--preset")],
 )
-def test_bad_input_one_line(args, field):
-    p = run("solve", *args)
+def test_bad_input_one_line(args, field, cli):
+    p = cli("solve", *args)
     assert p.returncode != 0
     assert "Traceback" not in p.stderr
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
@@ -63,11 +65,11 @@ def test_bad_input_one_line(args, field):
     assert p.stdout == ""
 
 
-def test_save_profile(tmp_path):
+def test_save_profile(tmp_path, cli):
     import xarray as xr
 
     out = tmp_path / "profile.nc"
-    p = run("solve", "--R", "7e-3", "--E", "50e3", "--save", str(out))
+    p = cli("solve", "--R", "7e-3", "--E", "50e3", "--save", str(out))
     assert p.returncode == 0, p.stderr
     ds = xr.open_dataset(out)
     for v in ("r", "h", "p", "h_center", "l_H", "E", "R"):
@@ -118,24 +120,25 @@ def cli(capsys):
 @pytest.mark.parametrize("args", [["--lambda", "1e-100"], ["--E", "1e-60"], ["--lambda", "1e300"],
                                   ["--lambda", "1e-300", "--model", "rigid"],
                                   ["--lambda", "1e300", "--model", "hertz"]])
-def test_lambda_outside_accepted_range_is_refused_at_once(args):
-    p = run("solve", *args)  # before: a hang, an OverflowError, a ZeroDivisionError
+def test_lambda_outside_accepted_range_is_refused_at_once(args, cli):
+    p = cli("solve", *args)  # before: a hang, an OverflowError, a ZeroDivisionError
     assert p.returncode == 2 and "1e-20 <= lambda <= 1e+20" in one_line(p)
 
 
-def test_hertz_rung_far_outside_its_validity_has_no_neck():
-    p = run("solve", "--lambda", "1e6", "--model", "hertz", "--format", "json")
+def test_hertz_rung_far_outside_its_validity_has_no_neck(cli):
+    p = cli("solve", "--lambda", "1e6", "--model", "hertz", "--format", "json")
     d = json.loads(p.stdout)
     assert d["r_neck"] == 0.0 and d["h_neck"] == d["h_center"] and "outside its validity" in d["message"]
 
 
-def test_picard_divergence_is_a_message_not_a_warning():
-    p = run("solve", "--lambda", "1e-4", "--method", "picard")
+def test_picard_divergence_is_a_message_not_a_warning(cli):
+    # in this process every Python warning is an error (pyproject's filterwarnings)
+    p = cli("solve", "--lambda", "1e-4", "--method", "picard")
     assert p.returncode == 3 and "Warning" not in p.stderr and "nan" not in p.stdout
     assert "NOT CONVERGED" in p.stdout and "--relax" in p.stdout and "not a result" in p.stdout
-    p = run("solve", "--lambda", "1e-4", "--method", "picard", "--relax", "0.05", "--format", "json")
+    p = cli("solve", "--lambda", "1e-4", "--method", "picard", "--relax", "0.05", "--format", "json")
     assert p.returncode == 0, p.stdout
-    newton = json.loads(run("solve", "--lambda", "1e-4", "--format", "json").stdout)
+    newton = json.loads(cli("solve", "--lambda", "1e-4", "--format", "json").stdout)
     assert json.loads(p.stdout)["h_center"] == pytest.approx(newton["h_center"], rel=1e-6)
 
 

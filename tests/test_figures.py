@@ -1,8 +1,6 @@
 """Every figure renders from datasets alone (PNG and PDF), and `leidensweep fit` writes its tables."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -63,10 +61,12 @@ def test_fit_command_tables(datadir, tmp_path, capsys):
     assert not any(plotting.CHECKS["fig2c_fit"].values()), plotting.CHECKS["fig2c_fit"]
 
 
-def test_fit_bad_window_one_line(datadir):
-    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "fit", str(datadir / "fig2c.nc"),
-                        "--window", "lam"], capture_output=True, text=True, timeout=120)
-    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "window" in p.stderr
+def test_fit_bad_window_one_line(datadir, capsys):
+    from leidensweep.cli import main
+
+    assert main(["fit", str(datadir / "fig2c.nc"), "--window", "lam"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "window" in err
 
 
 

@@ -1,7 +1,5 @@
 """Experiment design: the vectorised Monte Carlo against the delta-method slope error."""
 
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -38,16 +36,16 @@ def test_power_grid_monotone():
     assert res.n_needed(0.3e-6) is not None
 
 
-def test_power_cli(tmp_path):
+def test_power_cli(tmp_path, capsys):
+    from leidensweep.cli import main
     from leidensweep.config import loads
     from leidensweep.sweep import run
 
     data = tmp_path / "s2.nc"
     run(loads('[scene]\nmodel = \"halfspace\"\npreset = "fast"\n[grid]\nR = { log = ["2 mm", "20 mm"], num = 8 }\n', name="s2"),
         data, workers=1, quiet=True)
-    p = subprocess.run([sys.executable, "-m", "leidensweep.cli", "power", str(data), "-o", str(tmp_path / "res"),
-                        "--figdir", str(tmp_path / "fig"), "--n-sims", "500"], capture_output=True, text=True,
-                       timeout=300)
-    assert p.returncode == 0, p.stderr
+    code = main(["power", str(data), "-o", str(tmp_path / "res"), "--figdir", str(tmp_path / "fig"), "--n-sims", "500"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
     assert (tmp_path / "res" / "power.csv").exists() and (tmp_path / "fig" / "figS2.png").stat().st_size > 1000
-    assert "3 Sigma" in p.stdout
+    assert "3 Sigma" in out.out

@@ -140,7 +140,7 @@ def _cli(args, **kw):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, pytest.param(signal.SIGKILL, marks=pytest.mark.slow)])
-def test_interrupt_and_resume(tmp_path, sig):
+def test_interrupt_and_resume(tmp_path, sig, capsys):
     cfgfile = tmp_path / "slow.toml"
     cfgfile.write_text(SLOW_CFG)
     out = tmp_path / "slow.nc"
@@ -165,10 +165,10 @@ def test_interrupt_and_resume(tmp_path, sig):
     assert not out.exists()
     saved = len(list(pdir.glob("chunk-*.npz")))
     assert saved >= 2
-    r = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfgfile), "-o", str(out),
-                        "--workers", "1", "--resume", "--quiet"], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    m = re.search(r"solved (\d+) this run, (\d+) from checkpoints", r.stdout)
+    from leidensweep.cli import main
+
+    assert main(["run", str(cfgfile), "-o", str(out), "--workers", "1", "--resume", "--quiet"]) == 0
+    m = re.search(r"solved (\d+) this run, (\d+) from checkpoints", capsys.readouterr().out)
     solved, loaded = int(m.group(1)), int(m.group(2))
     assert solved + loaded == 32 and loaded >= 2 * 4 and solved < 32
     # uninterrupted reference: same chunk plan, so identical numbers

@@ -189,7 +189,6 @@ def modal_gap(lam: float, rho_c: float, nu: float, material, T: float, settings:
     ms = modal_sphere(lam, rho_c, nu, spec, settings.mesh.band_decades)
     full, corr = corrected_problem(lam, rho_c, nu, settings, corr=ms.correction, spec=BALANCED)
     sphere = sphere_base(full.r, rho_c)
-    sag = full.base - sphere                                      # the weight's response, per weight
     prob = FilmProblem(full.r, full.G, sphere, SPHERE)            # G: each hat balanced by its share
     f = hertzian_factors(rho_c, nu)
     A = ms.sample(prob.r * rho_c)                                 # (n, N): R per unit q
