@@ -19,7 +19,7 @@ DEPOSITION := drop --height 300e-6 --string-speed 1e-3 --string-stiffness 50 --t
 FEM_DATA := data/fig2b_fem.nc data/fig2b_neohookean.nc data/fig2c_fem.nc data/fig3_fem.nc
 DATA := $(FIGS:%=data/%.nc)
 
-.PHONY: install lock example test test-all bench figures ring-data clean
+.PHONY: install lock example test test-all bench figures figure-inputs ring-data clean
 
 ## PIN=1 (the default) installs the tested versions of constraints.txt; PIN=0 the newest
 ## that pyproject.toml allows.
@@ -78,7 +78,13 @@ data/bounces_cold_%.nc: $(PKG) $(STAMP)
 	$(LS) $(BOUNCES) --no-evaporation --height $(subst mm,e-3,$*) --save $@ --overwrite > /dev/null
 ring-data: $(STAMP)
 	$(MAKE) --no-print-directory -j2 $(RING_DATA)
-figures: $(STAMP) $(DATA) $(FEM_DATA) $(DROP_DATA) ring-data $(FIGS:%=results/%_fit.md) results/power.md
+## The datasets and tables behind the figures: independent targets, two at a time (the
+## sweeps' pools share the two cores; the one-process drops and the fits fill the idle one;
+## the longest, the finite spheres' sweeps and the ringing drops, start first).
+FIGURE_INPUTS := $(FEM_DATA) $(RING_DATA) $(DATA) $(DROP_DATA) $(FIGS:%=results/%_fit.md) results/power.md
+figure-inputs: $(FIGURE_INPUTS)
+figures: $(STAMP)
+	$(MAKE) --no-print-directory -j2 figure-inputs
 	$(LS) figures --data data -o figures
 	$(BIN)/python scripts/docs_tables.py
 	@echo "figures/ and results/ are up to date"

@@ -338,9 +338,9 @@ def test_film_spread_over_the_flank_is_invalid():
     film (cut at 0.9 R) cannot hold it, and the result says so (it was valid: true, 1e4 off)."""
     from leidensweep import solve
 
-    s = solve(1e4, model="fem", lH_over_R=0.3)
+    s = solve(1e4, model="fem", lH_over_R=0.3, preset="fast")   # the rule reads the scene, not the mesh
     assert not s.valid and any("flank" in w for w in s.warnings)
-    assert solve(1e-4, model="fem", lH_over_R=0.1).valid
+    assert solve(1e-4, model="fem", lH_over_R=0.1, preset="fast").valid
 
 
 def test_picard_is_refused_for_the_finite_spheres_not_replaced():
