@@ -110,3 +110,21 @@ def test_restitution_tends_to_one_as_the_impact_slows():
         run, b, _, _ = _dry_impact(aR, rtol=1e-4)
         loss.append(1 - b["restitution"] ** 2)
     assert 0 < loss[0] < loss[1] < 2e-3, loss
+
+
+def test_a_ringing_sphere_on_a_string_has_no_rebound_apex(worked_modal):
+    """Lowered on a string (1 mm/s, 50 N/m, from 50 um), the ringing sphere's modes make it
+    wiggle (V > 0 for a moment) as the film takes its load: that is no rebound apex.  The
+    default stop rule (apex) ended such a run 'float' after 29 steps with the string still
+    carrying 99.85 % of the weight; it now runs on to its settling or t_end."""
+    pt, u, _, gap = worked_modal
+    sc = pt.scales
+    nd = NDScene(height=50e-6 / sc.delta_H, string_speed=1e-3 * u.T / sc.delta_H,
+                 string_stiffness=50.0 * sc.delta_H / sc.F, support_fraction=0.0, contact_height=1e-6 / sc.delta_H,
+                 t_end=0.01 / u.T, inertia=True, evaporation=True, ablation=False, v_scale=1e-3, film=True,
+                 contact_modulus=pt.material.E / sc.P_H)
+    st = DropSettings()                               # the default stop rule: apex
+    sp = ElasticDropSystem(gap, sc.lam, u.Gamma, u.eps, nd, st, 0.01, 100.0, 10)
+    res = integrate(gap, sc.lam, u.Gamma, u.eps, nd, {"h0": nd.height, "V": 0.0}, st, system=sp)
+    assert res.outcome == "running" and not res.t_apex, res.message
+    assert res.history.t[-1] == pytest.approx(nd.t_end, rel=1e-9)

@@ -148,13 +148,15 @@ class Touchdown:
 
 
 class Apex:
-    """V changes from up to down (a rebound apex); ends the run with stop_at = apex."""
+    """V changes from up to down (a rebound apex); ends the run with stop_at = apex.  A
+    sphere lowered on a string has no rebound: its first wiggle on the string (a ringing
+    sphere's modes start it) is no apex, and it is decided when it settles."""
 
     def __init__(self):
         self.times: list = []
 
     def __call__(self, it, x, new, hdot, dt):
-        if it.nd.inertia and x.V > 0.0 >= new.V:
+        if it.nd.inertia and not it.nd.string and x.V > 0.0 >= new.V:
             self.times.append(x.t + dt * x.V / (x.V - new.V) if x.V != new.V else new.t)
             if it.st.stop_at is StopAt.APEX and len(self.times) >= it.st.bounces:
                 if it.sp.nq and not math.isnan(it.touchdown.t):
