@@ -170,24 +170,30 @@ def test_sigint_stops_a_run_started_with_sigint_ignored(tmp_path):
 PAUSED_CMD = Path(__file__).with_name("_paused_cmd.py")
 
 
+def _paused_command(tmp_path, name, args, preexec):
+    """A command paused where it would compute (tests/_paused_cmd.py), once it is there."""
+    ready = tmp_path / "ready"
+    p = subprocess.Popen([sys.executable, str(PAUSED_CMD), str(ready), name, *args], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, preexec_fn=preexec, cwd=ROOT)
+    t0 = time.time()
+    while not ready.exists() and p.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.05)
+    assert ready.exists(), p.communicate(timeout=30)
+    return p
+
+
+def _ignore_sigint():
+    os.setsid()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 @pytest.mark.parametrize("name,args", [("solve", ["solve", "--R", "7e-3", "--E", "50e3"]),
                                        ("drop", ["drop"]),
                                        ("infer", ["infer", "data/synthetic_heights.csv", "--fit", "E"])])
 def test_every_command_honours_sigint_started_ignored(tmp_path, name, args):
     """`solve`, `drop` and `infer`, started with SIGINT ignored (as `run` is above), stop on
     `kill -INT` with one line and exit 130 instead of computing on to the end."""
-    ready = tmp_path / "ready"
-
-    def ignore_sigint():
-        os.setsid()
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-    p = subprocess.Popen([sys.executable, str(PAUSED_CMD), str(ready), name, *args], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, preexec_fn=ignore_sigint, cwd=ROOT)
-    t0 = time.time()
-    while not ready.exists() and p.poll() is None and time.time() - t0 < 120:
-        time.sleep(0.05)
-    assert ready.exists(), p.communicate(timeout=30)
+    p = _paused_command(tmp_path, name, args, _ignore_sigint)
     os.kill(p.pid, signal.SIGINT)
     _, err = finish(p)
     assert p.returncode == 130 and err.strip().splitlines() == ["leidensweep: interrupted"], err
@@ -195,14 +201,7 @@ def test_every_command_honours_sigint_started_ignored(tmp_path, name, args):
 
 def test_sigterm_stops_a_single_solve_as_a_termination(tmp_path):
     """SIGTERM to `solve` is a termination (exit 143), not the interrupt's 130."""
-    ready = tmp_path / "ready"
-    p = subprocess.Popen([sys.executable, str(PAUSED_CMD), str(ready), "solve", "solve", "--R", "7e-3", "--E", "50e3"],
-                         stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, preexec_fn=os.setsid, cwd=ROOT)
-    t0 = time.time()
-    while not ready.exists() and p.poll() is None and time.time() - t0 < 120:
-        time.sleep(0.05)
-    assert ready.exists(), p.communicate(timeout=30)
+    p = _paused_command(tmp_path, "solve", ["solve", "--R", "7e-3", "--E", "50e3"], os.setsid)
     os.kill(p.pid, signal.SIGTERM)
     _, err = finish(p)
     assert p.returncode == 143 and err.strip().splitlines() == ["leidensweep: terminated"], err
