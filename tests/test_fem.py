@@ -98,7 +98,7 @@ def test_dry_hertz_approaches_halfspace(problems):
     assert dev[0.13] < 0.3 * dev[0.38]
 
 
-@pytest.mark.slow  # 7 s: tests/test_registry.py's test_fem_reduces_to_halfspace_as_the_sphere_grows runs in make test
+@pytest.mark.slow  # 7 s: test_fast_converges_to_halfspace_at_second_order (below) runs in make test
 def test_coupled_converges_to_halfspace():
     lam = 1e-4
     hs = solve_halfspace(lam)

@@ -74,6 +74,7 @@ def test_reduction_to_the_neighbour_rung(name, lam, neighbour, tol, geometry):
     assert a.h_center / b.h_center - 1 == pytest.approx(0.0, abs=tol)
 
 
+@pytest.mark.slow  # 4.4 s: the same limit, with its order, runs fast in tests/test_fem.py::test_fast_converges_to_halfspace_at_second_order
 def test_fem_reduces_to_halfspace_as_the_sphere_grows():
     """l_H/R -> 0: the finite sphere's contact height approaches the half-space one."""
     err = [abs(solve(1e-4, model="fem", lH_over_R=x, preset="fast").h_center
