@@ -20,7 +20,6 @@ from leidensweep.settings import SolverSettings
 from leidensweep.solid import material
 from leidensweep.solid.contact import compress_between_plates, extended_hertz_plate_force
 from leidensweep.solid.linear import SphereElasticity
-from leidensweep.solid.material import lame
 from leidensweep.solid.neohookean import NeoHookeanBody, principal_stretches
 
 A, B = 0.25, 0.2  # strains of order 25 %

@@ -440,8 +440,6 @@ def test_non_regular_entries_at_checkpoint_paths_are_replaced(tmp_path, capsys):
 def test_mistyped_or_oversized_checkpoints_are_refused_before_decoding(tmp_path, capsys, monkeypatch):
     """A string 'False' in `converged` is not read as true; a member that would inflate past
     the bound is refused from the zip directory, before it is decompressed."""
-    from leidensweep import sweep
-
     out, files = _prepare_checkpoints(tmp_path)
     with np.load(files[0], allow_pickle=False) as z:
         arrs = {k: z[k] for k in z.files}
