@@ -42,6 +42,7 @@ SLOW = {
     "leidensweep solve --lambda 1e-4 --model neohookean": "10-25 s: the large-deformation sphere",
     "leidensweep drop --elasticity dynamic --velocity 0.3": "8-20 s: one impact of the ringing sphere",
     "leidensweep drop --elasticity dynamic --height 15e-3": "1-4 min: six bounces of the ringing sphere",
+    "leidensweep drop --elasticity dynamic --rtol 1e-3 --bounces 50": "5 min: fifty bounces of the ringing sphere",
     "leidensweep drop --elasticity auto --velocity 0.3": "8-20 s: one impact of the ringing sphere",
     "leidensweep run configs/drop_phase_dynamic.toml": "160 s: 48 ringing drops",
 }
