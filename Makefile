@@ -19,7 +19,7 @@ DEPOSITION := drop --height 300e-6 --string-speed 1e-3 --string-stiffness 50 --t
 FEM_DATA := data/fig2b_fem.nc data/fig2b_neohookean.nc data/fig2c_fem.nc data/fig3_fem.nc
 DATA := $(FIGS:%=data/%.nc)
 
-.PHONY: install lock example test test-all bench figures figure-inputs ring-data clean
+.PHONY: install lock example test test-all bench figures figure-inputs clean
 
 ## PIN=1 (the default) installs the tested versions of constraints.txt; PIN=0 the newest
 ## that pyproject.toml allows.
@@ -76,8 +76,6 @@ data/bounces_hot_%.nc: $(PKG) $(STAMP)
 	$(LS) $(BOUNCES) --height $(subst mm,e-3,$*) --save $@ --overwrite > /dev/null
 data/bounces_cold_%.nc: $(PKG) $(STAMP)
 	$(LS) $(BOUNCES) --no-evaporation --height $(subst mm,e-3,$*) --save $@ --overwrite > /dev/null
-ring-data: $(STAMP)
-	$(MAKE) --no-print-directory -j2 $(RING_DATA)
 ## The datasets and tables behind the figures: independent targets, two at a time (the
 ## sweeps' pools share the two cores; the one-process drops and the fits fill the idle one;
 ## the longest, the finite spheres' sweeps and the ringing drops, start first).

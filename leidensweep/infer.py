@@ -143,7 +143,8 @@ class Forward:
         self.preset = preset
         self.table = table_for(self.scene, obs.kind == "profiles")
         # spheres of one radius are one scene: each is solved once, whatever the row count
-        self.radii, self.radius_of = np.unique(np.asarray(obs.R, float), return_inverse=True)
+        self.radii, self.first_sphere, self.radius_of = np.unique(np.asarray(obs.R, float), return_index=True,
+                                                                  return_inverse=True)
         self._solves0 = self.table.solves
         self.ratio = np.ones(obs.n)
         self.fem_solves = 0
@@ -239,12 +240,9 @@ class Forward:
         self.ratio = np.ones(self.obs.n)
         base = self.predict(theta, with_ratio=False)
         o = self.obs
-        first = {}   # a distinct radius -> its first sphere (whose rung stands for all of them)
-        for j, i in enumerate(self.radius_of):
-            first.setdefault(int(i), j)
-        mats = self.materials(theta)
+        mats = self.materials(theta)   # a radius's first sphere's rung stands for all of them
         todo = [(i, {**mats[i].asdict(), "model": registry.family(rungs[j]).name, "preset": self.preset})
-                for i, j in first.items() if self.needs_solve(rungs[j])]
+                for i, j in enumerate(self.first_sphere) if self.needs_solve(rungs[j])]
         w = min(self.workers, len(todo))
         self.progress(f"infer: finite-size factors: {len(todo)} finite-sphere solve(s) on {max(w, 1)} worker(s)")
         if w > 1:
@@ -255,7 +253,8 @@ class Forward:
         for (i, _), (ok, msg, hc, hn, r, h, l_H, dH) in zip(todo, results):
             self.fem_solves += 1
             if not ok:
-                raise ModelFailure(f"the finite-sphere solver did not converge for sphere {o.label[first[i]]} ({msg})")
+                raise ModelFailure(f"the finite-sphere solver did not converge for sphere {o.label[self.first_sphere[i]]}"
+                                   f" ({msg})")
             m = self.radius_of[o.sphere] == i
             if o.kind == "heights":
                 q = np.where(o.quantity[m] == "h_center", hc, hn)

@@ -92,8 +92,9 @@ class LambdaTable:
         x = PER_DECADE * np.log10(lam)
         k = np.minimum(np.floor(x), K_MAX - 1).astype(int)
         t = x - k
-        k_lo = min(self.nodes)
-        col = np.asarray([self.nodes[j][i] for j in range(k_lo, max(self.nodes) + 1)])
+        # only the nodes the stencils reach (a profile node is a whole h~(r~) row)
+        k_lo, k_hi = max(K_MIN, int(np.min(k)) - 1), min(K_MAX, int(np.max(k)) + 2)
+        col = np.asarray([self.nodes[j][i] for j in range(k_lo, k_hi + 1)])
 
         def at(j):   # the nodes at k + j; NaN outside the lambda range
             kk = k + j
