@@ -36,11 +36,15 @@ class MeshSpec:
     """Mesh-family parameters (see module docstring)."""
 
     n_core: float = 80.0      # nodes per lateral scale in the core
-    n_neck: float = 30.0      # nodes per neck width delta inside the neck zone
+    # n_neck 36 and far_growth 0.04 (were 30 and 0.06): the smallest change of the family that
+    # brings p_max (the rigid side, set by the spacing just outside the core) and p_neck (the
+    # Hertz side, on the neck's steep flank) within 1e-4 over lambda 1e-12..1e6
+    # (scripts/accuracy_table.py, docs/physics.md), for 11-26 % more nodes and 1.33x the time
+    n_neck: float = 36.0      # nodes per neck width delta inside the neck zone
     zone_in: float = 4.0      # the neck zone is 1 - zone_in delta < r < 1 + zone_out delta
     zone_out: float = 2.0
     grading: float = 0.08     # growth slope of the spacing away from the neck zone
-    far_growth: float = 0.06  # geometric growth of the spacing in the far field
+    far_growth: float = 0.04  # geometric growth of the spacing in the far field
     core: float = 3.0         # the core (uniform spacing) extends to core * a (rigid regime)
     core_hertz: float = 1.3   # ... and to core_hertz * a for lam < 1e-3 (log-blend between)
     trunc: float = 300.0      # truncation radius in lateral scales

@@ -3,7 +3,8 @@
 Usage:  python scripts/accuracy_table.py [-o leidensweep/data/accuracy.json]
 
 * halfspace presets (fast, default, fine): the relative error of h_center, h_neck, r_neck and
-  p_max against a refine-4 solve, 8 lambdas per decade over [1e-12, 1e6] (two processes);
+  p_max against a refine-4 solve, 8 lambdas per decade over [1e-12, 1e6] (two processes),
+  and for the record p_neck's and h0's (h0's against max(|h0|, h_center): h0 crosses zero);
 * the finite sphere (fem at the default preset, the corrected path, and the reference
   path): per quantity, the largest relative error over a set of scenes against the
   reference path on a 1.5x finer FE mesh (n_contact 24), whose own change from the
@@ -32,6 +33,9 @@ from leidensweep.settings import PRESETS, SolverSettings, presets_digest
 from leidensweep.threads import pinned
 
 QUANTITIES = ("h_center", "h_neck", "r_neck", "p_max")
+#: measured with them for the record (not read by `auto`): the neck pressure, and the offset
+#: h0 against the larger of |h0| and the gap h_center (h0 crosses zero near lambda = 0.05)
+EXTRA = ("p_neck", "h0")
 #: 8 per decade: the film meshes change in half-decade bands of lambda, and the error varies
 #: within a band, so a half-decade grid would sample one position of every band only
 LAMS = [float(x) for x in 10.0 ** np.arange(-12, 6.001, 0.125)]
@@ -53,8 +57,12 @@ def _halfspace_row(lam):
     difference is scaled by 16/15 to bound the preset's error against the converged value."""
     with pinned():
         ref = solve_halfspace(lam, SolverSettings(mesh=replace(PRESETS["default"], refine=4.0)))
-        return {p: {k: rel(solve_halfspace(lam, SolverSettings(mesh=PRESETS[p])), ref, k) * 16.0 / 15.0
-                    for k in QUANTITIES} for p in PRESETS}
+        out = {}
+        for p in PRESETS:
+            s = solve_halfspace(lam, SolverSettings(mesh=PRESETS[p]))
+            out[p] = {k: rel(s, ref, k) * 16.0 / 15.0 for k in QUANTITIES + EXTRA[:1]}
+            out[p]["h0"] = abs(s.h0 - ref.h0) / max(abs(ref.h0), ref.h_center) * 16.0 / 15.0
+        return out
 
 
 def main():
@@ -64,13 +72,13 @@ def main():
                     " fem rows of the existing table")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    hs = {p: {k: [] for k in QUANTITIES} for p in PRESETS}
+    hs = {p: {k: [] for k in QUANTITIES + EXTRA} for p in PRESETS}
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(2) as ex:
         for lam, row in zip(LAMS, ex.map(_halfspace_row, LAMS)):
             for p in PRESETS:
-                for k in QUANTITIES:
+                for k in QUANTITIES + EXTRA:
                     hs[p][k].append(row[p][k])
             print(lam, {p: {k: f"{v:.1e}" for k, v in q.items()} for p, q in row.items()}, flush=True)
     if args.keep_fem:
@@ -78,7 +86,7 @@ def main():
         rows, fem_err = old["fem_scenes"], old["fem"]
     else:
         rows, fem_err = _fem_rows()
-    out = {"quantities": list(QUANTITIES), "lam": LAMS, "halfspace": hs, "presets_digest": presets_digest(),
+    out = {"quantities": list(QUANTITIES), "recorded": list(EXTRA), "lam": LAMS, "halfspace": hs, "presets_digest": presets_digest(),
            "fem": fem_err, "fem_scenes": rows, "fem_reference_mesh": FINER.__dict__,
            "version": __version__, "wall_time_s": round(time.perf_counter() - t0, 1)}
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
@@ -91,10 +99,15 @@ def _fem_rows():
         sc = scales(Material(R=R, E=E, nu=nu))
         scenes.append((sc.lam, sc.lH_over_R, nu, name))
     rows = []
+    # a measurement, not a user's solve: the finer mesh's 60 s default cap is too tight on a
+    # busy machine, and a capped solve must stop the table, never enter it as NaN
+    st = SolverSettings(max_time_s=1800.0)
     for lam, rc, nu, name in scenes:
-        finest = steady.solve_fem(lam, rc, nu, FINER)
-        ref = steady.solve_fem(lam, rc, nu, condensed.REFERENCE)
-        dflt = steady.solve_fem(lam, rc, nu, condensed.FAST)
+        finest, ref, dflt = (steady.solve_fem(lam, rc, nu, spec, st)
+                             for spec in (FINER, condensed.REFERENCE, condensed.FAST))
+        for s in (finest, ref, dflt):
+            if not s.converged:
+                raise SystemExit(f"{name}: a solve did not converge ({s.message})")
         row = {"scene": name, "lam": lam, "lH_over_R": rc, "nu": nu,
                "default": {k: rel(dflt, finest, k) for k in QUANTITIES},
                "reference": {k: rel(ref, finest, k) for k in QUANTITIES}}

@@ -199,7 +199,8 @@ def picard(lams, relaxes, out):
                 cells.append(f"{hit['t']:.3f}")
                 best = min(best, hit["t"])
             else:
-                cells.append("fails: " + p.message.replace("picard: ", "").split(":")[0])
+                # the failure itself, without the relaxation hint the message ends with
+                cells.append("fails: " + p.message.replace("picard: ", "").split(" (relax")[0].split(":")[0])
         ratio = f"{best / tn:.0f}x" if np.isfinite(best) else "Picard never converges"
         lines.append(f"| {lam:g} | {tn:.4f} | " + " | ".join(cells) + f" | {ratio} |")
         print(lines[-1], flush=True)

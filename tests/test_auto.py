@@ -81,23 +81,22 @@ def test_no_valid_model_is_said_not_recommended():
     assert not any("use model = fem" in w for w in s.warnings)
 
 
-@pytest.mark.slow  # 7 s of refine-6 solves: the table itself is measured by scripts/accuracy_table.py (make bench)
+@pytest.mark.slow  # 10 s of refine-6 solves: the table itself is measured by scripts/accuracy_table.py (make bench)
 def test_results_carry_their_measured_accuracy():
     """Every halfspace result says its measured error per quantity (the shipped table, from
-    scripts/accuracy_table.py); checked here against an independent refine-6 solve: the
-    claim covers the actual error of each quantity at the ends of the range where p_max
-    misses 1e-4 (lambda = 0.021 and 880; 2.7 in docs/physics.md)."""
+    scripts/accuracy_table.py); checked here against an independent refine-6 solve where p_max
+    is hardest (lambda = 0.021, 2.7 and 880): the default meets 1e-4 there, and the claim
+    covers the actual error of each quantity."""
     from dataclasses import replace as dreplace
 
     from leidensweep.settings import PRESETS, SolverSettings
 
-    for lam in (0.021, 880.0):
+    for lam in (0.021, 2.7, 880.0):
         s = solve(lam, model="halfspace")
         ref = solve(lam, model="halfspace", settings=SolverSettings(mesh=dreplace(PRESETS["default"], refine=6.0)))
         for q in ("h_center", "h_neck", "p_max"):
             err = abs(getattr(s, q) / getattr(ref, q) - 1)
-            assert err <= s.accuracy[q], (lam, q, err, s.accuracy[q])
-        assert s.accuracy["p_max"] > 1e-4 > s.accuracy["h_center"]   # p_max is the one above 1e-4
+            assert err <= s.accuracy[q] and err < 1e-4, (lam, q, err, s.accuracy[q])
         assert s.summary()["accuracy"] == s.accuracy
 
 
