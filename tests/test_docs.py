@@ -186,15 +186,21 @@ def _script(*args, cwd=ROOT) -> str:
 
 def test_neck_prefactor_script_gives_the_cylinder_doc_numbers():
     """docs/cylinder.md quotes the non-dimensional neck exponents and prefactors that
-    `python scripts/neck_prefactors.py --cylinder` prints."""
+    `python scripts/neck_prefactors.py --cylinder` prints, each to half its last printed digit
+    plus the fit's standard error (a rounding boundary is no change of the result)."""
     out = _script("scripts/neck_prefactors.py", "--cylinder")
     doc = (ROOT / "docs" / "cylinder.md").read_text()
-    h = re.search(r"h_neck\s+theory [\d.]+ \| line ([\d.]+) .*? with correction ([\d.]+) .*?C \(exponent fixed\) = ([\d.]+)", out)
-    p = re.search(r"p_neck\s+theory [\d.]+ \| line [\d.]+ .*? with correction ([\d.]+) .*?C \(exponent fixed\) = ([\d.]+)", out)
+    num = r"([\d.]+)(?: \+- ([\d.]+))?"
+    h = re.search(rf"h_neck\s+theory [\d.]+ \| line {num} .*? with correction {num} .*?C \(exponent fixed\) = {num}", out)
+    p = re.search(rf"p_neck\s+theory [\d.]+ \| line [\d.]+ .*? with correction {num} .*?C \(exponent fixed\) = {num}", out)
     assert h and p, out
-    assert f"height: line {float(h.group(1)):.5f}, with the correction term {float(h.group(2)):.5f}" in doc
-    assert f"pressure: with the correction term {float(p.group(1)):.4f}" in doc
-    assert f"h_neck = {float(h.group(3)):.3f} Lam^(9/32), P = {float(p.group(2)):.3f} Lam^(3/32)" in doc
+    quoted = re.search(r"height: line ([\d.]+), with the correction term ([\d.]+) .*?pressure: with the correction"
+                       r" term ([\d.]+) .*?h_neck = ([\d.]+) Lam\^\(9/32\), P = ([\d.]+) Lam\^\(3/32\)", doc, re.S)
+    assert quoted, "docs/cylinder.md no longer quotes the neck exponents"
+    computed = [h.group(1, 2), h.group(3, 4), p.group(1, 2), h.group(5, 6), p.group(3, 4)]
+    for text, (value, err) in zip(quoted.groups(), computed):
+        digits = len(text.split(".")[1])
+        assert abs(float(text) - float(value)) <= 0.5 * 10.0 ** -digits + float(err or 0), (text, value, err)
 
 
 @pytest.mark.slow  # 45 s: 30 finite-sphere solves
