@@ -156,16 +156,16 @@ def test_continuation_guess_is_used():
 
 @pytest.mark.parametrize("lam", [1e-9, 0.021, 2.7, 880.0])
 def test_the_default_mesh_meets_1e4_in_every_reported_quantity(lam):
-    """The default family's own error, estimated by Richardson from a refine-3 solve of the
-    same family (second order: e ~ (q_1 - q_3) * 9/8), is below 1e-4 in h_center, h_neck,
+    """The default family's own error, estimated by Richardson from a refine-2 solve of the
+    same family (second order: e ~ (q_1 - q_2) * 4/3), is below 1e-4 in h_center, h_neck,
     p_max, p_neck and h0 (against the larger of |h0| and the gap h_center: h0 crosses zero near
     lambda = 0.05).
     lambda = 0.021, 2.7 and 880 are where p_max missed it with far_growth 0.06 (1.3-1.5e-4 by
     this estimate); 1e-9 puts p_neck on the neck's steep flank, the Hertz side."""
     s = solve_halfspace(lam)
-    fine = solve_halfspace(lam, SolverSettings(mesh=replace(PRESETS["default"], refine=3.0)))
+    fine = solve_halfspace(lam, SolverSettings(mesh=replace(PRESETS["default"], refine=2.0)))
     assert s.converged and fine.converged
     for q in ("h_center", "h_neck", "p_max", "p_neck"):
-        err = abs(getattr(s, q) / getattr(fine, q) - 1.0) * 9.0 / 8.0
+        err = abs(getattr(s, q) / getattr(fine, q) - 1.0) * 4.0 / 3.0
         assert err < 1e-4, (q, err)
-    assert abs(s.h0 - fine.h0) / max(abs(fine.h0), fine.h_center) * 9.0 / 8.0 < 1e-4
+    assert abs(s.h0 - fine.h0) / max(abs(fine.h0), fine.h_center) * 4.0 / 3.0 < 1e-4
