@@ -296,6 +296,8 @@ def finite_strain_error(lam: float, lH_over_R: float, nu: float) -> dict:
 
 #: The error between the table's grid points exceeds the largest around it by up to 8 %
 #: (measured against refine-6 solves at lambda 20-35, 0.021, 2.7, 880): the claim carries 25 %.
+#: On the n_neck 36 / far_growth 0.04 mesh the actual error is at most 0.83 of the claim at 13
+#: lambdas off the grid (3e-10 ... 3e4, h_center, h_neck and p_max against refine 6).
 BETWEEN_GRID = 1.25
 
 
