@@ -128,3 +128,28 @@ def test_a_ringing_sphere_on_a_string_has_no_rebound_apex(worked_modal):
     res = integrate(gap, sc.lam, u.Gamma, u.eps, nd, {"h0": nd.height, "V": 0.0}, st, system=sp)
     assert res.outcome == "running" and not res.t_apex, res.message
     assert res.history.t[-1] == pytest.approx(nd.t_end, rel=1e-9)
+
+
+@pytest.mark.slow  # 70 s: three impacts of the worked sphere
+def test_restitution_converges_in_the_fe_mesh():
+    """One impact of the worked sphere (0.3 m/s from 1 mm, zeta = 0, rtol 1e-4) on the FE
+    sphere's mesh at 10.7, 16 (the default) and 24 elements per contact radius: the
+    restitution's changes shrink (measured 3.1e-5 then 1.1e-5, an apparent order 2.5 for the
+    nominal 1.5x refinement) and the default is within 1e-4 of the finest."""
+    from dataclasses import replace
+
+    from leidensweep.coupling.modal import BALANCED, ModalSpec
+    from leidensweep.dynamics.run import Ringing, run_scene
+    from leidensweep.dynamics.scene import DropScene
+    from leidensweep.scales import Material, scales
+
+    m = Material(R=7e-3, E=50e3)
+    ds = DropSettings(rtol=1e-4, stop_at="apex", max_time_s=600)
+    e = []
+    for n in (10.7, 16.0, 24.0):
+        spec = ModalSpec(fe=replace(BALANCED, n_contact=n))
+        run = run_scene(m, scales(m), DropScene(height=1e-3, velocity=0.3), drop_settings=ds, elasticity="dynamic",
+                        ringing=Ringing(damping=0.0, spec=spec))
+        e.append(run.bounces[0]["restitution"])
+    d1, d2 = abs(e[1] - e[0]), abs(e[2] - e[1])
+    assert d2 < 0.6 * d1 and d2 < 1e-4, e

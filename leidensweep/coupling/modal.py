@@ -50,7 +50,7 @@ from ..solid.modes import free_modes
 from ..film import FilmProblem
 from ..geometry import SPHERE
 from .compliance import Gap, sphere_base
-from .condensed import FAST, Correction, corrected_problem, fe_mesh, finite_size_correction
+from .condensed import FAST, Correction, CorrectionSpec, corrected_problem, fe_mesh, finite_size_correction
 
 #: the corrected sphere's finite-size correction with balanced load modes (no pin offset)
 BALANCED = replace(FAST, balanced=True, film_max=0.5)
@@ -60,12 +60,13 @@ BALANCED = replace(FAST, balanced=True, film_max=0.5)
 class ModalSpec:
     """The modal sphere's numerical choices (docs/dynamics.md measures each).
 
-    size: the FE element size of the free sphere [R]; eta_max: modes with omega R / c_s below
+    fe: the FE sphere's mesh and load modes (the corrected sphere's, graded to the contact,
+    its load modes balanced, the film to 0.5 R); eta_max: modes with omega R / c_s below
     this are kept (the rest are the static correction); max_modes: at most this many;
     per_lH: film nodes per l_H in the uniform core, which reaches `reach` times the largest
     expected contact radius (Hertz at the impact speed)."""
 
-    size: float = 0.1
+    fe: CorrectionSpec = BALANCED
     eta_max: float = 10.0
     max_modes: int = 40
     per_lH: float = 40.0
@@ -146,9 +147,9 @@ class ModalSphere:
 
 
 def _build_modal_sphere(lam_band: tuple, rho_c: float, nu: float, spec: ModalSpec) -> ModalSphere:
-    fs = BALANCED.fem_spec()
+    fs = spec.fe.fem_spec()
     el = SphereElasticity(fe_mesh(rho_c, lam_band[0], fs), nu, fs.mixed)
-    corr = finite_size_correction(lam_band[0], rho_c, nu, BALANCED, el=el)
+    corr = finite_size_correction(lam_band[0], rho_c, nu, spec.fe, el=el)
     # shift-invert about the middle of the kept band; more modes until one lies beyond it
     shift = (0.6 * spec.eta_max) ** 2 * lame(nu)[0]
     count = min(16, spec.max_modes)
@@ -187,7 +188,7 @@ def modal_gap(lam: float, rho_c: float, nu: float, material, T: float, settings:
     if not math.isfinite(zeta) or zeta < 0:
         raise ParameterError("damping", zeta, "a modal damping ratio 0 <= zeta < 1")
     ms = modal_sphere(lam, rho_c, nu, spec, settings.mesh.band_decades)
-    full, corr = corrected_problem(lam, rho_c, nu, settings, corr=ms.correction, spec=BALANCED)
+    full, corr = corrected_problem(lam, rho_c, nu, settings, corr=ms.correction, spec=spec.fe)
     sphere = sphere_base(full.r, rho_c)
     prob = FilmProblem(full.r, full.G, sphere, SPHERE)            # G: each hat balanced by its share
     f = hertzian_factors(rho_c, nu)
