@@ -60,8 +60,8 @@ def _halfspace_row(lam):
         out = {}
         for p in PRESETS:
             s = solve_halfspace(lam, SolverSettings(mesh=PRESETS[p]))
-            out[p] = {k: rel(s, ref, k) * 16.0 / 15.0 for k in QUANTITIES + EXTRA[:1]}
-            out[p]["h0"] = abs(s.h0 - ref.h0) / max(abs(ref.h0), ref.h_center) * 16.0 / 15.0
+            out[p] = {k: rel(s, ref, k) * 16.0 / 15.0 for k in QUANTITIES + ("p_neck",)}
+            out[p]["h0"] = abs(s.h0 - ref.h0) / max(abs(ref.h0), ref.h_center) * 16.0 / 15.0   # h0 crosses zero
         return out
 
 

@@ -5,14 +5,18 @@ C1 and its Jacobian exact, a dry impact is Hertz's (contact time and maximum app
 grows with V, and a damped sphere loses what its damping dissipates."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from leidensweep import api
+from leidensweep.coupling.modal import BALANCED, ModalSpec
+from leidensweep.dynamics.run import Ringing, run_scene
 from leidensweep.dynamics.elastic import ElasticDropSystem, contact_pressure
 from leidensweep.dynamics.integrator import integrate
-from leidensweep.dynamics.scene import DropSettings, NDScene
+from leidensweep.dynamics.scene import DropScene, DropSettings, NDScene
+from leidensweep.scales import Material, scales
 
 
 def _free(worked_modal, zeta=0.0):
@@ -136,13 +140,6 @@ def test_restitution_converges_in_the_fe_mesh():
     sphere's mesh at 10.7, 16 (the default) and 24 elements per contact radius: the
     restitution's changes shrink (measured 3.1e-5 then 1.1e-5, an apparent order 2.5 for the
     nominal 1.5x refinement) and the default is within 1e-4 of the finest."""
-    from dataclasses import replace
-
-    from leidensweep.coupling.modal import BALANCED, ModalSpec
-    from leidensweep.dynamics.run import Ringing, run_scene
-    from leidensweep.dynamics.scene import DropScene
-    from leidensweep.scales import Material, scales
-
     m = Material(R=7e-3, E=50e3)
     ds = DropSettings(rtol=1e-4, stop_at="apex", max_time_s=600)
     e = []
