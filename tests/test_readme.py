@@ -124,13 +124,18 @@ def test_the_table_comparison_is_tied_to_each_number():
 
 
 def test_readme_exponent_table_matches_the_fit(fig2c_table):
+    """Each README row is a row of the fit (same window and count), its exponent and error
+    equal within what they carry (the rule of _agree: a printed digit is not compared)."""
     rows = re.findall(r"^\| (h_\w+) \| (Hertzian|rigid) \| (line|corrected|asymptotic)[^|]*\| ([\d.e+-]+\.\.[\d.e+-]+) \|"
                       r" (\d+) \| (-?[\d.]+) \| ([\d.]+) \|", README, re.M)
     assert len(rows) >= 3
+    got = {tuple(c[:6]): c for c in _cells(fig2c_table)}
     for q, regime, fit, window, n, exponent, stderr in rows:
         regime = "hertz" if regime == "Hertzian" else "rigid"
-        line = f"| {q} | R | {regime} | {fit} | {window} | {n} | {exponent} | {stderr} |"
-        assert line in fig2c_table, line
+        row = got.get((q, "R", regime, fit, window, n))
+        assert row is not None, (q, regime, fit, window, n)
+        assert _agree("exponent", exponent, row[6], float(stderr)), (exponent, row)
+        assert _agree("std. err.", stderr, row[7], float(stderr)), (stderr, row)
 
 
 def test_infer_worked_example_halfspace_row():
