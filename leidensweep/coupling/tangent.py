@@ -14,7 +14,6 @@ import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.sparse.linalg as spla
 from scipy.linalg import LinAlgWarning
 
 from ..film import FilmProblem, SolveResult, State, newton
@@ -24,6 +23,7 @@ from ..kernels import DeadlineExceeded
 from ..settings import Preset, SolverSettings
 from ..solid.material import check_nu, hertzian_factors
 from ..solid.neohookean import NeoHookeanBody, principal_stretches
+from ..solid.sparse import lu as sparse_lu
 from .condensed import FemProblem, FemSolution, FemSpec
 from .steady import capped
 from .surface import TRANSFER_TOL, FilmLoad, hermite_matrix, loaded_slope, transfer_error
@@ -133,7 +133,7 @@ class Coupling:
         f, Fg, weight = self.loads(lr)
         free, body, load = self.el.free, self.body, self.load
         K = body.equations(X, Fg, True, follower)[1]
-        lu = spla.splu(K[free][:, free].tocsc())
+        lu = sparse_lu(K[free][:, free])
         L = load.per_pressure(X, 1.0 / load.transfer(X, res.state.P * f["PH"], weight)) * f["PH"]
         dX = np.zeros((body.n, L.shape[1]))
         dX[free] = lu.solve(np.ascontiguousarray(L[free]))

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import scipy.sparse.linalg as spla
 from scipy.sparse import bmat, csr_matrix
 from skfem import (Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector, FacetBasis, Functional,
                    LinearForm, asm)
@@ -34,6 +33,7 @@ from skfem.helpers import dot, grad
 from ..kernels import DeadlineExceeded, check_deadline
 from .material import inverse_lambda, lame, uses_mixed_form
 from .meshes import Surface
+from .sparse import lu as sparse_lu
 
 #: Seconds of one sparse LU of the stiffness at 75,000 dofs on one core (the cap's estimate).
 LU_SECONDS_75K = 5.0
@@ -182,7 +182,7 @@ class SphereElasticity:
                 raise DeadlineExceeded(f"stopped before factorising the sphere's stiffness ({free.size} dofs,"
                                        f" about {t_lu:.2g} s on one core)")
             A = self.K if shift == 0.0 else (self.K + shift * self.M).tocsr()
-            lu = spla.splu(A[free][:, free].tocsc())
+            lu = sparse_lu(A[free][:, free])
             check_deadline(self.deadline, "factorising the sphere's stiffness")
             self._factors[key] = Factor(lu, free, self.n, self.deadline)
         return self._factors[key]

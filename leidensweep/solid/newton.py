@@ -13,7 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse.linalg as spla
+
+from .sparse import lu as sparse_lu
 
 #: Newton refactorises the tangent when a step with the kept factorisation reduced the
 #: residual by less than this factor (modified Newton otherwise).
@@ -41,7 +42,7 @@ class KeptFactor:
         return self.lu is not None and self.key == key
 
     def make(self, K, free, key) -> None:
-        self.lu, self.key = spla.splu(K[free][:, free].tocsc()), key
+        self.lu, self.key = sparse_lu(K[free][:, free]), key
 
 
 @dataclass

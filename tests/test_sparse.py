@@ -1,0 +1,45 @@
+"""The sphere's sparse LU (leidensweep.solid.sparse): the ordering of A + A^T with diagonal
+pivots where it is stable, the default where it is not."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from leidensweep.coupling.condensed import FemProblem, FemSpec
+from leidensweep.solid import sparse
+
+
+def _stiffness():
+    el = FemProblem(1e-3, 0.1, 0.5, FemSpec(n_contact=6.0, n_neck=4.5), None).el
+    free = np.setdiff1d(np.arange(el.n), el.fixed)
+    return el.K[free][:, free].tocsc()
+
+
+def test_the_mixed_stiffness_is_factorised_with_less_fill_and_solves_as_the_default():
+    """The Taylor-Hood stiffness (a zero solid-pressure block at nu = 0.5): diagonal pivots on
+    A + A^T fill L + U less than COLAMD, and give the same solution to round-off."""
+    A = _stiffness()
+    f, ref = sparse.lu(A), spla.splu(A)
+    assert f.L.nnz + f.U.nnz < 0.6 * (ref.L.nnz + ref.U.nnz)
+    assert sparse.backward_error(A, f) < 1e-14
+    b = np.random.default_rng(1).standard_normal(A.shape[0])
+    x, x_ref = f.solve(b), ref.solve(b)
+    assert np.max(np.abs(x - x_ref)) < 1e-8 * np.max(np.abs(x_ref))
+
+
+def test_a_tiny_diagonal_pivot_falls_back_to_partial_pivoting():
+    """[[1e-14, 1], [1, 1]] on its diagonal grows by 1e14: the check sees it and the result is
+    the partially pivoted factorisation, accurate to round-off."""
+    A = sp.csc_matrix(np.array([[1e-14, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 3.0]]))
+    diag = spla.splu(A, **sparse.SYMMETRIC)
+    assert sparse.backward_error(A, diag) > sparse.BACKWARD_TOL
+    f = sparse.lu(A)
+    assert sparse.backward_error(A, f) < 1e-15
+    b = np.array([1.0, 2.0, 3.0])
+    assert np.allclose(A @ f.solve(b), b, rtol=0, atol=1e-14)
+
+
+def test_a_singular_matrix_is_refused():
+    with pytest.raises(RuntimeError):
+        sparse.lu(sp.csc_matrix(np.array([[1.0, 2.0], [2.0, 4.0]])))
