@@ -430,3 +430,31 @@ def test_neohookean_failure_is_stored_as_failed_not_as_a_number(tmp_path):
     with xr.open_dataset(tmp_path / "nh.nc") as ds:
         assert int(ds.converged.values[0]) == 0 and np.isnan(ds.h_center.values[0])
         assert "time cap" in str(ds.message.values[0])
+
+
+def test_the_chord_on_the_tangent_reaches_the_newton_state_with_fewer_tangents(monkeypatch):
+    """The passes reuse the last tangent compliance while the gap mismatch contracts
+    (CHORD_RATIO): the same state as forming it afresh at every pass (CHORD_RATIO = 0, Newton),
+    to the coupling's tolerance, with fewer tangents.  A coarse mesh, continued in l_H/R."""
+    from leidensweep.coupling import tangent
+
+    formed = []
+    fresh_tangent = tangent.Coupling.tangent
+
+    def counted(self, *a):
+        formed.append(1)
+        return fresh_tangent(self, *a)
+
+    monkeypatch.setattr(tangent.Coupling, "tangent", counted)
+    spec = NeoHookeanSpec(n_contact=3.0, n_neck=2.25)
+    out = {}
+    for ratio in (0.0, tangent.CHORD_RATIO):
+        monkeypatch.setattr(tangent, "CHORD_RATIO", ratio)
+        formed.clear()
+        s = solve_neohookean(1e-4, 0.55, spec=spec)
+        assert s.converged and s.extras["continuation_steps"] == 2, s.message
+        out[ratio] = (s, len(formed))
+    (newton_s, n_newton), (chord_s, n_chord) = out[0.0], out[tangent.CHORD_RATIO]
+    assert n_chord < n_newton
+    for q in ("h_center", "h_neck", "r_neck", "p_max"):
+        assert getattr(chord_s, q) == pytest.approx(getattr(newton_s, q), rel=1e-7), q

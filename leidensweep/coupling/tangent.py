@@ -33,6 +33,9 @@ CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.1
 #: Below this lambda that continuation runs at it, then lambda is continued down (by decades,
 #: halved when a step fails) at the target l_H/R
 LAM_CONTINUE = 1e-4
+#: The coupling's passes reuse the last tangent compliance while each pass reduces the gap
+#: mismatch by at least this factor (a chord); otherwise the tangent is formed afresh
+CHORD_RATIO = 0.1
 #: Largest FE Newton residual (relative to the loads) of the sphere at the returned state
 #: under the film's returned pressure: the sphere's own equilibrium, evaluated afresh.
 EQUILIBRIUM_TOL = 1e-6
@@ -103,6 +106,7 @@ class Coupling:
         # gravity sag per (l_H/R)^3, in R, / l_H/R^2
         self.ug1 = (self.prob0.base - sv / lH_over_R**2) / lH_over_R
         self._loads: dict = {}
+        self._chord: tuple | None = None   # (l_H/R, G_T): the tangent the passes reuse
 
     def linear_problem(self, lr: float) -> FilmProblem:
         """The linear finite sphere on this mesh at l_H/R = lr (its compliance and sag rescaled)."""
@@ -134,6 +138,8 @@ class Coupling:
         free, body, load = self.el.free, self.body, self.load
         K = body.equations(X, Fg, True, follower)[1]
         lu = sparse_lu(K[free][:, free])
+        # the next pass's sphere Newton starts from this very state: its first matrix is this one
+        body.kept.adopt(lu, self.el.fixed, True)
         L = load.per_pressure(X, 1.0 / load.transfer(X, res.state.P * f["PH"], weight)) * f["PH"]
         dX = np.zeros((body.n, L.shape[1]))
         dX[free] = lu.solve(np.ascontiguousarray(L[free]))
@@ -164,9 +170,13 @@ class Coupling:
         return res
 
     def couple(self, lr, state, X, lam_k) -> Pass:
-        """The coupled passes at (lam_k, l_H/R = lr) from a film state and sphere dofs (None: at rest)."""
+        """The coupled passes at (lam_k, l_H/R = lr) from a film state and sphere dofs (None: at
+        rest).  A chord on the tangent: the last G_T (of this l_H/R, from an earlier pass or
+        continuation step) is reused while the gap mismatch falls by CHORD_RATIO a pass, and
+        formed afresh otherwise, or when the film fails to converge on a reused one."""
         res, passes, its, err = state, 0, 0, np.inf
         while res.converged:
+            err_prev = err
             X1, rep, follower = self.sphere(res, X, lr)
             its += rep.iterations
             if not rep.converged:
@@ -184,7 +194,14 @@ class Coupling:
                 return Pass(res, X, passes, its, err, "")
             if passes >= self.spec.max_outer or time.perf_counter() > self.t_end:
                 return Pass(res, X, passes, its, err, f"coupling not converged after {passes} passes (gap mismatch {err:.1e})")
-            res = self.film(res, h_def, self.tangent(X, res, lr, follower, B), lr, lam_k)
+            fresh = self._chord is None or self._chord[0] != lr or err > CHORD_RATIO * err_prev
+            if fresh:
+                self._chord = (lr, self.tangent(X, res, lr, follower, B))
+            trial = self.film(res, h_def, self._chord[1], lr, lam_k)
+            if not trial.converged and not fresh:
+                self._chord = (lr, self.tangent(X, res, lr, follower, B))
+                trial = self.film(res, h_def, self._chord[1], lr, lam_k)
+            res = trial
         return Pass(res, X, passes, its, err, res.message)
 
     def equilibrium_residual(self, X, P) -> float:

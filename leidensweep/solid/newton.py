@@ -44,6 +44,16 @@ class KeptFactor:
     def make(self, K, free, key) -> None:
         self.lu, self.key = sparse_lu(K[free][:, free]), key
 
+    @staticmethod
+    def key_of(fixed, follower: bool, shift: float = 0.0) -> tuple:
+        """The key of a factorisation: constrained dofs, shift, follower stiffness in it."""
+        return (np.asarray(fixed, int).tobytes(), float(shift), bool(follower))
+
+    def adopt(self, lu, fixed, follower: bool) -> None:
+        """Keep a factorisation made elsewhere of the same free tangent (the coupling's, at the
+        state the next Newton starts from)."""
+        self.lu, self.key = lu, self.key_of(fixed, follower)
+
 
 @dataclass
 class _Problem:
@@ -129,7 +139,7 @@ def equilibrium(body, load: np.ndarray, fixed: np.ndarray, values: np.ndarray | 
     if follower is not None:
         scale = np.hypot(scale, np.linalg.norm(follower(X, False)[0][free]))
     pb = _Problem(body, load, fixed, free, follower, max(scale, 1e-300), tol, max_iter,
-                  (fixed.tobytes(), 0.0, follower is not None))
+                  KeptFactor.key_of(fixed, follower is not None))
     its, done, s, ds, halvings, res = 0, 0.0, 0, 1.0 / steps, 0, np.inf
     while done < 1.0 - 1e-12:
         t = min(1.0, done + ds)
