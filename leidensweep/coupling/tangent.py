@@ -28,10 +28,13 @@ from .condensed import FemProblem, FemSolution, FemSpec
 from .steady import capped
 from .surface import TRANSFER_TOL, FilmLoad, hermite_matrix, loaded_slope, transfer_error
 
-#: l_H/R above which the coupled solve is continued in l_H/R from this value, in steps
-CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.1
-#: Below this lambda that continuation runs at it, then lambda is continued down (by decades,
-#: halved when a step fails) at the target l_H/R
+#: l_H/R above which the coupled solve is continued in l_H/R from this value, in steps of
+#: CONTINUE_STEP (from 0.5 that is one step to any target; a failed step is halved).  Steps of
+#: 0.1 took 6 steps where one does: Fig 2b's E = 1 kPa (l_H/R 0.974) reached the same state
+#: to 1e-8 either way (docs/neohookean.md)
+CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.5
+#: Below this lambda that continuation runs at it, then lambda is continued down at the target
+#: l_H/R: in one step, halved in log lambda when a step fails and doubled after one succeeds
 LAM_CONTINUE = 1e-4
 #: The coupling's passes reuse the last tangent compliance while each pass reduces the gap
 #: mismatch by at least this factor (a chord); otherwise the tangent is formed afresh
@@ -264,10 +267,12 @@ def continue_in_lH(c: Coupling, tr: Track, lr: float, lam_c: float) -> Track:
 
 
 def continue_in_lambda(c: Coupling, tr: Track, lam_k: float, lam: float) -> float:
-    """Continuation in lambda at the target l_H/R from lam_k down to lam, by decades (halved
-    when a step fails, down to 1/8), each start scaled by the contact gap's Hertzian law
-    h ~ lambda^(1/4).  Returns the lambda reached."""
-    decades, tr.lam_steps = 1.0, []
+    """Continuation in lambda at the target l_H/R from lam_k down to lam: the whole way in one
+    step, a failed step halved in log lambda (down to 1/8 of a decade) and the next doubled
+    after a success, each start scaled by the contact gap's Hertzian law h ~ lambda^(1/4).
+    (By decades, Fig 2b's E = 1 kPa took 7 steps of 7-9 passes each; in one, 10 passes, and
+    the same state to 1e-8.)  Returns the lambda reached."""
+    decades, tr.lam_steps = np.log10(lam_k / lam), []
     while tr.steps and tr.steps[-1] == c.lH_over_R and not tr.message and lam_k > lam:
         nxt = max(lam, lam_k * 10.0 ** -decades)
         g = (nxt / lam_k) ** 0.25
@@ -277,6 +282,7 @@ def continue_in_lambda(c: Coupling, tr: Track, lam_k: float, lam: float) -> floa
         if not p.message and p.err < c.spec.tol:
             tr.X, tr.state, lam_k = p.X, p.res, nxt
             tr.lam_steps.append(nxt)
+            decades *= 2.0
         elif decades < 1.0 / 8 or time.perf_counter() > c.t_end:
             tr.message = f"{p.message or p.res.message} (continuation in lambda stopped at {lam_k:.3g})"
             break
@@ -305,10 +311,12 @@ def solve_neohookean(lam: float, lH_over_R: float, nu: float = 0.5, spec: NeoHoo
     (1) solves the neo-Hookean sphere under the film's current pressure, the load following
     the surface (Newton from the last pass, the follower load's stiffness in its tangent);
     (2) factorises that tangent and solves for the Eulerian gap change per plate pressure hat,
-    G_T = d h(rho) / d P = B (du_z - Z' du_r); (3) solves the film problem
+    G_T = d h(rho) / d P = B (du_z - Z' du_r), reused by the next passes while they contract
+    the mismatch by CHORD_RATIO (a chord); (3) solves the film problem
     h = h0 + h_def + G_T (P - P_now) by the film's Newton (the new surface blended in by
     halved steps when a full one fails).  G_T is the exact derivative of the deformed gap, so
-    the passes converge quadratically (3-5 passes to a gap mismatch of 1e-8).  Started from the
+    fresh at each pass the passes converge quadratically (3-5 passes to a gap mismatch of
+    1e-8); the chord takes a pass or two more and a third of the tangents.  Started from the
     linear finite sphere on the same mesh, whose solution is returned alongside (extras:
     linear_h_center, linear_h_neck); above l_H/R = CONTINUE_FROM continued in l_H/R on this
     mesh from CONTINUE_FROM in steps of CONTINUE_STEP (halved when one fails), at
