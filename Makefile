@@ -99,6 +99,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench_sweep.py
 	$(BIN)/python scripts/bench_threads.py
 	$(BIN)/python scripts/bench_fem.py
+	$(BIN)/python scripts/bench_lu.py
 	$(BIN)/python scripts/finite_size_map.py
 	$(BIN)/python scripts/lateral_map.py
 	$(BIN)/python scripts/neohookean_map.py

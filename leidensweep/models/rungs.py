@@ -174,6 +174,8 @@ class Neohookean(Model):
     #: lambda = 1e-4; at 0.05 the lambda = 1e-8 solve, 27 s: its mesh resolves the narrower
     #: contact), for the sweep's estimate
     COST_LR, COST_S = (0.05, 0.15, 0.5, 0.9, 0.975), (27.0, 12.6, 23.1, 130.0, 162.0)
+    #: the cost of a solve below tangent.LAM_CONTINUE (above l_H/R 0.5) against the table's
+    LAMBDA_STEP_COST = 1.5
 
     def params(self, geometry):
         return (NH_LH_OVER_R, NU) if geometry.name in self.geometries else ()
@@ -197,9 +199,9 @@ class Neohookean(Model):
         scale = {Preset.FAST: 0.5, Preset.DEFAULT: 1.0, Preset.FINE: 2.5}.get(scene.preset, 1.0)
         seconds = float(np.interp(point.lH_over_R, self.COST_LR, self.COST_S)) * scale
         if point.lH_over_R > tangent.CONTINUE_FROM and point.lam < tangent.LAM_CONTINUE:
-            # the continuation in lambda by decades below LAM_CONTINUE (Fig 2b's sweep, fast
-            # mesh: 176-254 s at l_H/R 0.62-0.97, lambda 3e-10..5e-11, about the table's cost per decade)
-            seconds *= 1.0 + math.log10(tangent.LAM_CONTINUE / point.lam)
+            # the step in lambda below LAM_CONTINUE, after the l_H/R continuation at it (Fig 2b's
+            # E = 1 kPa, fast mesh, l_H/R 0.974, lambda 4.7e-11: 32.4 s, 21.8 s of it at 1e-4)
+            seconds *= self.LAMBDA_STEP_COST
         return self.label(scene, settings), seconds, None, 0.0
 
     def validity(self, lH_over_R, slender=math.nan):

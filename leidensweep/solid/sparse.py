@@ -5,10 +5,11 @@ These matrices have a symmetric pattern (the neo-Hookean follower load makes the
 slightly unsymmetric) and, in the mixed form, a zero solid-pressure block. SuperLU's default,
 a column ordering of A^T A (COLAMD) with partial pivoting, ignores the symmetric pattern. An
 ordering of A + A^T (minimum degree) with diagonal pivots (SymmetricMode, pivot threshold 0)
-keeps it. On the neo-Hookean sphere's tangent (fast preset, 31,580 dofs) L + U then hold 5.0 M
-entries instead of 15.8 M, and factorising takes a quarter of the time and solving half (the
-measured table is in docs/benchmarks.md). Any pivot threshold above 0 lets the row pivoting undo
-the ordering (57 M entries at 1e-3). With threshold 0 SuperLU takes the diagonal unless it is
+keeps it. On the neo-Hookean sphere's tangent (fast preset, 21,376 free dofs) L + U then hold
+3.2 M entries instead of 8.9 M, factorising takes 0.27x the time and solving half; on the
+linear sphere's stiffness 3.4 M instead of 9.1 M (docs/benchmarks_lu.md). Any pivot threshold
+above 0 lets the row pivoting undo the ordering (on a 31,580-dof tangent: 57 M entries at
+1e-3, against 5.0 M at 0 and 15.8 M with COLAMD). With threshold 0 SuperLU takes the diagonal unless it is
 exactly zero, so a small pivot is not caught by the factorisation itself: every factorisation
 is checked by its normwise backward error on a random right-hand side, and is redone the
 default way (:data:`FALLBACK`) when that exceeds :data:`BACKWARD_TOL`.
