@@ -124,12 +124,26 @@ class Coupling:
             self._loads[lr] = (f, Fg, self.load.weight(Fg))
         return self._loads[lr]
 
+    def linear_start(self, P, lr) -> np.ndarray:
+        """The linear sphere's dofs under the film pressure P at l_H/R = lr, in the neo-Hookean
+        layout: its solid pressure p = lam_L ln J is minus the linear form's multiplier
+        (solid/linear.py: p = -lam_L div u).  The first pass's Newton starts here."""
+        f, f_mesh = hertzian_factors(lr, self.nu), hertzian_factors(self.lH_over_R, self.nu)
+        X = self.fp.X_unit @ (P * f["PH"]) + self.fp.Xg * (f["grav"] / f_mesh["grav"])
+        X[self.body.nu_dofs:] *= -1.0
+        return X
+
     def sphere(self, res, X, lr):
         """(1) the sphere under the film's pressure, the load following the deformed surface
-        and scaled to the weight: (dofs, report, follower)."""
+        and scaled to the weight: (dofs, report, follower).  The first pass (X None) starts
+        from the linear sphere under the same pressure, in one load step (from rest it took
+        four)."""
         f, Fg, weight = self.loads(lr)
         follower = self.load.follower(res.state.P * f["PH"], weight)
-        X1, rep = self.body.solve(Fg, self.el.fixed, X0=X, steps=4 if X is None else 1, follower=follower)
+        X0 = self.linear_start(res.state.P, lr) if X is None else X
+        X1, rep = self.body.solve(Fg, self.el.fixed, X0=X0, steps=1, follower=follower)
+        if not rep.converged and X is None:   # the linear start too far off: from rest
+            X1, rep = self.body.solve(Fg, self.el.fixed, X0=None, steps=4, follower=follower)
         return X1, rep, follower
 
     def tangent(self, X, res, lr, follower, B) -> np.ndarray:
