@@ -69,7 +69,7 @@ LAYERS = [
     ("operators and closed forms", ["kernels", "solution", "laws/*"]),
     ("geometries", ["geometry", "validity"]),
     ("numerics", ["threads", "mesh", "settings"]),
-    ("solid", ["solid/__init__", "solid/material", "solid/meshes", "solid/linear", "solid/newton",
+    ("solid", ["solid/__init__", "solid/material", "solid/meshes", "solid/sparse", "solid/linear", "solid/newton",
                "solid/neohookean", "solid/contact", "solid/modes"]),
     ("the film problem", ["film", "picard", "halfspace"]),
     ("coupling", ["coupling/__init__", "coupling/surface", "coupling/condensed", "coupling/compliance",
