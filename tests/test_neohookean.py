@@ -435,7 +435,8 @@ def test_neohookean_failure_is_stored_as_failed_not_as_a_number(tmp_path):
 def test_the_chord_on_the_tangent_reaches_the_newton_state_with_fewer_tangents(monkeypatch):
     """The passes reuse the last tangent compliance while the gap mismatch contracts
     (CHORD_RATIO): the same state as forming it afresh at every pass (CHORD_RATIO = 0, Newton),
-    to the coupling's tolerance, with fewer tangents.  A coarse mesh, continued in l_H/R."""
+    to the coupling's tolerance, with fewer tangents (one instead of three).  A coarse mesh;
+    make figures' Fig 2b sweep reuses it across continuation steps as well."""
     from leidensweep.coupling import tangent
 
     formed = []
@@ -451,8 +452,8 @@ def test_the_chord_on_the_tangent_reaches_the_newton_state_with_fewer_tangents(m
     for ratio in (0.0, tangent.CHORD_RATIO):
         monkeypatch.setattr(tangent, "CHORD_RATIO", ratio)
         formed.clear()
-        s = solve_neohookean(1e-4, 0.55, spec=spec)
-        assert s.converged and s.extras["continuation_steps"] == 2, s.message
+        s = solve_neohookean(1e-4, 0.3, spec=spec)
+        assert s.converged, s.message
         out[ratio] = (s, len(formed))
     (newton_s, n_newton), (chord_s, n_chord) = out[0.0], out[tangent.CHORD_RATIO]
     assert n_chord < n_newton

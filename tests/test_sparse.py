@@ -11,7 +11,7 @@ from leidensweep.solid import sparse
 
 
 def _stiffness():
-    el = FemProblem(1e-3, 0.1, 0.5, FemSpec(n_contact=6.0, n_neck=4.5), None).el
+    el = FemProblem(1e-3, 0.1, 0.5, FemSpec(n_contact=3.0, n_neck=2.0), None).el
     free = np.setdiff1d(np.arange(el.n), el.fixed)
     return el.K[free][:, free].tocsc()
 
