@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +65,7 @@ def sweep_rows() -> list[str]:
     root = Path(__file__).resolve().parent.parent
     grid = (root / "configs" / "fig2c.toml").read_text()
     out = ["## The Fig 2c grid (45 radii, E = 50 kPa) with `model = \"auto\"`, 2 workers", "",
-           "| model | wall time [s] | points solved by fem | invalid points |", "|---|---|---|---|"]
+           "| model | wall time [s] | points by the model used | invalid points |", "|---|---|---|---|"]
     with tempfile.TemporaryDirectory() as tmp:
         for model in ("halfspace", "auto"):
             cfg = Path(tmp) / f"{model}.toml"
@@ -74,9 +75,9 @@ def sweep_rows() -> list[str]:
                             "--workers", "2", "--quiet"], check=True)
             dt = time.perf_counter() - t
             with xr.open_dataset(Path(tmp) / f"{model}.nc") as ds:
-                n_fem = int(sum(str(m) == "fem" for m in ds.model_used.values))
+                used = Counter(str(m).split(":")[0] for m in ds.model_used.values)
                 n_bad = int((ds.valid == 0).sum())
-            out.append(f"| {model} | {dt:.1f} | {n_fem} | {n_bad} |")
+            out.append(f"| {model} | {dt:.1f} | {', '.join(f'{k} {n}' for k, n in used.most_common())} | {n_bad} |")
     return out + [""]
 
 
