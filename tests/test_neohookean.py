@@ -459,3 +459,56 @@ def test_the_chord_on_the_tangent_reaches_the_newton_state_with_fewer_tangents(m
     assert n_chord < n_newton
     for q in ("h_center", "h_neck", "r_neck", "p_max"):
         assert getattr(chord_s, q) == pytest.approx(getattr(newton_s, q), rel=1e-7), q
+
+
+def _fake_continuation(max_decades):
+    """A coupling whose passes converge only for lambda steps of at most max_decades, and the
+    track of a state solved at the target l_H/R (for the continuation's control alone)."""
+    from types import SimpleNamespace
+
+    from leidensweep.coupling.tangent import Pass, Track
+    from leidensweep.film import SolveResult, State
+
+    def result(h):
+        return SolveResult(state=State(P=np.ones(3), h=np.full(3, h), h0=0.0), iterations=1, residual=0.0,
+                           converged=True, message="")
+
+    tried = []
+
+    def couple(lr, guess, X, lam):
+        prev = next((b for _, b, ok in reversed(tried) if ok), 1e-4)   # the last accepted lambda
+        ok = abs(math.log10(prev / lam)) <= max_decades + 1e-9
+        tried.append((prev, lam, ok))
+        return Pass(result(1.0), X, 1, 1, 0.0 if ok else 1.0, "" if ok else "step too long")
+
+    c = SimpleNamespace(lH_over_R=0.9, spec=SimpleNamespace(tol=1e-8), t_end=math.inf, couple=couple)
+    tr = Track(state=result(1.0), res=result(1.0), X=np.zeros(2), steps=[0.9])
+    return c, tr, tried
+
+
+@pytest.mark.parametrize("max_decades", [10.0, 2.0, 0.3])
+def test_the_lambda_continuation_takes_one_step_and_halves_a_failed_one(max_decades):
+    """From 1e-4 to 1e-10: in one step where that converges, else halved (in log lambda) until
+    a step converges, then kept at that size: every accepted step within what converges, each
+    failure only on the way down (no step fails after the first success), the target reached."""
+    from leidensweep.coupling.tangent import continue_in_lambda
+
+    c, tr, tried = _fake_continuation(max_decades)
+    assert continue_in_lambda(c, tr, 1e-4, 1e-10) == pytest.approx(1e-10)
+    accepted = [(a, b) for a, b, ok in tried if ok]
+    assert accepted[-1][1] == pytest.approx(1e-10) and not tr.message
+    assert all(math.log10(a / b) <= max_decades + 1e-9 for a, b in accepted)
+    first_ok = next(i for i, (*_, ok) in enumerate(tried) if ok)
+    assert all(ok for *_, ok in tried[first_ok:])
+    if max_decades >= 6:
+        assert len(tried) == 1                          # the whole way at once
+    else:
+        assert len(accepted) <= 6 / (0.5 * max_decades) + 1   # at the largest halving that converges
+
+
+def test_the_lambda_continuation_stops_and_says_where_when_no_step_converges():
+    from leidensweep.coupling.tangent import continue_in_lambda
+
+    c, tr, tried = _fake_continuation(0.01)            # below the smallest step tried (1/8 decade)
+    assert continue_in_lambda(c, tr, 1e-4, 1e-10) == 1e-4
+    assert "continuation in lambda stopped at 0.0001" in tr.message and not any(ok for *_, ok in tried)

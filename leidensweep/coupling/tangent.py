@@ -34,7 +34,7 @@ from .surface import TRANSFER_TOL, FilmLoad, hermite_matrix, loaded_slope, trans
 #: to 1e-8 either way (docs/neohookean.md)
 CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.5
 #: Below this lambda that continuation runs at it, then lambda is continued down at the target
-#: l_H/R: in one step, halved in log lambda when a step fails and doubled after one succeeds
+#: l_H/R: in one step, halved in log lambda when a step fails (and kept at the size that converged)
 LAM_CONTINUE = 1e-4
 #: The coupling's passes reuse the last tangent compliance while each pass reduces the gap
 #: mismatch by at least this factor (a chord); otherwise the tangent is formed afresh
@@ -282,11 +282,12 @@ def continue_in_lH(c: Coupling, tr: Track, lr: float, lam_c: float) -> Track:
 
 def continue_in_lambda(c: Coupling, tr: Track, lam_k: float, lam: float) -> float:
     """Continuation in lambda at the target l_H/R from lam_k down to lam: the whole way in one
-    step, a failed step halved in log lambda (down to 1/8 of a decade) and the next doubled
-    after a success, each start scaled by the contact gap's Hertzian law h ~ lambda^(1/4).
+    step, a failed step halved in log lambda (down to 1/8 of a decade) and the steps after it
+    kept at the size that converged, each start scaled by the contact gap's Hertzian law
+    h ~ lambda^(1/4).
     (By decades, Fig 2b's E = 1 kPa took 7 steps of 7-9 passes each; in one, 10 passes, and
     the same state to 1e-8.)  Returns the lambda reached."""
-    decades, tr.lam_steps = np.log10(lam_k / lam), []
+    decades, tr.lam_steps, failed = np.log10(lam_k / lam), [], False
     while tr.steps and tr.steps[-1] == c.lH_over_R and not tr.message and lam_k > lam:
         nxt = max(lam, lam_k * 10.0 ** -decades)
         g = (nxt / lam_k) ** 0.25
@@ -296,12 +297,14 @@ def continue_in_lambda(c: Coupling, tr: Track, lam_k: float, lam: float) -> floa
         if not p.message and p.err < c.spec.tol:
             tr.X, tr.state, lam_k = p.X, p.res, nxt
             tr.lam_steps.append(nxt)
-            decades *= 2.0
+            # doubled while no step has failed: past a failure the next doubling would fail
+            # again, every other step (a failed step costs up to max_outer passes)
+            decades *= 1.0 if failed else 2.0
         elif decades < 1.0 / 8 or time.perf_counter() > c.t_end:
             tr.message = f"{p.message or p.res.message} (continuation in lambda stopped at {lam_k:.3g})"
             break
         else:
-            decades *= 0.5
+            decades, failed = decades * 0.5, True
     return lam_k
 
 
