@@ -66,13 +66,13 @@ def test_auto_picks_the_neohookean_sphere_where_the_linear_one_is_off():
     assert 0 < e1 < 0.01 and e2 / e1 == pytest.approx(2.0, rel=0.3)
     assert auto.choose(1e-4, 5e-2, 0.38, 0.5)[0] == "fem"
     rung, err, note = auto.choose(1e-4, 1e-2, 0.38, 0.5)
-    assert rung == "neohookean" and err <= 1e-2 and "finite-strain error" in note
-    assert auto.choose(1e-4, 0.5, 0.7, 0.5)[0] == "neohookean"       # past the linear limit: always
+    assert rung.startswith("neohookean:") and err <= 1e-2 and "finite-strain error" in note
+    assert auto.choose(1e-4, 0.5, 0.7, 0.5)[0].startswith("neohookean:")   # past the linear limit: always
     rung, _, note = auto.choose(1e-4, 1e-2, regimes.NH_MAX_LH_OVER_R * 1.05, 0.5, regimes.FEM_MAX_LH_OVER_R,
                                 regimes.NH_MAX_LH_OVER_R)
     assert "no model is valid here" in note
     # a lambda sweep (no l_H/R) never needs it
-    assert auto.choose(1e-4, 1e-3)[0] != "neohookean"
+    assert not auto.choose(1e-4, 1e-3)[0].startswith("neohookean")
 
 
 def test_no_valid_model_is_said_not_recommended():
@@ -109,7 +109,34 @@ def test_auto_says_when_no_rung_meets_the_accuracy():
 
     pt = registry.AUTO.point(material=dict(R=18.46e-3, E=22.7e3, nu=0.35))
     rung, err, note = auto.choose(pt.lam, 1e-4, pt.lH_over_R, 0.35)
-    assert rung == "neohookean" and err > 1e-4
+    assert rung == "neohookean:fine" and err > 1e-4
     assert "no rung reaches 0.0001" in note and "most accurate" in note
     loose = solve(model="auto", accuracy=0.2, R=18.46e-3, E=22.7e3, nu=0.35)
     assert "no rung reaches" not in loose.message
+
+
+def test_auto_takes_the_cheapest_neohookean_mesh_that_meets_the_accuracy():
+    """The neo-Hookean presets' own errors (the mesh study) pick the mesh: at l_H/R = 0.7 the
+    fast mesh meets 1e-3, at 0.975 only default and fine do, and at 1e-4 none does (the finest
+    is taken, and said).  The chosen preset is what the point is solved, costed and labelled
+    with."""
+    from leidensweep.models import registry
+    from leidensweep.scene import Scene
+    from leidensweep.settings import SolverSettings
+
+    for lr, acc, want in ((0.7, 1e-3, "fast"), (0.975, 1e-3, "default"), (0.975, 1e-4, "fine")):
+        rung, err, note = auto.choose(1e-4, acc, lr, 0.5)
+        errs = {p: auto.neohookean_error(lr, p) for p in auto.NEOHOOKEAN_PRESETS}
+        assert rung == f"neohookean:{want}" and err == errs[want], (lr, acc, rung, errs)
+        assert err <= acc or err == min(errs.values())
+        cheaper = auto.NEOHOOKEAN_PRESETS[: auto.NEOHOOKEAN_PRESETS.index(want)]
+        assert all(errs[p] > acc for p in cheaper)
+    pt = registry.AUTO.point(material=dict(R=40e-3, E=1.3e3))         # l_H/R 0.88
+    scene = Scene(model="auto", accuracy=1e-3)
+    res = registry.AUTO.resolve(pt, scene, SolverSettings())
+    assert res.preset == "fast" and res.scene_for(scene).preset == "fast"
+    assert res.settings.mesh == SolverSettings().mesh                 # the film mesh is not the choice
+    label, seconds, *_ = registry.AUTO.cost(pt, scene, SolverSettings())
+    assert label == "neohookean:fast"
+    assert seconds == registry.NEOHOOKEAN.cost(pt, res.scene_for(scene), res.settings)[1]
+    assert seconds < registry.NEOHOOKEAN.cost(pt, Scene(model="neohookean"), res.settings)[1]

@@ -132,10 +132,10 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
     lat_h = max(fse["h_center"], fse["h_neck"]) if dim else 0.0   # the map includes the lateral coupling
     nh = nh_max is not None
     nh_max = nh_max if nh else fem_max
-    nh_err = neohookean_error(lH_over_R) if dim and nh else np.inf
+    nh_rung, nh_err = neohookean_rung(lH_over_R, accuracy) if dim and nh else ("neohookean", np.inf)
     if dim and nh and fem_max <= lH_over_R <= nh_max:
-        return "neohookean", nh_err, (f"auto: neohookean (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the linear"
-                                      f" finite sphere's limit; measured error {nh_err:.1e})")
+        return nh_rung, nh_err, (f"auto: {nh_rung} (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the linear"
+                                 f" finite sphere's limit; measured error {nh_err:.1e})")
     rungs = sorted(t["error"], key=lambda k: float(np.median(t["cost_s"][k])))
     own = [(k, measured_error(k, lam) + fs, f"finite size {fs:.1e}, " if dim else "") for k in rungs]
     fem_ok = dim and lH_over_R < fem_max
@@ -153,9 +153,9 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
         why = (f"the linear sphere's finite-strain error {lat_h:.1e} at l_H/R = {lH_over_R:.3g} with its own"
                f" error exceeds {accuracy:g}")
         if nh_err <= accuracy:
-            return "neohookean", nh_err, f"auto: neohookean ({why}; measured error {nh_err:.1e}{warn})"
-        return "neohookean", nh_err, (f"auto: no rung reaches {accuracy:g} here; using the most accurate,"
-                                      f" neohookean ({why}), measured error {nh_err:.1e}{warn}")
+            return nh_rung, nh_err, f"auto: {nh_rung} ({why}; measured error {nh_err:.1e}{warn})"
+        return nh_rung, nh_err, (f"auto: no rung reaches {accuracy:g} here; using the most accurate,"
+                                 f" {nh_rung} ({why}), measured error {nh_err:.1e}{warn}")
     met = met or [x for x in own if x[1] <= accuracy]
     k, e, fs_part = met[0] if met else min(own, key=lambda x: x[1])
     total = e + lat_h
@@ -257,6 +257,19 @@ NEOHOOKEAN_ERROR_AT = {Preset.FAST: ((0.5, 0.9, 0.975), (7e-4, 8e-4, 3e-3)),
 def neohookean_error(lH_over_R: float, preset: str = Preset.DEFAULT) -> float:
     """The neo-Hookean sphere's measured discretisation error (h_center, h_neck) at l_H/R."""
     return float(np.interp(lH_over_R, *NEOHOOKEAN_ERROR_AT[preset]))
+
+
+#: The neo-Hookean presets, cheapest first (docs/neohookean.md: FE meshes of 6, 8 and 12
+#: elements per contact radius)
+NEOHOOKEAN_PRESETS = (Preset.FAST, Preset.DEFAULT, Preset.FINE)
+
+
+def neohookean_rung(lH_over_R: float, accuracy: float) -> tuple[str, float]:
+    """('neohookean:<preset>', its measured error): the cheapest neo-Hookean mesh preset whose
+    error at l_H/R meets the accuracy, else the most accurate."""
+    errs = [(p, neohookean_error(lH_over_R, p)) for p in NEOHOOKEAN_PRESETS]
+    p, e = next(((p, e) for p, e in errs if e <= accuracy), min(errs, key=lambda x: x[1]))
+    return f"neohookean:{p}", e
 
 
 def finite_strain_error(lam: float, lH_over_R: float, nu: float) -> dict:

@@ -126,6 +126,11 @@ class Resolution:
     note: str = ""
     preset: str | None = None
 
+    def scene_for(self, scene):
+        """The scene the chosen rung solves: a preset of its own FE mesh (the neo-Hookean
+        sphere's) goes into the scene; a film-mesh preset is in the settings already."""
+        return scene if self.preset is None or self.model.film_mesh else replace(scene, preset=self.preset)
+
 
 class Model:
     """Interface of a model of the ladder (see the module docstring)."""

@@ -45,17 +45,18 @@ class Auto(Model):
                                         regimes.FEM_MAX_LH_OVER_R,
                                         regimes.NH_MAX_LH_OVER_R if finite_strain else None)
         rung, preset = split_rung(choice)
-        if preset is not None:  # keep caps and tolerances, take the measured preset's mesh
+        model = get(rung)
+        if preset is not None and model.film_mesh:  # keep caps and tolerances, take the measured preset's mesh
             settings = replace(settings, mesh=PRESETS[preset])
-        return Resolution(get(rung), settings, note, preset)
+        return Resolution(model, settings, note, preset)
 
     def solve(self, point, scene, settings, guess):
         res = self.resolve(point, scene, settings)
-        return res.model.solve(point, scene, res.settings, guess if res.model.continues else None)
+        return res.model.solve(point, res.scene_for(scene), res.settings, guess if res.model.continues else None)
 
     def cost(self, point, scene, settings):
         res = self.resolve(point, scene, settings)
-        _, per, key, build = res.model.cost(point, scene, res.settings)
+        _, per, key, build = res.model.cost(point, res.scene_for(scene), res.settings)
         return res.model.label(scene, res.settings, res.preset), per, key, build
 
 
@@ -102,5 +103,5 @@ def solve_point(model: Model, point: Point, scene, settings: SolverSettings, gue
     """Resolve, solve and finish one point: the complete result (the API and sweeps)."""
     res = model.resolve(point, scene, settings)
     rung = res.model
-    raw = rung.solve(point, scene, res.settings, guess if rung.continues else None)
+    raw = rung.solve(point, res.scene_for(scene), res.settings, guess if rung.continues else None)
     return rung.finish(raw, point, rung.label(scene, res.settings, res.preset), res.note)

@@ -182,7 +182,8 @@ class Neohookean(Model):
         return (NH_LH_OVER_R, NU) if geometry.name in self.geometries else ()
 
     def label(self, scene, settings, chosen_preset=None):
-        return f"{self.name}:{scene.preset if scene.preset in self.presets else 'default'}"
+        name = chosen_preset or scene.preset
+        return f"{self.name}:{name if name in self.presets else 'default'}"
 
     def scene_problem(self, scene):
         return _newton_only(self, scene)
