@@ -104,6 +104,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/lateral_map.py
 	$(BIN)/python scripts/neohookean_map.py
 	$(BIN)/python scripts/bench_neohookean.py
+	$(BIN)/python scripts/neohookean_pareto.py
 	$(BIN)/python scripts/accuracy_table.py
 	$(BIN)/python scripts/bench_infer.py
 	$(BIN)/python scripts/bench_drop.py

@@ -126,12 +126,12 @@ def test_auto_takes_the_cheapest_neohookean_mesh_that_meets_the_accuracy():
 
     for lr, acc, want in ((0.7, 1e-3, "fast"), (0.975, 1e-3, "default"), (0.975, 1e-4, "fine")):
         rung, err, note = auto.choose(1e-4, acc, lr, 0.5)
-        errs = {p: auto.neohookean_error(lr, p) for p in auto.NEOHOOKEAN_PRESETS}
+        errs = {p: auto.neohookean_error(lr, p, 1e-4) for p in auto.NEOHOOKEAN_PRESETS}
         assert rung == f"neohookean:{want}" and err == errs[want], (lr, acc, rung, errs)
         assert err <= acc or err == min(errs.values())
         cheaper = auto.NEOHOOKEAN_PRESETS[: auto.NEOHOOKEAN_PRESETS.index(want)]
         assert all(errs[p] > acc for p in cheaper)
-    pt = registry.AUTO.point(material=dict(R=40e-3, E=1.3e3))         # l_H/R 0.88
+    pt = registry.AUTO.point(lam=1e-4, params=dict(lH_over_R=0.5))   # the linear sphere 5 % off
     scene = Scene(model="auto", accuracy=1e-3)
     res = registry.AUTO.resolve(pt, scene, SolverSettings())
     assert res.preset == "fast" and res.scene_for(scene).preset == "fast"
@@ -140,3 +140,28 @@ def test_auto_takes_the_cheapest_neohookean_mesh_that_meets_the_accuracy():
     assert label == "neohookean:fast"
     assert seconds == registry.NEOHOOKEAN.cost(pt, res.scene_for(scene), res.settings)[1]
     assert seconds < registry.NEOHOOKEAN.cost(pt, Scene(model="neohookean"), res.settings)[1]
+
+
+def test_the_neohookean_error_grows_where_the_coarse_meshes_lose_the_neck():
+    """Below lambda = 1e-4 the claim is at least each preset's measured distance from the fine
+    preset (the speed-accuracy table, read here straight from its rows), and auto then leaves
+    the fast mesh: at Fig 2b's E = 1 kPa (lambda 4.7e-11, l_H/R 0.974) it is 1.5e-2 off in
+    h_center, so 1e-3 takes the default mesh there."""
+    import json
+    from importlib import resources
+
+    rows = json.loads(resources.files("leidensweep").joinpath("data/neohookean_pareto.json").read_text())["rows"]
+    fine = {(r["lH_over_R"], r["lam"]): r for r in rows if r["preset"] == "fine"}
+    checked = 0
+    for r in rows:
+        f = fine.get((r["lH_over_R"], r["lam"]))
+        if r["preset"] == "fine" or not (r["converged"] and f and f["converged"]):
+            continue
+        dist = max(abs(r[q] / f[q] - 1) for q in ("h_center", "h_neck"))
+        assert auto.neohookean_error(r["lH_over_R"], r["preset"], r["lam"]) >= dist * (1 - 1e-12), r
+        checked += 1
+    assert checked >= 10
+    assert auto.neohookean_error(0.5, "fast", 4.7e-11) > 10 * auto.neohookean_error(0.5, "fast", 1e-4)
+    assert auto.neohookean_error(0.5, "fast", 1e-3) == auto.neohookean_error(0.5, "fast")
+    assert auto.neohookean_rung(0.974, 1e-3, 4.7e-11)[0] == "neohookean:default"
+    assert auto.neohookean_rung(0.7, 1e-3, 1e-4)[0] == "neohookean:fast"

@@ -512,3 +512,20 @@ def test_the_lambda_continuation_stops_and_says_where_when_no_step_converges():
     c, tr, tried = _fake_continuation(0.01)            # below the smallest step tried (1/8 decade)
     assert continue_in_lambda(c, tr, 1e-4, 1e-10) == 1e-4
     assert "continuation in lambda stopped at 0.0001" in tr.message and not any(ok for *_, ok in tried)
+
+
+@pytest.mark.slow  # 40-60 s: l_H/R 0.975 on the fast mesh in one continuation step
+def test_a_failed_load_step_is_retried_with_a_fresh_factorisation(monkeypatch):
+    """l_H/R 0.5 -> 0.975 in one step (lambda 1e-4, fast mesh) fails the sphere's first load
+    step; its retries at a fraction of the load reused the factorisation made on the way to
+    that failure, and each failed the same way (down to load fraction 0.016, not converged).
+    Retried with a fresh one, it converges to the state of steps of 0.1 (the mesh study's
+    h_center 0.1561664, h_neck 0.1063734)."""
+    from leidensweep.coupling import tangent
+    from leidensweep.settings import Preset
+
+    monkeypatch.setattr(tangent, "CONTINUE_STEP", 0.475)
+    s = solve_neohookean(1e-4, 0.975, spec=tangent.PRESET_MESHES[Preset.FAST],
+                         settings=SolverSettings(max_time_s=900))
+    assert s.converged, s.message
+    assert s.h_center == pytest.approx(0.1561664, rel=1e-6) and s.h_neck == pytest.approx(0.1063734, rel=1e-6)

@@ -509,8 +509,8 @@ def test_outputs_never_replace_devices_links_or_the_input(tmp_path):
 def test_start_line_estimates_the_cost_of_the_chosen_rungs(tmp_path, capsys):
     """The start line resolves each point to its rung (auto's choice) and counts the builds
     the points share: four radii at E = 10 kPa are four finite-sphere FE builds (at an
-    accuracy the linear sphere meets there), or four neo-Hookean solves on its fast mesh (at
-    1e-3, which that mesh meets)."""
+    accuracy the linear sphere meets there), or four neo-Hookean solves (at 1e-3: on the default
+    mesh, the fast one misses it at these lambda ~ 1e-8)."""
     from leidensweep import sweep
 
     grid = "[material]\nE = \"10 kPa\"\n[grid]\nR = [\"20 mm\", \"22 mm\", \"24 mm\", \"26 mm\"]\n"
@@ -519,7 +519,7 @@ def test_start_line_estimates_the_cost_of_the_chosen_rungs(tmp_path, capsys):
     assert line.startswith("estimated") and "fem 4" in line and "4 FE build(s)" in line
     cfg = loads("[scene]\nmodel = \"auto\"\n" + grid)
     line = sweep.estimate(cfg, sweep.plan(cfg).keys, cfg.scene.settings(), 2)
-    assert "neohookean:fast 4" in line
+    assert "neohookean:default 4" in line
     lam_cfg = loads("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0]\n")
     run(lam_cfg, tmp_path / "r.nc", workers=1, quiet=False)
     assert "; estimated" in capsys.readouterr().err

@@ -29,10 +29,10 @@ from .steady import capped
 from .surface import TRANSFER_TOL, FilmLoad, hermite_matrix, loaded_slope, transfer_error
 
 #: l_H/R above which the coupled solve is continued in l_H/R from this value, in steps of
-#: CONTINUE_STEP (from 0.5 that is one step to any target; a failed step is halved).  Steps of
-#: 0.1 took 6 steps where one does: Fig 2b's E = 1 kPa (l_H/R 0.974) reached the same state
-#: to 1e-8 either way (docs/neohookean.md)
-CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.5
+#: CONTINUE_STEP (a failed step halved).  At l_H/R 0.975, lambda 1e-4, fast mesh: steps of 0.1
+#: took 40.5 s, of 0.25 10.2 s, one step of 0.475 61 s (its sphere Newton took 254
+#: iterations); the same state to 1e-11 each way
+CONTINUE_FROM, CONTINUE_STEP = 0.5, 0.25
 #: Below this lambda that continuation runs at it, then lambda is continued down at the target
 #: l_H/R: in one step, halved in log lambda when a step fails (and kept at the size that converged)
 LAM_CONTINUE = 1e-4

@@ -12,6 +12,7 @@ If no rung meets the tolerance, the most accurate one is used and the choice say
 from __future__ import annotations
 
 import json
+import math
 from functools import lru_cache
 from importlib import resources
 
@@ -132,7 +133,7 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
     lat_h = max(fse["h_center"], fse["h_neck"]) if dim else 0.0   # the map includes the lateral coupling
     nh = nh_max is not None
     nh_max = nh_max if nh else fem_max
-    nh_rung, nh_err = neohookean_rung(lH_over_R, accuracy) if dim and nh else ("neohookean", np.inf)
+    nh_rung, nh_err = neohookean_rung(lH_over_R, accuracy, lam) if dim and nh else ("neohookean", np.inf)
     if dim and nh and fem_max <= lH_over_R <= nh_max:
         return nh_rung, nh_err, (f"auto: {nh_rung} (l_H/R = {lH_over_R:.3g} >= {fem_max}, past the linear"
                                  f" finite sphere's limit; measured error {nh_err:.1e})")
@@ -254,9 +255,42 @@ NEOHOOKEAN_ERROR_AT = {Preset.FAST: ((0.5, 0.9, 0.975), (7e-4, 8e-4, 3e-3)),
                        Preset.FINE: ((0.5, 0.9, 0.975), (1.5e-4, 3e-4, 3e-4))}
 
 
-def neohookean_error(lH_over_R: float, preset: str = Preset.DEFAULT) -> float:
-    """The neo-Hookean sphere's measured discretisation error (h_center, h_neck) at l_H/R."""
-    return float(np.interp(lH_over_R, *NEOHOOKEAN_ERROR_AT[preset]))
+@lru_cache(maxsize=1)
+def neohookean_pareto() -> dict:
+    """scripts/neohookean_pareto.py's table (leidensweep/data/neohookean_pareto.json): per
+    (l_H/R, lambda) each preset's cold solve and heights; the fine preset is the reference."""
+    with resources.files("leidensweep").joinpath("data/neohookean_pareto.json").open() as fh:
+        rows = json.load(fh)["rows"]
+    fine = {(r["lH_over_R"], r["lam"]): r for r in rows if r["preset"] == Preset.FINE}
+    out: dict = {}
+    for r in rows:
+        f = fine.get((r["lH_over_R"], r["lam"]))
+        if r["preset"] == Preset.FINE or f is None or not (r["converged"] and f["converged"]):
+            continue
+        e = max(abs(r[q] / f[q] - 1.0) for q in ("h_center", "h_neck"))
+        out.setdefault(r["preset"], {}).setdefault(r["lam"], []).append((r["lH_over_R"], e))
+    # the fine preset's own error below the mesh study's lambda: bounded by default's distance from it
+    out[Preset.FINE] = out.get(Preset.DEFAULT, {})
+    return {p: {lam: tuple(zip(*sorted(v))) for lam, v in by_lam.items()} for p, by_lam in out.items()}
+
+
+def neohookean_error(lH_over_R: float, preset: str = Preset.DEFAULT, lam: float | None = None) -> float:
+    """The neo-Hookean sphere's measured discretisation error (h_center, h_neck) at l_H/R and
+    lambda: the mesh study's (lambda = 1e-4) and, below lambda = 1e-4, the larger of it and the
+    speed-accuracy table's rows at and just below lambda (its distance from the fine preset,
+    linear in l_H/R, 0.5's below): the coarse meshes lose the narrowing neck (fast: 1.4e-2 at
+    lambda 4.7e-11, l_H/R 0.5, docs/neohookean.md)."""
+    e = float(np.interp(lH_over_R, *NEOHOOKEAN_ERROR_AT[preset]))
+    if lam is None or lam >= 1e-4:
+        return e
+    rows = neohookean_pareto().get(preset, {})
+    lams = sorted(rows, reverse=True)
+    # the row at lambda, else the two that bracket it (the larger), else the nearest end's
+    near = ([m for m in lams if math.isclose(m, lam, rel_tol=1e-9)]
+            or [m for m in lams if m > lam][-1:] + [m for m in lams if m < lam][:1])
+    for m in near:
+        e = max(e, float(np.interp(lH_over_R, *rows[m])))
+    return e
 
 
 #: The neo-Hookean presets, cheapest first (docs/neohookean.md: FE meshes of 6, 8 and 12
@@ -264,10 +298,10 @@ def neohookean_error(lH_over_R: float, preset: str = Preset.DEFAULT) -> float:
 NEOHOOKEAN_PRESETS = (Preset.FAST, Preset.DEFAULT, Preset.FINE)
 
 
-def neohookean_rung(lH_over_R: float, accuracy: float) -> tuple[str, float]:
+def neohookean_rung(lH_over_R: float, accuracy: float, lam: float | None = None) -> tuple[str, float]:
     """('neohookean:<preset>', its measured error): the cheapest neo-Hookean mesh preset whose
-    error at l_H/R meets the accuracy, else the most accurate."""
-    errs = [(p, neohookean_error(lH_over_R, p)) for p in NEOHOOKEAN_PRESETS]
+    error at (l_H/R, lambda) meets the accuracy, else the most accurate."""
+    errs = [(p, neohookean_error(lH_over_R, p, lam)) for p in NEOHOOKEAN_PRESETS]
     p, e = next(((p, e) for p, e in errs if e <= accuracy), min(errs, key=lambda x: x[1]))
     return f"neohookean:{p}", e
 

@@ -210,7 +210,8 @@ class Neohookean(Model):
         return validity.neohookean_warnings(lH_over_R) + validity.film_warnings(slender)
 
     def measured_errors(self, raw, point, preset, nu):
-        e = ladder.neohookean_error(point.lH_over_R, preset if preset in ladder.NEOHOOKEAN_ERROR_AT else Preset.DEFAULT)
+        e = ladder.neohookean_error(point.lH_over_R, preset if preset in ladder.NEOHOOKEAN_ERROR_AT else Preset.DEFAULT,
+                                    point.lam)
         return {"h_center": e, "h_neck": e}
 
     def finish(self, raw, point, rung, note=""):

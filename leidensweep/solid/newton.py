@@ -49,6 +49,10 @@ class KeptFactor:
         """The key of a factorisation: constrained dofs, shift, follower stiffness in it."""
         return (np.asarray(fixed, int).tobytes(), float(shift), bool(follower))
 
+    def forget(self) -> None:
+        """Drop the kept factorisation (it was made on the way to a failed step)."""
+        self.lu, self.key = None, None
+
     def adopt(self, lu, fixed, follower: bool) -> None:
         """Keep a factorisation made elsewhere of the same free tangent (the coupling's, at the
         state the next Newton starts from)."""
@@ -148,6 +152,10 @@ def equilibrium(body, load: np.ndarray, fixed: np.ndarray, values: np.ndarray | 
         if ok:
             X, done, s = Y, t, s + 1
             continue
+        # the kept factorisation was made on the way to the failure, at a state the retry does
+        # not start from: reused, its first step from the retry's start is as wrong, and every
+        # halving failed the same way (l_H/R 0.975 on the fast mesh: down to load fraction 0.016)
+        body.kept.forget()
         halvings += 1
         if halvings > max_halvings:
             return X, NewtonReport(False, its, float(res), s, f"Newton failed at load fraction {t:.3g}")
