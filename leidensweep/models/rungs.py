@@ -174,7 +174,7 @@ class Neohookean(Model):
     #: measured cold solve time [s] against l_H/R (docs/neohookean.md's cost table, one core,
     #: lambda = 1e-4; at 0.05 the lambda = 1e-8 solve, 9.6 s: its mesh resolves the narrower
     #: contact), for the sweep's estimate
-    COST_LR, COST_S = (0.05, 0.15, 0.5, 0.9, 0.975), (9.6, 2.8, 5.3, 54.7, 32.7)
+    COST_LR, COST_S = (0.05, 0.15, 0.5, 0.9, 0.975), (9.6, 2.7, 4.6, 28.5, 23.8)
     #: the cost of a solve below tangent.LAM_CONTINUE (above l_H/R 0.5) against the table's
     LAMBDA_STEP_COST = 1.5
 
