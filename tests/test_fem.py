@@ -12,6 +12,7 @@ from leidensweep.coupling import condensed, steady  # noqa: E402
 from leidensweep.solid import material  # noqa: E402
 from leidensweep.solid.linear import _forms  # noqa: E402
 from leidensweep.halfspace import solve_halfspace  # noqa: E402
+from leidensweep.settings import SolverSettings  # noqa: E402
 
 
 def manufactured(nu):
@@ -127,11 +128,14 @@ def test_mixed_matches_displacement_at_nu_03():
 @pytest.mark.slow
 @pytest.mark.parametrize("lam", [1e-5, 1e-8])
 def test_fem_mesh_convergence(lam):
+    """The 2x mesh has 290,817 dofs: its build took 56 s alone on one core, past the default
+    60 s cap on a shared one, so these measurement solves get a cap of their own."""
     hs = solve_halfspace(lam)
     out = {}
     for k in (1.0, 1.5, 2.0):
         spec = condensed.FemSpec(n_contact=16 * k, n_neck=10 * k, grading=0.25 / k)
-        s = steady.solve_fem(lam, 0.26, 0.5, spec=spec, start=hs)
+        s = steady.solve_fem(lam, 0.26, 0.5, spec=spec, start=hs, settings=SolverSettings(max_time_s=900))
+        assert s.converged, (k, s.message)
         out[k] = (s.h_center, s.h_neck)
     for i, q in enumerate(("h_center", "h_neck")):
         d1 = abs(out[1.0][i] / out[2.0][i] - 1)
