@@ -175,8 +175,9 @@ class Neohookean(Model):
     #: lambda = 1e-4; at 0.05 the lambda = 1e-8 solve, 9.6 s: its mesh resolves the narrower
     #: contact), for the sweep's estimate
     COST_LR, COST_S = (0.05, 0.15, 0.5, 0.9, 0.975), (9.6, 2.7, 4.6, 28.5, 23.8)
-    #: the cost of a solve below tangent.LAM_CONTINUE (above l_H/R 0.5) against the table's
-    LAMBDA_STEP_COST = 1.5
+    #: a solve below tangent.LAM_CONTINUE (above l_H/R 0.5) costs the table's times
+    #: (1 + this x its decades below it)
+    LAMBDA_STEP_COST = 0.3
 
     def params(self, geometry):
         return (NH_LH_OVER_R, NU) if geometry.name in self.geometries else ()
@@ -201,9 +202,10 @@ class Neohookean(Model):
         scale = {Preset.FAST: 0.5, Preset.DEFAULT: 1.0, Preset.FINE: 2.5}.get(scene.preset, 1.0)
         seconds = float(np.interp(point.lH_over_R, self.COST_LR, self.COST_S)) * scale
         if point.lH_over_R > tangent.CONTINUE_FROM and point.lam < tangent.LAM_CONTINUE:
-            # the step in lambda below LAM_CONTINUE, after the l_H/R continuation at it (Fig 2b's
-            # E = 1 kPa, fast mesh, l_H/R 0.974, lambda 4.7e-11: 32.4 s, 21.8 s of it at 1e-4)
-            seconds *= self.LAMBDA_STEP_COST
+            # the step in lambda below LAM_CONTINUE, after the l_H/R continuation at it: its mesh
+            # resolves the narrower neck (R 40 mm, E 1 kPa, l_H/R 0.974, lambda 4.7e-11: default
+            # 69.8 s, fast 28.3 s, against the table's 23.8 s and 11.9 s at 1e-4)
+            seconds *= 1.0 + self.LAMBDA_STEP_COST * math.log10(tangent.LAM_CONTINUE / point.lam)
         return self.label(scene, settings), seconds, None, 0.0
 
     def validity(self, lH_over_R, slender=math.nan):
