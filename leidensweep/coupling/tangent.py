@@ -155,7 +155,9 @@ class Coupling:
         free, body, load = self.el.free, self.body, self.load
         K = body.equations(X, Fg, True, follower)[1]
         lu = sparse_lu(K[free][:, free])
-        # the next pass's sphere Newton starts from this very state: its first matrix is this one
+        # the next pass's sphere Newton starts from this state: its first matrix differs from
+        # this one only by the follower stiffness of the new pressure, so its modified Newton
+        # starts on this factorisation (and refactorises if it stops contracting)
         body.kept.adopt(lu, self.el.fixed, True)
         L = load.per_pressure(X, 1.0 / load.transfer(X, res.state.P * f["PH"], weight)) * f["PH"]
         dX = np.zeros((body.n, L.shape[1]))

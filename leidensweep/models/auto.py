@@ -274,14 +274,18 @@ def neohookean_pareto() -> dict:
     return {p: {lam: tuple(zip(*sorted(v))) for lam, v in by_lam.items()} for p, by_lam in out.items()}
 
 
+#: the lambda of the mesh study behind NEOHOOKEAN_ERROR_AT
+NEOHOOKEAN_STUDY_LAM = 1e-4
+
+
 def neohookean_error(lH_over_R: float, preset: str = Preset.DEFAULT, lam: float | None = None) -> float:
     """The neo-Hookean sphere's measured discretisation error (h_center, h_neck) at l_H/R and
-    lambda: the mesh study's (lambda = 1e-4) and, below lambda = 1e-4, the larger of it and the
-    speed-accuracy table's rows at and just below lambda (its distance from the fine preset,
-    linear in l_H/R, 0.5's below): the coarse meshes lose the narrowing neck (fast: 1.4e-2 at
-    lambda 4.7e-11, l_H/R 0.5, docs/neohookean.md)."""
+    lambda: the mesh study's (NEOHOOKEAN_STUDY_LAM) and, below it, the larger of that and the
+    speed-accuracy table's row at lambda, or the larger of the two rows that bracket it (its
+    distance from the fine preset, linear in l_H/R, 0.5's below): the coarse meshes lose the
+    narrowing neck (fast: 1.4e-2 at lambda 4.7e-11, l_H/R 0.5, docs/neohookean.md)."""
     e = float(np.interp(lH_over_R, *NEOHOOKEAN_ERROR_AT[preset]))
-    if lam is None or lam >= 1e-4:
+    if lam is None or lam >= NEOHOOKEAN_STUDY_LAM:
         return e
     rows = neohookean_pareto().get(preset, {})
     lams = sorted(rows, reverse=True)

@@ -167,9 +167,9 @@ class Neohookean(Model):
         "fe_dofs": ("1", "FE unknowns (P2 displacement, P1 solid pressure)"),
         "film_nodes": ("1", "film nodes (the FE film vertices)"),
     }
-    #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~55 s on one core;
-    #: 0.975 at lambda = 1e-8: ~40 s on a shared core; the slowest point measured before the
-    #: chord and the one-step continuations took 340 s)
+    #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~29 s on one core;
+    #: 0.975 at lambda = 4.7e-11, default mesh: ~70 s, fine: ~330 s on a shared core; the
+    #: slowest point measured before the chord and the longer continuation steps took 340 s)
     DEFAULT_CAP_S = 900.0
     #: measured cold solve time [s] against l_H/R (docs/neohookean.md's cost table, one core,
     #: lambda = 1e-4; at 0.05 the lambda = 1e-8 solve, 9.6 s: its mesh resolves the narrower
