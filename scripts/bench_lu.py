@@ -48,7 +48,7 @@ def neohookean_tangent():
     follower = c.load.follower(P * f["PH"], weight)
     K = c.body.equations(X, Fg, True, follower)[1]
     free = c.el.free
-    return K[free][:, free].tocsc(), np.ascontiguousarray(c.load.per_pressure(X, 1.0)[free])
+    return K[free][:, free].tocsc(), np.ascontiguousarray(c.load.per_pressure(X)[free])
 
 
 def median(fn, n=3):

@@ -227,6 +227,32 @@ def test_film_load_is_the_plate_pressure_and_its_tangent_is_exact():
     assert np.linalg.norm(fd - D @ d) < 1e-6 * np.linalg.norm(fd)
 
 
+def test_the_balanced_loads_derivatives_include_its_scale():
+    """The load balanced to a weight 1.3 times what the surface receives: its derivatives in the
+    surface displacements (the FE Newton's follower stiffness) and in the plate pressure (the
+    coupling's G_T) match central differences of the balanced load itself.  Without the scale's
+    own derivative (the rank-one term) both are off by about the 30 % imbalance."""
+    el, body, load, rv = _coarse_film_sphere()
+    P = np.where(rv < 0.6, 1.0 - (rv / 0.6) ** 2, 0.0)
+    X = np.zeros(body.n)
+    X[load.iz] = 0.05 * rv**2
+    X[load.ir] = 0.02 * rv * (1 - rv)
+    weight = 1.3 * load.transfer(X, P, 1.0)
+    f = load.follower(P, weight)
+    rng = np.random.default_rng(5)
+    d = np.zeros(body.n)
+    d[load.iz] = rng.standard_normal(rv.size)
+    d[load.ir[rv > 1e-12]] = rng.standard_normal(int(np.sum(rv > 1e-12)))
+    h = 1e-6
+    fd = (f(X + h * d, False)[0] - f(X - h * d, False)[0]) / (2 * h)
+    assert np.linalg.norm(fd - f(X, True)[1] @ d) < 1e-6 * np.linalg.norm(fd)
+    dP = rng.standard_normal(rv.size) * (rv < 0.7)
+    fd = (load.follower(P + h * dP, weight)(X, False)[0] - load.follower(P - h * dP, weight)(X, False)[0]) / (2 * h)
+    assert np.linalg.norm(fd - load.per_pressure(X, P, weight) @ dP) < 1e-6 * np.linalg.norm(fd)
+    # the direction of P itself only rescales what is then balanced: no change
+    assert np.linalg.norm(load.per_pressure(X, P, weight) @ P) < 1e-10 * np.linalg.norm(load.per_pressure(X) @ P)
+
+
 def test_film_load_radial_total_is_minus_P_times_the_deformed_slope():
     """On a prescribed deformed surface (u_z = 0.05 r^2, u_r = 0.02 r (1 - r)) the film's radial
     load totals int -P(rho) Z'(rho) rho d rho over the plate (F_r = -P Z' per unit plate area),

@@ -108,19 +108,27 @@ class FilmLoad:
         the plate, int P 2 pi rho d rho = weight)."""
         return float(self.mz @ self._q(X[self.ir], X[self.iz], P)) / weight
 
-    def per_pressure(self, X, scale: float = 1.0) -> np.ndarray:
-        """d F / d P: the load of each plate pressure hat (dense, columns), times `scale`."""
+    def per_pressure(self, X, P=None, weight: float | None = None) -> np.ndarray:
+        """d F / d P at X (dense, a column per plate pressure hat).  With `weight`, of the load
+        balanced to it at the plate pressure P (as :meth:`follower` applies it), its scale's own
+        derivative included: scale M (A - q mz^T A / total), q = A P, total = mz q."""
         rho, c, slope = self._geometry(X[self.ir], X[self.iz])
-        A = hermite_matrix(rho, self.rho_n, 0.0) * (scale * c[:, None])
-        return self.M @ np.vstack([A, -slope[:, None] * A])
+        A = hermite_matrix(rho, self.rho_n, 0.0) * c[:, None]
+        A = np.vstack([A, -slope[:, None] * A])
+        if weight is not None:
+            q = A @ P
+            total = float(self.mz @ q)
+            if total > 0.0:
+                A = (weight / total) * (A - np.outer(q, self.mz @ A) / total)
+        return self.M @ A
 
     def follower(self, P, weight: float | None = None):
         """The load F(X) of the plate pressure P and its tangent.  With `weight`, F is scaled
         to that vertical total (self-equilibrated against gravity, whatever the transfer's
         error): the top pole's pin then carries nothing, where an unbalanced share of 1e-3 of
         the weight, a point force, distorts the pole's elements to stretches 0.37..1.84 at
-        l_H/R = 0.93 (docs/neohookean.md).  The scale's own derivative (a rank-one term of
-        relative size |1 - scale|) is left out of the tangent."""
+        l_H/R = 0.93 (docs/neohookean.md).  The tangent is the balanced load's exact
+        derivative: the scale's own (a rank-one term of relative size |1 - scale|) included."""
         def f(X, tangent):
             ur, uz = X[self.ir], X[self.iz]
             q = self._q(ur, uz, P)
@@ -141,6 +149,9 @@ class FilmLoad:
                     up[j] -= 2 * a
                     dn[j] -= 2 * b
                     dq[:, col] = (qp - self._q(up, dn, P)) / (2 * e)
+            if weight is not None and total > 0.0:
+                # d scale = -scale (mz . dq) / total: in the same dense surface block
+                dq -= np.outer(q, self.mz @ dq) / total
             return F, (self.M @ sp.csr_matrix(scale * dq)) @ self.S
         return f
 

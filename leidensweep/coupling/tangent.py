@@ -149,8 +149,9 @@ class Coupling:
     def tangent(self, X, res, lr, follower, B) -> np.ndarray:
         """(2) the tangent surface compliance at this state, G_T = d h(rho) / d P: follower
         stiffness included, so it is the exact derivative of the deformed gap in the plate
-        pressure (the balanced load's scale held, as in the FE tangent).  B: this state's surface
-        map, hermite_matrix(rho_n, rho) (the pass built it for the deformed gap)."""
+        pressure of the load balanced to the weight (its scale's derivative included, as in
+        the FE tangent).  B: this state's surface map, hermite_matrix(rho_n, rho) (the pass
+        built it for the deformed gap)."""
         f, Fg, weight = self.loads(lr)
         free, body, load = self.el.free, self.body, self.load
         K = body.equations(X, Fg, True, follower)[1]
@@ -159,7 +160,7 @@ class Coupling:
         # this one only by the follower stiffness of the new pressure, so its modified Newton
         # starts on this factorisation (and refactorises if it stops contracting)
         body.kept.adopt(lu, self.el.fixed, True)
-        L = load.per_pressure(X, 1.0 / load.transfer(X, res.state.P * f["PH"], weight)) * f["PH"]
+        L = load.per_pressure(X, res.state.P * f["PH"], weight) * f["PH"]
         dX = np.zeros((body.n, L.shape[1]))
         dX[free] = lu.solve(np.ascontiguousarray(L[free]))
         rho_v, z_v = load.surface(X)
