@@ -81,29 +81,36 @@ def _dot(A, A22, B, B22):
     return A[0] * B[0] + A[1] * B[1] + A[2] * B[2] + A[3] * B[3] + A22 * B22
 
 
+def _state(uk, pk, r, mu: float, lam_L: float, mixed: bool) -> dict:
+    """What the forms need at the quadrature points, computed once per assembly (a form's
+    kernel runs once per local basis function, 12 of them, or per pair, 144): the first Piola
+    stress S = mu F + (p - mu) F^-T (in-plane block and hoop entry, stacked), F^-T (same
+    layout), p - mu and ln J."""
+    F, F22, G, G22, lnJ = _kinematics(uk, r)
+    p = np.asarray(pk) if mixed else lam_L * lnJ
+    S = [mu * F[i] + (p - mu) * G[i] for i in range(4)] + [mu * F22 + (p - mu) * G22]
+    return {"S": np.stack(S), "G": np.stack([*G, G22]), "c": p - mu, "lnJ": lnJ}
+
+
 def _displacement_forms(mu: float, lam_L: float, mixed: bool):
     """The displacement block: residual S : dF(v) and its exact linearisation."""
     @LinearForm
     def res_u(v, w):
         r = w.x[0]
-        F, F22, G, G22, lnJ = _kinematics(w["uk"], r)
-        p = w["pk"] if mixed else lam_L * lnJ
-        S = tuple(mu * F[i] + (p - mu) * G[i] for i in range(4))
-        S22 = mu * F22 + (p - mu) * G22
+        S = w["S"]
         dF, dF22 = _dF(v, r)
-        return _dot(S, S22, dF, dF22) * r
+        return _dot(S[:4], S[4], dF, dF22) * r
 
     @BilinearForm
     def tan_uu(du, v, w):
         r = w.x[0]
-        F, F22, G, G22, lnJ = _kinematics(w["uk"], r)
+        G = w["G"]
         A, A22 = _dF(du, r)
         B, B22 = _dF(v, r)
-        M, M22 = _GdFtG(G, G22, A, A22)
-        p = w["pk"] if mixed else lam_L * lnJ
-        out = mu * _dot(A, A22, B, B22) - (p - mu) * _dot(M, M22, B, B22)
+        M, M22 = _GdFtG(G[:4], G[4], A, A22)
+        out = mu * _dot(A, A22, B, B22) - w["c"] * _dot(M, M22, B, B22)
         if not mixed:  # the displacement form: p = lam_L ln J, dp = lam_L F^-T : dF
-            out = out + lam_L * _dot(G, G22, A, A22) * _dot(G, G22, B, B22)
+            out = out + lam_L * _dot(G[:4], G[4], A, A22) * _dot(G[:4], G[4], B, B22)
         return out * r
 
     return res_u, tan_uu
@@ -113,16 +120,14 @@ def _pressure_forms(c: float):
     """The solid-pressure block (c = 1 / lam_L): ln J - c p = 0 and its linearisation."""
     @LinearForm
     def res_p(q, w):
-        r = w.x[0]
-        *_, lnJ = _kinematics(w["uk"], r)
-        return (lnJ - c * w["pk"]) * q * r
+        return (w["lnJ"] - c * w["pk"]) * q * w.x[0]
 
     @BilinearForm
     def tan_pu(du, q, w):
         r = w.x[0]
-        F, F22, G, G22, lnJ = _kinematics(w["uk"], r)
+        G = w["G"]
         A, A22 = _dF(du, r)
-        return _dot(G, G22, A, A22) * q * r
+        return _dot(G[:4], G[4], A, A22) * q * r
 
     @BilinearForm
     def tan_pp(dp, q, w):
@@ -147,6 +152,7 @@ class NeoHookeanBody:
         self._u_forms = _displacement_forms(self.mu, self.lam_L, self.mixed)
         self._p_forms = _pressure_forms(inverse_lambda(nu)) if self.mixed else None
         self.kept = KeptFactor()   # the kept factorisation of the free tangent (Newton's)
+        self._r = np.asarray(self.ub.global_coordinates())[0]   # r at the quadrature points
 
     # -- the discrete equations ------------------------------------------------------------
     def _fields(self, X):
@@ -159,7 +165,10 @@ class NeoHookeanBody:
         dofs X."""
         uk, pk = self._fields(X)
         res_u, tan_uu = self._u_forms
-        kw = {"uk": uk} if not self.mixed else {"uk": uk, "pk": pk}
+        with np.errstate(invalid="ignore", divide="ignore"):
+            kw = _state(uk, pk, self._r, self.mu, self.lam_L, self.mixed)
+        if self.mixed:
+            kw["pk"] = pk
         Ru = asm(res_u, self.ub, **kw)
         Kuu = asm(tan_uu, self.ub, **kw) if tangent else None
         if not self.mixed:
@@ -222,9 +231,7 @@ def principal_stretches(body: NeoHookeanBody, X: np.ndarray) -> tuple[float, flo
     """(largest, smallest) principal stretch over the quadrature points: the singular values of
     F's in-plane block and the hoop stretch 1 + u_r / r; the smallest is negative where an
     element is inverted (det of the block or the hoop stretch below 0)."""
-    uk = body.ub.interpolate(X[: body.nu_dofs])
-    r = np.asarray(body.ub.global_coordinates())[0]
-    F, F22, *_ = _kinematics(uk, r)
+    F, F22, *_ = _kinematics(body.ub.interpolate(X[: body.nu_dofs]), body._r)
     a, b, c, d = (f.ravel() for f in F)
     # singular values of [[a, b], [c, d]], the smaller one signed by det (negative: inverted)
     s1 = np.hypot(a + d, c - b)
