@@ -48,7 +48,8 @@ def neohookean_tangent():
     follower = c.load.follower(P * f["PH"], weight)
     K = c.body.equations(X, Fg, True, follower)[1]
     free = c.el.free
-    return K[free][:, free].tocsc(), np.ascontiguousarray(c.load.per_pressure(X)[free])
+    # the sparse part: the balancing scale's rank-one term enters the solves, not the LU
+    return K.A[free][:, free].tocsc(), np.ascontiguousarray(c.load.per_pressure(X)[free])
 
 
 def median(fn, n=3):

@@ -43,3 +43,33 @@ def test_a_tiny_diagonal_pivot_falls_back_to_partial_pivoting():
 def test_a_singular_matrix_is_refused():
     with pytest.raises(RuntimeError):
         sparse.lu(sp.csc_matrix(np.array([[1.0, 2.0], [2.0, 4.0]])))
+
+
+def test_a_rank_one_update_solves_the_dense_matrix_without_filling_the_lu():
+    """A + u v^T (the balanced film load's tangent): its factorisation solves the dense matrix
+    to round-off (normwise backward error) for a block of right-hand sides, holds no more L + U
+    entries than A's, and block / minus agree with the dense matrix's slices and difference;
+    an update that makes the matrix singular is refused."""
+    A = _stiffness()
+    rng = np.random.default_rng(3)
+    n = A.shape[0]
+    u, v = rng.standard_normal(n), rng.standard_normal(n) * 1e-2
+    M = sparse.RankOne(A, u, v)
+    dense = A.toarray() + np.outer(u, v)
+    f = sparse.lu(M)
+    assert f.f.L.nnz + f.f.U.nnz == sparse.lu(A).L.nnz + sparse.lu(A).U.nnz
+    b = rng.standard_normal((n, 3))
+    x = f.solve(b)
+    norm = np.abs(dense).sum(axis=1).max()     # normwise backward error, infinity norms
+    assert np.max(np.abs(dense @ x - b)) < 1e-13 * (norm * np.max(np.abs(x)) + np.max(np.abs(b)))
+    y = rng.standard_normal(n)
+    assert np.allclose(M @ y, dense @ y, rtol=0, atol=1e-12 * np.max(np.abs(dense @ y)))
+    rows, cols = np.arange(0, n, 3), np.arange(1, n, 2)
+    assert np.array_equal(sparse.block(M, rows, cols).toarray(), dense[rows][:, cols])
+    K = sp.identity(n, format="csr")
+    D = sparse.minus(K, 0.5, M)
+    assert np.allclose(D.toarray(), K.toarray() - 0.5 * dense, rtol=0, atol=1e-14 * np.max(np.abs(dense)))
+    # A + u v^T singular: u = -A w, v = w / (w . w) sends w to zero
+    w = rng.standard_normal(n)
+    with pytest.raises(RuntimeError):
+        sparse.lu(sparse.RankOne(A, -(A @ w), w / (w @ w)))

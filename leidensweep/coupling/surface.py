@@ -18,6 +18,8 @@ import scipy.sparse as sp
 from scipy.interpolate import CubicHermiteSpline
 from skfem import BilinearForm, ElementTriP1, FacetBasis, asm
 
+from ..solid.sparse import RankOne
+
 #: Largest error of the load transfer in a converged solve: |the film's unscaled vertical load
 #: on the FE surface / the weight - 1|.  The plate pressure balances the weight exactly; what
 #: the FE surface receives of it differs by the transfer's discretisation error (measured
@@ -128,7 +130,8 @@ class FilmLoad:
         error): the top pole's pin then carries nothing, where an unbalanced share of 1e-3 of
         the weight, a point force, distorts the pole's elements to stretches 0.37..1.84 at
         l_H/R = 0.93 (docs/neohookean.md).  The tangent is the balanced load's exact
-        derivative: the scale's own (a rank-one term of relative size |1 - scale|) included."""
+        derivative: the scale's own (a rank-one term of relative size |1 - scale|) included,
+        as a :class:`leidensweep.solid.sparse.RankOne` (so the LU stays sparse)."""
         def f(X, tangent):
             ur, uz = X[self.ir], X[self.iz]
             q = self._q(ur, uz, P)
@@ -149,10 +152,11 @@ class FilmLoad:
                     up[j] -= 2 * a
                     dn[j] -= 2 * b
                     dq[:, col] = (qp - self._q(up, dn, P)) / (2 * e)
-            if weight is not None and total > 0.0:
-                # d scale = -scale (mz . dq) / total: in the same dense surface block
-                dq -= np.outer(q, self.mz @ dq) / total
-            return F, (self.M @ sp.csr_matrix(scale * dq)) @ self.S
+            D = (self.M @ sp.csr_matrix(scale * dq)) @ self.S
+            if weight is None or not total > 0.0:
+                return F, D
+            # d scale = -scale (mz . dq S) / total: a rank-one term, kept apart from the band
+            return F, RankOne(D, -(scale / total) * (self.M @ q), self.S.T @ (dq.T @ self.mz))
         return f
 
 

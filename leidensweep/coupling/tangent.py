@@ -23,6 +23,7 @@ from ..kernels import DeadlineExceeded
 from ..settings import Preset, SolverSettings
 from ..solid.material import check_nu, hertzian_factors
 from ..solid.neohookean import NeoHookeanBody, principal_stretches
+from ..solid.sparse import block
 from ..solid.sparse import lu as sparse_lu
 from .condensed import FemProblem, FemSolution, FemSpec
 from .steady import capped
@@ -150,12 +151,12 @@ class Coupling:
         """(2) the tangent surface compliance at this state, G_T = d h(rho) / d P: follower
         stiffness included, so it is the exact derivative of the deformed gap in the plate
         pressure of the load balanced to the weight (its scale's derivative included, as in
-        the FE tangent).  B: this state's surface map, hermite_matrix(rho_n, rho) (the pass
+        the FE tangent: a rank-one term, by Sherman-Morrison on the sparse LU).  B: this state's surface map, hermite_matrix(rho_n, rho) (the pass
         built it for the deformed gap)."""
         f, Fg, weight = self.loads(lr)
         free, body, load = self.el.free, self.body, self.load
         K = body.equations(X, Fg, True, follower)[1]
-        lu = sparse_lu(K[free][:, free])
+        lu = sparse_lu(block(K, free, free))
         # the next pass's sphere Newton starts from this state: its first matrix differs from
         # this one only by the follower stiffness of the new pressure, so its modified Newton
         # starts on this factorisation (and refactorises if it stops contracting)

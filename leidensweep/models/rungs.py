@@ -167,14 +167,15 @@ class Neohookean(Model):
         "fe_dofs": ("1", "FE unknowns (P2 displacement, P1 solid pressure)"),
         "film_nodes": ("1", "film nodes (the FE film vertices)"),
     }
-    #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~29 s on one core;
-    #: 0.975 at lambda = 4.7e-11, default mesh: ~70 s, fine: ~330 s on a shared core; the
-    #: slowest point measured before the chord and the longer continuation steps took 340 s)
+    #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~18 s on one core;
+    #: 0.975 at lambda = 4.7e-11, default mesh: ~36 s (before the exact tangent ~70 s, fine:
+    #: ~330 s on a shared core); the slowest point measured before the chord and the longer
+    #: continuation steps took 340 s)
     DEFAULT_CAP_S = 900.0
     #: measured cold solve time [s] against l_H/R (docs/neohookean.md's cost table, one core,
     #: lambda = 1e-4; at 0.05 the lambda = 1e-8 solve, 9.6 s: its mesh resolves the narrower
     #: contact), for the sweep's estimate
-    COST_LR, COST_S = (0.05, 0.15, 0.5, 0.9, 0.975), (9.6, 2.7, 4.6, 28.5, 23.8)
+    COST_LR, COST_S = (0.05, 0.15, 0.5, 0.9, 0.975), (9.6, 2.8, 4.1, 17.7, 14.8)
     #: a solve below tangent.LAM_CONTINUE (above l_H/R 0.5) costs the table's times
     #: (1 + this x its decades below it)
     LAMBDA_STEP_COST = 0.3
@@ -204,7 +205,8 @@ class Neohookean(Model):
         if point.lH_over_R > tangent.CONTINUE_FROM and point.lam < tangent.LAM_CONTINUE:
             # the step in lambda below LAM_CONTINUE, after the l_H/R continuation at it: its mesh
             # resolves the narrower neck (R 40 mm, E 1 kPa, l_H/R 0.974, lambda 4.7e-11: default
-            # 69.8 s, fast 28.3 s, against the table's 23.8 s and 11.9 s at 1e-4)
+            # 36.1 s, fast 15.7 s, against the table's 14.8 s and 7.4 s at 1e-4: 1 + 0.23 and
+            # 0.18 per decade)
             seconds *= 1.0 + self.LAMBDA_STEP_COST * math.log10(tangent.LAM_CONTINUE / point.lam)
         return self.label(scene, settings), seconds, None, 0.0
 

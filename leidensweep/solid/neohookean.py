@@ -38,6 +38,7 @@ from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector
 
 from .material import check_nu, inverse_lambda, lame, uses_mixed_form
 from .newton import KeptFactor, NewtonReport, equilibrium
+from .sparse import minus
 
 __all__ = ["NeoHookeanBody", "NewtonReport", "principal_stretches", "lame"]
 
@@ -183,14 +184,15 @@ class NeoHookeanBody:
 
     def equations(self, X, load, tangent=True, follower=None, t=1.0):
         """internal(X) - load - t follower(X), with an inverted element (J <= 0) giving nan, not
-        an error; the tangent includes the follower load's stiffness -t dF/dX."""
+        an error; the tangent includes the follower load's stiffness -t dF/dX (a
+        :class:`.sparse.RankOne` when the follower's is)."""
         with np.errstate(invalid="ignore", divide="ignore"):
             R, K = self.internal(X, tangent)
             if follower is not None:
                 Fl, D = follower(X, tangent)
                 R = R - t * Fl
                 if tangent:
-                    K = (K - t * D).tocsr()
+                    K = minus(K, t, D)
         return R - load, K
 
     def body_load(self, force) -> np.ndarray:

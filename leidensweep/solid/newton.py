@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .sparse import block
 from .sparse import lu as sparse_lu
 
 #: Newton refactorises the tangent when a step with the kept factorisation reduced the
@@ -42,7 +43,7 @@ class KeptFactor:
         return self.lu is not None and self.key == key
 
     def make(self, K, free, key) -> None:
-        self.lu, self.key = sparse_lu(K[free][:, free]), key
+        self.lu, self.key = sparse_lu(block(K, free, free)), key
 
     @staticmethod
     def key_of(fixed, follower: bool, shift: float = 0.0) -> tuple:
@@ -98,7 +99,7 @@ def _load_step(pb: _Problem, X, t, step_fixed, res):
             # the prescribed increment enters through the tangent (a predictor): imposed on
             # the boundary alone it would invert the elements next to it
             K = pb.equations(Y, t, True)[1]
-            R = R + K[:, fixed] @ step_fixed
+            R = R + block(K, slice(None), fixed) @ step_fixed
         # relative to the load, or to the reactions where the loading is a prescribed
         # displacement (no load at all)
         res = np.linalg.norm(R[free]) / max(pb.scale, np.linalg.norm(R[fixed]))

@@ -43,7 +43,10 @@ def backward_error(A: sp.spmatrix, lu, rng: np.random.Generator | None = None) -
 def lu(A: sp.spmatrix):
     """SuperLU factorisation of the square sparse A: diagonal pivots on an ordering of A + A^T,
     or COLAMD with partial pivoting where that one's backward error is above BACKWARD_TOL (or it
-    failed).  Raises RuntimeError (scipy's) when A is singular for both."""
+    failed).  Raises RuntimeError (scipy's) when A is singular for both.  A :class:`RankOne`
+    is factorised as its sparse part, the term added in the solves."""
+    if isinstance(A, RankOne):
+        return _ShermanMorrison(lu(A.A), A.u, A.v)
     A = sp.csc_matrix(A)
     try:
         f = spla.splu(A, **SYMMETRIC)
@@ -52,3 +55,54 @@ def lu(A: sp.spmatrix):
     except RuntimeError:
         pass
     return spla.splu(A, **FALLBACK)
+
+
+class RankOne:
+    """A + u v^T: a sparse matrix and a dense rank-one term kept apart, so that its LU is as
+    sparse as A's and the term enters by Sherman-Morrison (:func:`lu`).  The neo-Hookean
+    sphere's film load, balanced to the weight, has such a tangent: added to A, the term is a
+    dense block on the surface dofs and fills the LU (Fig 2b's neo-Hookean points at l_H/R
+    0.31-0.49 then took 1.3-1.5x as long, docs/neohookean.md)."""
+
+    def __init__(self, A, u: np.ndarray, v: np.ndarray):
+        self.A, self.u, self.v = sp.csr_matrix(A), np.asarray(u, float), np.asarray(v, float)
+
+    @property
+    def shape(self):
+        return self.A.shape
+
+    def __matmul__(self, x):
+        return self.A @ x + np.multiply.outer(self.u, self.v @ x)
+
+    def toarray(self) -> np.ndarray:
+        return self.A.toarray() + np.outer(self.u, self.v)
+
+
+def block(A, rows, cols):
+    """A[rows][:, cols] of a sparse matrix or a :class:`RankOne`."""
+    if isinstance(A, RankOne):
+        return RankOne(A.A[rows][:, cols], A.u[rows], A.v[cols])
+    return A[rows][:, cols]
+
+
+def minus(K, t: float, D):
+    """K - t D, D sparse or a :class:`RankOne` (then so is the result)."""
+    if isinstance(D, RankOne):
+        return RankOne(K - t * D.A, -t * D.u, D.v)
+    return (K - t * D).tocsr()
+
+
+class _ShermanMorrison:
+    """Solves with A + u v^T from A's factorisation: x = y - z (v . y) / (1 + v . z), y = A^-1 b,
+    z = A^-1 u."""
+
+    def __init__(self, f, u, v):
+        self.f, self.v = f, v
+        self.z = f.solve(u)
+        self.d = 1.0 + float(v @ self.z)
+        if not (np.isfinite(self.d) and abs(self.d) > 1e-12 * (1.0 + abs(float(v @ self.z)))):
+            raise RuntimeError("the rank-one update makes the matrix singular")
+
+    def solve(self, b):
+        y = self.f.solve(b)
+        return y - np.multiply.outer(self.z, self.v @ y) / self.d
