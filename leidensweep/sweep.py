@@ -109,12 +109,13 @@ def plan(cfg: Config) -> Plan:
     return Plan(pts, np.array([q.lam for q in points]), sc, [model.key(q) for q in points], model.key_names(g))
 
 
-def plan_chunks(unique_keys) -> list[list[tuple]]:
+def plan_chunks(unique_keys, least: int = 1) -> list[list[tuple]]:
     """Contiguous runs of the solve keys sorted by lambda from large to small (independent of
-    workers, so an interrupted run can be resumed with another worker count)."""
+    workers, so an interrupted run can be resumed with another worker count), at least
+    `least` keys a run where there are that many (the model's ``chunk_least``)."""
     lams = sorted(unique_keys, reverse=True)
     n = len(lams)
-    size = min(10, max(1, math.ceil(n / 8)))
+    size = min(10, max(least, math.ceil(n / 8)))
     return [lams[i : i + size] for i in range(0, n, size)]
 
 
@@ -303,7 +304,7 @@ def run(cfg: Config, out: str | os.PathLike | None = None, *, workers: int | Non
     digest, rdigest = cfg.digest(), run_digest(cfg, settings)
     pl = plan(cfg)
     unique = sorted(set(pl.keys))
-    chunks = plan_chunks(unique)
+    chunks = plan_chunks(unique, cfg.scene.model_obj.chunk_least)
     report = RunReport(path=path, n_points=len(pl.points), n_unique=len(unique), n_chunks=len(chunks))
     meta = {"config_digest": digest, "run_digest": rdigest, "version": __version__, "code": code_digest(),
             "key_names": list(pl.key_names)}

@@ -555,3 +555,16 @@ def test_a_failed_load_step_is_retried_with_a_fresh_factorisation(monkeypatch):
                          settings=SolverSettings(max_time_s=900))
     assert s.converged, s.message
     assert s.h_center == pytest.approx(0.1561664, rel=1e-6) and s.h_neck == pytest.approx(0.1063734, rel=1e-6)
+
+
+def test_a_warm_start_that_fails_is_solved_cold():
+    """A neighbour's film that cannot start the passes (NaN pressure) costs the warm attempt
+    only: the point is solved cold, says so (warm_start 0), and is the cold solve."""
+    from dataclasses import replace as dc_replace
+
+    spec = NeoHookeanSpec(n_contact=3.0, n_neck=2.0)
+    cold = solve_neohookean(1e-3, 0.15, spec=spec)
+    bad = dc_replace(cold, p=np.full_like(cold.p, np.nan))
+    s = solve_neohookean(1e-3, 0.15, spec=spec, start=bad)
+    assert cold.extras["warm_start"] == -1 and s.extras["warm_start"] == 0
+    assert s.converged and s.h_center == pytest.approx(cold.h_center, rel=1e-12)

@@ -578,3 +578,26 @@ def test_a_full_disk_at_a_checkpoint_with_chunks_queued_exits(tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 1 and "No space left" in r.stderr, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_a_neohookean_chunk_continues_from_its_neighbour_and_matches_cold_solves(monkeypatch):
+    """Inside a sweep's chunk a neo-Hookean point starts from its neighbour's film (the
+    worker's continuation, as checkpointed): the points after the first are solved warm, and
+    every height is the cold solve's to the coupling's tolerance (gap mismatch 1e-8).  On a
+    coarse mesh in place of the fast preset's (the test's time)."""
+    from leidensweep.coupling import tangent
+    from leidensweep.scene import Scene
+    from leidensweep.settings import Preset
+    from leidensweep.sweep import solve_chunk
+
+    monkeypatch.setitem(tangent.PRESET_MESHES, Preset.FAST, tangent.NeoHookeanSpec(n_contact=3.0, n_neck=2.0))
+    scene = Scene(model="neohookean", preset="fast")
+    keys = [(lam, 0.15, 0.5) for lam in (1e-3, 5e-4, 2.5e-4)]
+    warm = solve_chunk(keys, scene, scene.settings())
+    cold = solve_chunk(keys, scene, scene.settings(), reuse=False)
+    assert [w["x_warm_start"] for w in warm] == [-1, 1, 1]
+    assert [c["x_warm_start"] for c in cold] == [-1, -1, -1]
+    for w, c in zip(warm, cold):
+        assert w["converged"] and c["converged"]
+        for q in ("h_center", "h_neck", "h0", "p_max"):
+            assert w[q] == pytest.approx(c[q], rel=1e-7, abs=1e-9), q

@@ -313,7 +313,7 @@ def continue_in_lambda(c: Coupling, tr: Track, lam_k: float, lam: float) -> floa
 
 
 def solve_neohookean(lam: float, lH_over_R: float, nu: float = 0.5, spec: NeoHookeanSpec = DEFAULT,
-                     settings=None, deadline: float | None = None) -> FemSolution:
+                     settings=None, deadline: float | None = None, start=None) -> FemSolution:
     """Steady floating state of the neo-Hookean sphere at (lambda, l_H/R, nu); returns a
     :class:`leidensweep.coupling.condensed.FemSolution` whose ``extras`` carry the evidence of the
     coupling and the strain measures (docs/neohookean.md).
@@ -343,6 +343,12 @@ def solve_neohookean(lam: float, lH_over_R: float, nu: float = 0.5, spec: NeoHoo
     mesh from CONTINUE_FROM in steps of CONTINUE_STEP (halved when one fails), at
     max(lambda, LAM_CONTINUE), then in lambda down to the target.
 
+    start: a neighbour's converged result (a sweep's continuation).  Its film, in Hertzian
+    units and the gap scaled by the contact's law h ~ lambda^(1/4), is the first pass's
+    state at the target itself (no continuation), the sphere from the linear one under that
+    pressure; when that does not converge the point is solved cold (extras: warm_start 1 or
+    0, -1 when not tried).
+
     Not converged (time cap, a failed FE Newton, a folded surface, the pass cap): returned
     with converged = False and the reason in ``message``.
     """
@@ -352,7 +358,7 @@ def solve_neohookean(lam: float, lH_over_R: float, nu: float = 0.5, spec: NeoHoo
     t0 = time.perf_counter()
     t_end = deadline if deadline is not None else t0 + st.max_time_s
     try:
-        return _solve(lam, lH_over_R, nu, spec, st, t0, t_end)
+        return _solve(lam, lH_over_R, nu, spec, st, t0, t_end, start)
     except DeadlineExceeded as e:   # the FE build or a pre-solve ran past the cap
         return capped("neohookean", lam, st, t0, e)
 
@@ -365,11 +371,35 @@ def _start(c: Coupling, lam: float, hs, lr: float, lam_c: float) -> SolveResult:
     return newton(pr, pr.from_solution(hs_c), lam_c, c.st, c.t_end)
 
 
-def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
+def _warm(c: Coupling, lin: SolveResult, lam: float, start) -> Track | None:
+    """The coupled passes at the target from a neighbour's film (None: they did not converge)."""
+    g = (lam / start.lam) ** 0.25
+    r = c.prob0.r
+    P = c.prob0.balanced(np.interp(r, start.r, start.p, right=0.0))
+    h = np.interp(r, start.r, start.h) * g
+    h0 = start.h0 + (g - 1.0) * start.h[0]
+    if not (np.all(np.isfinite(P)) and np.all(np.isfinite(h)) and np.isfinite(h0)):
+        return None
+    try:
+        p = c.couple(c.lH_over_R, _guess(lin, P, h, h0), None, lam)
+    except (ValueError, RuntimeError, np.linalg.LinAlgError):   # a start the passes cannot take
+        return None
+    if p.message or not (p.err < c.spec.tol and p.res.converged):
+        return None
+    tr = Track(state=p.res, res=p.res, X=p.X, steps=[c.lH_over_R], lam_steps=[])
+    tr.add(p)
+    return tr
+
+
+def _solve(lam, lH_over_R, nu, spec, st, t0, t_end, start=None):
     c = Coupling(lam, lH_over_R, nu, spec, st, t_end)
     hs = solve_halfspace(lam, replace(st, max_time_s=max(t_end - time.perf_counter(), 1e-3)))
     lin = newton(c.prob0, c.prob0.from_solution(hs), lam, st, t_end)
     lin_sol = c.prob0.solution(lin, lam, t0, {}, "fem")
+    if start is not None:
+        tr = _warm(c, lin, lam, start)
+        if tr is not None:
+            return _finish(c, tr, True, lin_sol, lam, t0, warm=1)
     # past CONTINUE_FROM, at small lambda, the l_H/R continuation runs at LAM_CONTINUE: the
     # intermediate necks sit where this mesh (refined at the target's rim) is coarse, and
     # there only a wide neck is resolved; lambda is then continued down at the target l_H/R
@@ -380,7 +410,7 @@ def _solve(lam, lH_over_R, nu, spec, st, t0, t_end):
     lam_k = continue_in_lambda(c, tr, lam_c, lam)
     ok = bool(tr.res.converged and tr.err < spec.tol and not tr.message and tr.steps
               and tr.steps[-1] == lH_over_R and lam_k <= lam)
-    return _finish(c, tr, ok, lin_sol, lam, t0)
+    return _finish(c, tr, ok, lin_sol, lam, t0, warm=-1 if start is None else 0)
 
 
 def _evidence(c: Coupling, tr: Track, P) -> dict:
@@ -408,7 +438,7 @@ def _verdict(ok: bool, message: str, ev: dict) -> tuple[bool, str]:
     return ok, message
 
 
-def _finish(c: Coupling, tr: Track, ok: bool, lin_sol, lam, t0) -> FemSolution:
+def _finish(c: Coupling, tr: Track, ok: bool, lin_sol, lam, t0, warm: int = -1) -> FemSolution:
     res, lH_over_R = tr.res, c.lH_over_R
     message = tr.message or (res.message if not res.converged else "converged")
     if tr.steps and tr.steps[-1] < lH_over_R:
@@ -420,7 +450,7 @@ def _finish(c: Coupling, tr: Track, ok: bool, lin_sol, lam, t0) -> FemSolution:
     extras = {"outer_passes": tr.passes, "continuation_steps": len(tr.steps) + len(tr.lam_steps or []),
               "neohookean_iterations": tr.iterations, "coupling_error": tr.err, **ev,
               "linear_h_center": lin_sol.h_center, "linear_h_neck": lin_sol.h_neck,
-              "fe_dofs": int(c.body.n), "film_nodes": int(c.prob0.n)}
+              "fe_dofs": int(c.body.n), "film_nodes": int(c.prob0.n), "warm_start": warm}
     msg = (f"{message} (neo-Hookean sphere: {tr.passes} coupling passes, gap mismatch {tr.err:.1e},"
            f" {tr.iterations} FE Newton iterations, {c.body.n} FE dofs, stretches"
            f" {ev['min_stretch']:.3f}..{ev['max_stretch']:.3f})")

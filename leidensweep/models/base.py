@@ -140,6 +140,7 @@ class Model:
     geometries: tuple[str, ...] = ("sphere", "cylinder")
     presets: tuple[str, ...] = MESH_PRESETS
     continues: bool = False        # starts from an earlier solution when given one
+    chunk_least: int = 1           # a sweep's chunks hold at least this many points (continuation)
     judges_itself: bool = False    # its results carry their own validity (else: validity(l_H/R, slenderness))
     film_mesh: bool = False         # its results depend on the half-space film mesh preset (a
                                     # second preset estimates their mesh error: fit's mesh check)

@@ -150,6 +150,10 @@ class Neohookean(Model):
     geometries = ("sphere",)
     presets = MESH_PRESETS
     reports_evidence = True
+    continues = True         # from its sweep neighbour's film, cold where that fails
+    #: a sweep's chunks hold 3 points or more: the first is solved cold, the rest warm (Fig 2b's
+    #: six, fast mesh: the warm ones took 0.4-0.8x their cold time, docs/neohookean.md)
+    chunk_least = 3
     judges_itself = True     # one solve per point; its own result says where the film is loaded
     own_extent = True        # the film-extent rule is measured on the deformed surface (finish)
     variables = {
@@ -166,6 +170,7 @@ class Neohookean(Model):
         "linear_h_neck": ("1", "h_neck of the linear finite sphere on the same mesh [delta_H]"),
         "fe_dofs": ("1", "FE unknowns (P2 displacement, P1 solid pressure)"),
         "film_nodes": ("1", "film nodes (the FE film vertices)"),
+        "warm_start": ("1", "1: solved from the sweep neighbour's film; 0: that failed, solved cold; -1: cold"),
     }
     #: wall-time cap of a solve when the scene sets none [s] (l_H/R = 0.9: ~18 s on one core;
     #: 0.975 at lambda = 4.7e-11, default mesh: ~36 s (before the exact tangent ~70 s, fine:
@@ -196,8 +201,9 @@ class Neohookean(Model):
     def solve(self, point, scene, settings, guess):
         lr = NH_LH_OVER_R.check(point.lH_over_R)
         st = replace(self.settings_for_scene(scene, settings), method="newton")
+        start = guess if guess is not None and guess.converged and guess.model == self.name else None
         return tangent.solve_neohookean(point.lam, lr, point.get("nu", 0.5), spec=tangent.PRESET_MESHES[scene.preset],
-                                        settings=st)
+                                        settings=st, start=start)
 
     def cost(self, point, scene, settings):
         scale = {Preset.FAST: 0.5, Preset.DEFAULT: 1.0, Preset.FINE: 2.5}.get(scene.preset, 1.0)
