@@ -45,6 +45,7 @@ SLOW = {
     "leidensweep drop --elasticity dynamic --rtol 1e-3 --bounces 50": "5 min: fifty bounces of the ringing sphere",
     "leidensweep drop --elasticity auto --velocity 0.3": "8-20 s: one impact of the ringing sphere",
     "leidensweep run configs/drop_phase_dynamic.toml": "160 s: 48 ringing drops",
+    "leidensweep run configs/fig2b_neohookean.toml": "30-60 s: six neo-Hookean solves; tests/test_sweep.py continues a coarse chunk",
 }
 #: Commands run by tests/test_readme.py, which also checks the numbers they print.
 ELSEWHERE = {

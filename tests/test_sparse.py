@@ -10,8 +10,8 @@ from leidensweep.coupling.condensed import FemProblem, FemSpec
 from leidensweep.solid import sparse
 
 
-def _stiffness():
-    el = FemProblem(1e-3, 0.1, 0.5, FemSpec(n_contact=3.0, n_neck=2.0), None).el
+def _stiffness(rho_c=0.1, spec=FemSpec(n_contact=3.0, n_neck=2.0)):
+    el = FemProblem(1e-3, rho_c, 0.5, spec, None).el
     free = np.setdiff1d(np.arange(el.n), el.fixed)
     return el.K[free][:, free].tocsc()
 
@@ -49,8 +49,9 @@ def test_a_rank_one_update_solves_the_dense_matrix_without_filling_the_lu():
     """A + u v^T (the balanced film load's tangent): its factorisation solves the dense matrix
     to round-off (normwise backward error) for a block of right-hand sides, holds no more L + U
     entries than A's, and block / minus agree with the dense matrix's slices and difference;
-    an update that makes the matrix singular is refused."""
-    A = _stiffness()
+    an update that makes the matrix singular is refused.  (A coarse sphere: the dense
+    reference of ~3,000 dofs, not the 8,500 of the fill test.)"""
+    A = _stiffness(0.5, FemSpec(n_contact=0.5, n_neck=0.5))
     rng = np.random.default_rng(3)
     n = A.shape[0]
     u, v = rng.standard_normal(n), rng.standard_normal(n) * 1e-2
