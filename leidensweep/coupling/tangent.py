@@ -151,8 +151,9 @@ class Coupling:
         """(2) the tangent surface compliance at this state, G_T = d h(rho) / d P: follower
         stiffness included, so it is the exact derivative of the deformed gap in the plate
         pressure of the load balanced to the weight (its scale's derivative included, as in
-        the FE tangent: a rank-one term, by Sherman-Morrison on the sparse LU).  B: this state's surface map, hermite_matrix(rho_n, rho) (the pass
-        built it for the deformed gap)."""
+        the FE tangent: a rank-one term, by Sherman-Morrison on the sparse LU).  B: this
+        state's surface map, hermite_matrix(rho_n, rho) (the pass built it for the deformed
+        gap)."""
         f, Fg, weight = self.loads(lr)
         free, body, load = self.el.free, self.body, self.load
         K = body.equations(X, Fg, True, follower)[1]
