@@ -2,7 +2,9 @@
 sphere conserves its vibration energy (the time step's order measured), the contact law is
 C1 and its Jacobian exact, a dry impact is Hertz's (contact time and maximum approach within
 2 %), its restitution tends to 1 without damping as V -> 0 while the energy left in vibration
-grows with V, and a damped sphere loses what its damping dissipates."""
+grows with V, and a damped sphere loses what its damping dissipates; the float's small
+oscillation on the ringing sphere meets its linearised mode and tends to the quasi-static
+drop's as the modes' inertia vanishes (at second order)."""
 
 import math
 from dataclasses import replace
@@ -11,11 +13,16 @@ import numpy as np
 import pytest
 
 from leidensweep import api
+from leidensweep.coupling.compliance import Gap
 from leidensweep.coupling.modal import BALANCED, ModalSpec
 from leidensweep.dynamics.run import Ringing, run_scene
 from leidensweep.dynamics.elastic import ElasticDropSystem, contact_pressure
 from leidensweep.dynamics.integrator import integrate
+from leidensweep.dynamics.modes import ringing_mode, sphere_mode
 from leidensweep.dynamics.scene import DropScene, DropSettings, NDScene
+from leidensweep.film import FilmProblem, newton
+from leidensweep.geometry import SPHERE
+from leidensweep.halfspace import solve_halfspace
 from leidensweep.scales import Material, scales
 
 
@@ -150,3 +157,107 @@ def test_restitution_converges_in_the_fe_mesh():
         e.append(run.bounces[0]["restitution"])
     d1, d2 = abs(e[1] - e[0]), abs(e[2] - e[1])
     assert d2 < 0.6 * d1 and d2 < 1e-4, e
+
+
+
+@pytest.fixture(scope="module")
+def float_state(worked_modal):
+    """The worked sphere's steady float on the ringing sphere's slow limit G_res + A Omega^-2 B
+    (the same film nodes) as a quasi-static Gap, and that float's state."""
+    pt, u, st, gap = worked_modal
+    lam, p = pt.scales.lam, gap.problem
+    slow = Gap(FilmProblem(p.r, gap.quasi_static(), p.base, SPHERE), np.zeros(p.n))
+    steady = newton(slow.problem, slow.problem.from_solution(solve_halfspace(lam, st)), lam, st, math.inf).state
+    return slow, steady
+
+
+def _oscillation(t, V):
+    """(period, damping rate) of the sphere's decaying oscillation from its speed V(t): the
+    mean interval between downward zero crossings, the decay of the speed's peaks."""
+    down = [t[i] + (t[i + 1] - t[i]) * V[i] / (V[i] - V[i + 1]) for i in range(V.size - 1) if V[i] > 0 >= V[i + 1]]
+    peaks = [i for i in range(1, V.size - 1) if V[i] > V[i - 1] and V[i] >= V[i + 1]]
+    return float(np.mean(np.diff(down))), float(-np.polyfit(t[peaks], np.log(V[peaks]), 1)[0])
+
+
+def _kicked(worked_modal, float_state, zeta, periods, steps, mu, ringing=True, skip=1 / 3):
+    """A small kick (1e-4 of the float's speed scale) from the steady float, integrated at
+    `steps` fixed steps per period 2 pi / Im mu: on the ringing sphere (its modes at their
+    static amplitudes) or on the quasi-static slow limit.  Returns (t, V) after the first
+    `skip` of the run (a third: where the kick's modal transient has died at zeta = 0.05)."""
+    pt, u, _, gap = worked_modal
+    slow, steady = float_state
+    lam, period = pt.scales.lam, 2 * math.pi / abs(mu.imag)
+    nd = NDScene(height=1.0, string_speed=None, string_stiffness=None, support_fraction=0.0, contact_height=1e-3,
+                 t_end=periods * period, inertia=True, evaporation=True, ablation=False, v_scale=1e-9,
+                 contact_modulus=pt.material.E / pt.scales.P_H)
+    ds = DropSettings(frames=2, settle_tol=0.0, stop_at="settle")
+    kick = {"P": steady.P, "h0": steady.h0, "V": 1e-4 * steady.h[0] * abs(mu.imag)}
+    if ringing:
+        sp = ElasticDropSystem(gap, lam, u.Gamma, u.eps, nd, ds, zeta, 100.0, 10)
+        q = np.zeros(sp.nq)
+        q[:sp.N] = sp.Bs @ steady.P
+        res = integrate(gap, lam, u.Gamma, u.eps, nd, dict(kick, q=q), ds, fixed_dt=period / steps, system=sp)
+    else:
+        res = integrate(slow, lam, u.Gamma, u.eps, nd, kick, ds, fixed_dt=period / steps)
+    assert res.outcome == "running"
+    t, V = res.history.t, res.history.V
+    keep = t >= skip * periods * period
+    return t[keep], V[keep]
+
+
+def test_the_ringing_float_oscillates_at_its_linearised_mode(worked_modal, float_state):
+    """A kick from the steady float of the ringing sphere (zeta = 0.05, 9 periods): its period
+    and damping against the root of the linearised float with the modes' dynamic compliance
+    (dynamics.modes.ringing_mode, linear algebra, no time stepping).  Measured: 8e-5 and 9e-5
+    at 400 steps a period, 3.3e-4 and 1.8e-3 at 200 (BDF2's numerical damping, third order
+    in the step: the damping's error falls 20-fold)."""
+    pt, u, _, gap = worked_modal
+    steady = float_state[1]
+    zeta = 0.05
+    mu = ringing_mode(gap, zeta, pt.scales.lam, u.Gamma, steady.P, steady.h0)
+    period, rate = 2 * math.pi / abs(mu.imag), -mu.real
+    errs = []
+    for steps in (200, 400):
+        T, g = _oscillation(*_kicked(worked_modal, float_state, zeta, 9, steps, mu))
+        errs.append((T / period - 1, g / rate - 1))
+    assert abs(errs[1][0]) < 1e-3 and abs(errs[1][1]) < 1e-3, errs
+    assert abs(errs[0][1]) > 5 * abs(errs[1][1]), errs
+
+
+def test_the_float_tends_to_the_quasi_static_float_as_the_modes_stiffen(worked_modal, float_state):
+    """The quasi-static limit of the float's small oscillation: with every mode's frequency
+    scaled by s (and its force by s^2, so that its static amplitude stays), the ringing
+    float's mode tends to the quasi-static drop's (dynamics.modes.sphere_mode on the slow
+    limit) as the modes' inertia, (omega / Omega)^2 ~ s^-2.  Measured at zeta = 0, s = 1, 2,
+    4, 8: damping -2.9e-2, -7.1e-3, -1.8e-3, -4.4e-4; frequency -5.4e-3 ... -8.4e-5 (order
+    2.00).  The worked sphere itself (s = 1: its float's period 18.9 ms is 4.7 times its
+    lowest mode's) is within 1e-2 of the quasi-static period, 3e-2 of its damping."""
+    pt, u, _, gap = worked_modal
+    slow, steady = float_state
+    args = (pt.scales.lam, u.Gamma, steady.P, steady.h0)
+    mq = sphere_mode(slow, *args)
+    err = []
+    for s in (1, 2, 4, 8):
+        mr = ringing_mode(replace(gap, Omega=s * gap.Omega, B=s * s * gap.B), 0.0, *args)
+        err.append((mr.imag / mq.imag - 1, mr.real / mq.real - 1))
+    err = np.abs(np.array(err))
+    orders = np.log2(err[:-1] / err[1:])
+    assert np.all(np.abs(orders - 2) < 0.1), orders
+    assert err[0, 0] < 1e-2 and err[0, 1] < 5e-2 and np.all(err[-1] < 1e-3), err
+
+
+def test_the_ringing_float_keeps_the_quasi_static_period(worked_modal, float_state):
+    """Integrated, with no gel damping: the ringing sphere's float and the quasi-static drop's
+    on the slow limit (the same nodes, the same kick) oscillate with periods within 1e-2
+    (measured 5.45e-3), and the difference is the modes' inertia that the linearised modes
+    give (5.42e-3).  (Their damping differs by 3e-2, the same inertia: the test above; at
+    zeta = 0 the kick's modal transient rings on, so the integrated damping is not measured
+    here.)"""
+    pt, u, _, gap = worked_modal
+    slow, steady = float_state
+    args = (pt.scales.lam, u.Gamma, steady.P, steady.h0)
+    mq, mr = sphere_mode(slow, *args), ringing_mode(gap, 0.0, *args)
+    Tq = _oscillation(*_kicked(worked_modal, float_state, 0.0, 3, 400, mq, ringing=False, skip=0))[0]
+    Tr = _oscillation(*_kicked(worked_modal, float_state, 0.0, 3, 400, mq, skip=0))[0]
+    assert Tr / Tq - 1 == pytest.approx(0.0, abs=1e-2)
+    assert Tr / Tq - 1 == pytest.approx(mq.imag / mr.imag - 1, abs=1e-3)
