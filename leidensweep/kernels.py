@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.special import ellipkm1, roots_legendre
@@ -149,6 +150,11 @@ def clear_cache() -> None:
     OPERATORS.clear()
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
 @dataclass(frozen=True)
 class Reynolds:
     """Vertex-centred finite volumes for (1/r)(r h^3/12 P')' = -lam/h on nodes r_0 = 0..r_N
@@ -169,22 +175,24 @@ class Reynolds:
     r: np.ndarray
     planar: bool = False
 
-    @property
+    # the mesh's own arrays, computed once (a time step evaluates the residual many times);
+    # read-only, as the mesh is
+    @cached_property
     def faces(self) -> np.ndarray:
-        return 0.5 * (self.r[:-1] + self.r[1:])
+        return _frozen(0.5 * (self.r[:-1] + self.r[1:]))
 
-    @property
+    @cached_property
     def coef(self) -> np.ndarray:
         """r_{i+1/2} / (24 (r_{i+1} - r_i)), so q = coef (h_i^3 + h_{i+1}^3)(P_{i+1} - P_i)."""
         w = 1.0 if self.planar else self.faces
-        return w / (24.0 * np.diff(self.r))
+        return _frozen(w / (24.0 * np.diff(self.r)))
 
-    @property
+    @cached_property
     def area(self) -> np.ndarray:
         f = self.faces
         lo = np.concatenate(([0.0], f))
         hi = np.concatenate((f, [self.r[-1]]))
-        return (hi - lo) if self.planar else 0.5 * (hi**2 - lo**2)
+        return _frozen((hi - lo) if self.planar else 0.5 * (hi**2 - lo**2))
 
     def fluxes(self, h, P):
         """Face fluxes q_{i+1/2}, i = 0..N-1 (positive inward; the vapour flows outward)."""

@@ -60,6 +60,33 @@ def test_adaptive_steps_follow_the_drainage_law():
     assert r.outcome == "running" and np.max(np.abs(D / law - 1)) < 6e-3  # the default mesh's 4.4e-3
 
 
+def test_the_quadratic_guess_only_saves_newton_iterations(monkeypatch):
+    """Newton's start from the last three states (Integrator.guess) against the linear one
+    it replaced: the same accepted and rejected steps and the same drop to the Newton
+    tolerance, in fewer iterations (a wrong extrapolation would cost iterations or steps)."""
+    from leidensweep.dynamics.integrator import Integrator
+
+    def run():
+        return drop(R=7e-3, E=50e3, height=100e-6, t_end=0.004, velocity=0.02)
+
+    quad = run()
+    quadratic = Integrator.guess
+
+    def linear(self, x, dt, w):
+        back, self.back = self.back, None
+        try:
+            return quadratic(self, x, dt, w)
+        finally:
+            self.back = back
+
+    monkeypatch.setattr(Integrator, "guess", linear)
+    lin = run()
+    a, b = quad.result, lin.result
+    assert (a.steps, a.rejected) == (b.steps, b.rejected) and a.outcome == b.outcome
+    assert np.max(np.abs(a.history.h0 / b.history.h0 - 1)) < 1e-6   # measured 8e-8 over a whole rebound
+    assert a.newton_iterations < 0.95 * b.newton_iterations, (a.newton_iterations, b.newton_iterations)
+
+
 @pytest.mark.parametrize("compliance", ["halfspace", "fem"])
 def test_slow_lowering_settles_on_the_steady_solve(compliance):
     """A string lowered at 1 mm/s hands the weight to the film; the settled float is the

@@ -34,6 +34,8 @@ from .system import ChordNewton, History
 def contact_pressure(h: np.ndarray, hc: float, kc: float) -> tuple[np.ndarray, np.ndarray]:
     """(Pc, dPc/dh) of the contact law k_c (h_c - h)^2 / h below h_c (zero above)."""
     on = h < hc
+    if not on.any():  # the usual case, in flight and on the vapour
+        return np.zeros(h.shape), np.zeros(h.shape)
     hh = np.where(on, np.maximum(h, 1e-150), hc)
     d = np.where(on, hc - hh, 0.0)
     return kc * d * d / hh, np.where(on, -kc * (hc * hc - hh * hh) / (hh * hh), 0.0)
@@ -193,8 +195,8 @@ class ElasticDropSystem(ChordNewton):
             qf = np.abs(self.prob.rey.fluxes(h, P))
             flux = np.concatenate(([0.0], qf))[:m] + qf[:m]
             out[:m] = 1.0 + h[:m] * (flux / self.area[:m] + np.abs(hdot[:m])) / lam
-        y, u, Pc = self.split(q)
-        size = max(float(np.max(np.abs(np.r_[y, u]), initial=0.0)), 1e-6)
+        Pc = q[2 * N:]
+        size = max(float(np.max(np.abs(q[:2 * N]), initial=0.0)), 1e-6)   # y and u
         out[m + 2:m + 2 + 2 * N] = size
         out[m + 2 + 2 * N:] = 1.0 + np.abs(Pc)
         return out
@@ -203,7 +205,8 @@ class ElasticDropSystem(ChordNewton):
         """The local error of the modal state (the gap's error covers A y), relative to the
         largest modal amplitude."""
         N = self.N
-        scale = max(float(np.max(np.abs(np.r_[q[:2 * N], q_old[:2 * N]]), initial=0.0)), 1e-3)
+        scale = max(float(np.max(np.abs(q[:2 * N]), initial=0.0)), float(np.max(np.abs(q_old[:2 * N]), initial=0.0)),
+                    1e-3)
         return C * float(np.max(np.abs(dq[:2 * N] - pred[:2 * N]), initial=0.0)) / (rtol * scale)
 
     def evaluate(self, P, h0, V, q, a, t, k: History):

@@ -279,6 +279,7 @@ class Integrator:
         self.trackers = (self.touchdown, self.apex, self.settled)
         self.steps = self.rejected = self.newton_its = 0
         self.dt_prev = None
+        self.back = None    # (dt, increments) of the step before the last: the quadratic guess
 
     def try_step(self, x: StepState, dt: float):
         """(new state, hdot, rejected-step factor): the step's state, or None and the factor
@@ -289,8 +290,7 @@ class Integrator:
         inc = x.inc
         k = History(c0, c2, x.P, x.h0, x.V, x.a, inc[0], inc[1], inc[2], inc[3], x.q, inc[5])
         w = dt / self.dt_prev if two else 0.0
-        # Newton's guess: the linear extrapolation (the first step: the velocity)
-        guess = (x.P + w * inc[4], x.h0 + (w * inc[1] if two else dt * x.V), x.V + w * inc[2], x.q + w * inc[5])
+        guess = self.guess(x, dt, w)
         res = sp.solve_step(guess, x.t + dt, k)
         if res is None:
             return None, None, 0.25
@@ -306,6 +306,20 @@ class Integrator:
         new = StepState(x.t + dt, P, h0, V, a, h, (dh, h0 - x.h0, V - x.V, a - x.a, P - x.P, q - x.q),
                         sp.force(P, q), sp.support(x.t + dt, h0)[0], q)
         return new, hdot, None
+
+    def guess(self, x: StepState, dt: float, w: float) -> tuple:
+        """Newton's start (P, h0, V, q): the quadratic extrapolation through the last three
+        states where there are three and it keeps every gap positive, else the linear one (the
+        first step: the velocity).  Only the start: the step's error is still measured
+        against the linear predictor."""
+        inc = x.inc
+        lin = (x.P + w * inc[4], x.h0 + (w * inc[1] if w else dt * x.V), x.V + w * inc[2], x.q + w * inc[5])
+        if self.back is None:
+            return lin
+        h1, (h2, old) = self.dt_prev, self.back
+        c = dt * (dt + h1) / (h1 + h2)
+        quad = tuple(y + c * (inc[j] / h1 - old[j] / h2) for y, j in zip(lin, (4, 1, 2, 5)))
+        return quad if np.all(self.sp.gap(quad[0], quad[1], x.a, quad[3]) > 0) else lin
 
     def event(self, x, new, hdot, dt):
         """(outcome, message) when a tracker ends the run at this step, else None."""
@@ -352,6 +366,7 @@ class Integrator:
             self.steps += 1
             self.rec.accept(x, new, hdot, dt)
             ended = self.event(x, new, hdot, dt)
+            self.back = (self.dt_prev, x.inc) if self.dt_prev is not None else None
             x = new
             if ended:
                 return x, *ended
