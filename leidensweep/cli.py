@@ -133,7 +133,7 @@ def drop_cmd(fmt, save, overwrite, quiet, **options):
     """The sphere in time: released (or lowered on a string) above the plate, until it
     touches, settles on its film, or --t-end (docs/dynamics.md).  Exit status: 0 float, touch
     or running (--t-end came first), 2 bad input, 3 the integration failed, 4 stopped at a
-    cap (--max-time, the step cap) with the state it reached."""
+    cap (--max-time, --max-steps) with the state it reached."""
     keywords = {k: v for k, v in options.items() if v is not None}
     if save is not None:
         check_writable(Path(save), "save", overwrite=overwrite)

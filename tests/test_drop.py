@@ -199,6 +199,9 @@ def test_a_fast_drop_touches_and_a_slow_one_floats():
     (["--string-speed", "1e-3"], "string-stiffness"),
     (["--string-speed", "1e-3", "--string-stiffness", "10", "--velocity", "1"], "velocity"),
     (["--t-end", "-1"], "t-end"),
+    (["--max-steps", "0"], "max-steps"),
+    (["--max-steps", "2.5"], "max-steps"),
+    (["--max-steps", "1e7"], "max-steps"),
 ])
 def test_bad_drop_input_is_one_line(args, field, capsys):
     assert main(["drop", *args]) == 2
@@ -296,10 +299,13 @@ def test_a_capped_drop_stops_and_says_so_never_another_outcome(capsys):
     few = drop(DropScene(height=1e-3, velocity=0.1), settings=DropSettings(rtol=1e-3, max_steps=5),
                R=7e-3, E=50e3, preset="fast")
     assert few.outcome == "stopped" and "step cap" in few.result.message and few.result.steps == 5
+    assert "--max-steps" in few.result.message
     n = few.result.history.h0.size
     assert np.array_equal(few.result.history.h0, full.result.history.h0[:n])
     assert main(["drop", "--velocity", "0.1", "--preset", "fast", "--max-time", "1e-9", "--quiet"]) == 4
     assert "stopped" in capsys.readouterr().out
+    assert main(["drop", "--velocity", "0.1", "--preset", "fast", "--max-steps", "5", "--quiet"]) == 4
+    assert "step cap of 5 steps" in capsys.readouterr().out
 
 
 def test_a_free_fall_that_outlasts_t_end_reports_where_the_sphere_is():

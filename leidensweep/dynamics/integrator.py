@@ -336,9 +336,10 @@ class Integrator:
         st = self.st
         if time.perf_counter() - t0w > st.max_time_s:
             return Outcome.STOPPED, (f"stopped by the wall-time cap of {st.max_time_s:g} s (max_time_s, --max-time)"
-                               f" at t = {x.t:.4g} T, before touchdown, an apex or settling")
+                               f" at t = {x.t:.4g} T, before the run's end (touchdown, its apex, settling or t_end)")
         if self.steps >= st.max_steps:
-            return Outcome.STOPPED, f"stopped by the step cap of {st.max_steps} steps at t = {x.t:.4g} T"
+            return Outcome.STOPPED, (f"stopped by the step cap of {st.max_steps} steps (max_steps, --max-steps)"
+                                  f" at t = {x.t:.4g} T, before the run's end (touchdown, its apex, settling or t_end)")
         if x.t >= self.nd.t_end * (1 - 1e-12):
             return Outcome.RUNNING, "t_end reached before touchdown or settling"
         return None

@@ -167,6 +167,10 @@ DROP_PARAMS: tuple[DropParam, ...] = (
     DropParam("max_time_s", TIME_CAP_S, "s", "wall-time cap of one run [s], > 0",
               "wall-time cap of the run [s]: the run stops there with the state it reached", 0.0, math.inf,
               target="settings", sweep=False, option="max-time"),
+    DropParam("max_steps", 200000, "1", "step cap of one run, whole number 1 <= N <= 2e6 (its history is kept:"
+              " about 3 kB a step)", "step cap of the run: the run stops there with the state it reached",
+              1.0, 2e6, low_open=False, high_open=False, target="settings", sweep=False, integer=True,
+              option="max-steps"),
 )
 #: the table by name
 PARAM = {p.name: p for p in DROP_PARAMS}
@@ -190,13 +194,13 @@ def split_keywords(keywords: dict) -> tuple[dict, dict, dict, dict]:
 
 @dataclass(frozen=True)
 class DropSettings:
-    """Integrator settings (dimensionless unless stated); rtol, stop_at, settle_tol and
-    max_time_s are validated by DROP_PARAMS, the rest are numerical internals."""
+    """Integrator settings (dimensionless unless stated); rtol, stop_at, settle_tol, bounces,
+    max_time_s and max_steps are validated by DROP_PARAMS, the rest are numerical internals."""
 
     rtol: float = _default("rtol")              # local error per step, relative (gap, velocity)
     newton_tol: float = 1e-10     # max scaled residual of a step's Newton solve
     max_newton: int = 25
-    max_steps: int = 200000
+    max_steps: int = _default("max_steps")       # step cap of one run
     max_time_s: float = _default("max_time_s")  # wall-time cap of one run [s]
     settle_tol: float = _default("settle_tol")  # settled: |force balance|, |V|/(h omega) and gap rates below this
     frames: int = 48              # h(r, t), P(r, t) stored at about this many times
@@ -207,7 +211,7 @@ class DropSettings:
     bounces: int = _default("bounces")      # with stop_at = apex: stop at this apex
 
     def __post_init__(self):
-        for name in ("rtol", "max_time_s", "settle_tol", "stop_at", "bounces"):
+        for name in ("rtol", "max_time_s", "max_steps", "settle_tol", "stop_at", "bounces"):
             object.__setattr__(self, name, PARAM[name].check(getattr(self, name)))
         object.__setattr__(self, "stop_at", StopAt(self.stop_at))
 
