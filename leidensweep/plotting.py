@@ -38,7 +38,7 @@ def layout_problems(fig) -> dict[str, int]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
-    fig.canvas.draw()
+    fig.draw_without_rendering()   # the layout only: the extents below need no pixels
     r = fig.canvas.get_renderer()
     out = {"under_legend": 0, "under_text": 0, "boxes_overlap": 0, "under_inset": 0}
     for ax in fig.axes:

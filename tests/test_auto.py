@@ -8,14 +8,14 @@ from leidensweep.models import auto
 
 # 3.3e-5 and 4.4e2 lie between the table's grid points: the conservative rule must hold there too
 @pytest.mark.parametrize("lam", [1e-11, 1e-6, 3.3e-5, 1e-2, 1.0, 4.4e2, 1e3, 1e5])
-@pytest.mark.parametrize("acc", [1e-2, 1e-3, 2e-4])
-def test_auto_meets_requested_accuracy(lam, acc):
-    s = solve(lam=lam, model="auto", accuracy=acc)
-    ref = solve(lam=lam, preset="fine", settings=None)
-    err = max(abs(s.h_center / ref.h_center - 1), abs(s.h_neck / ref.h_neck - 1))
-    # measured against 'fine' (itself ~1e-5 off the converged answer)
-    assert err <= acc + 3e-5, (s.rung, err)
-    assert s.message.startswith("auto:")
+def test_auto_meets_requested_accuracy(lam):
+    ref = solve(lam=lam, preset="fine", settings=None)   # one reference for the three targets
+    for acc in (1e-2, 1e-3, 2e-4):
+        s = solve(lam=lam, model="auto", accuracy=acc)
+        err = max(abs(s.h_center / ref.h_center - 1), abs(s.h_neck / ref.h_neck - 1))
+        # measured against 'fine' (itself ~1e-5 off the converged answer)
+        assert err <= acc + 3e-5, (acc, s.rung, err)
+        assert s.message.startswith("auto:")
 
 
 def test_auto_prefers_cheap_rungs():
