@@ -29,11 +29,13 @@ CONSTRAINTS := $(if $(filter 1,$(PIN)),-c constraints.txt,)
 ## pip byte-compiles what it installs (32 of the install's 44 s), and that is kept: where
 ## PYTHONDONTWRITEBYTECODE is set, as on the machines this was measured on, nothing else
 ## writes .pyc files, and with --no-compile every process compiled its imports anew
-## (clean-clone pytest 137 -> 165 s).
+## (clean-clone pytest 137 -> 165 s).  The editable package itself is not compiled by pip,
+## so it is compiled here: every test's subprocess and pool worker imports it.
 $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet $(CONSTRAINTS) -e '.[test]'
+	$(BIN)/python -m compileall -q leidensweep
 	touch $(STAMP)
 
 install: $(STAMP)
