@@ -4,7 +4,6 @@ sphere or on one that rings (docs/dynamics.md)."""
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
 
@@ -24,8 +23,7 @@ def sphere_mode(gap: Gap, lam: float, Gamma: float, P: np.ndarray, h0: float) ->
     mu^2 dh0 = Gamma df, gives the characteristic equation  mu^2 = Gamma K(mu), solved by the
     secant method from the quasi-static oscillator mu = i sqrt(-Gamma K(0)).  Re mu > 0: the
     float is unstable (a self-excited oscillation)."""
-    G = gap.derivative()
-    return _float_mode(gap.problem, lambda mu: G, G, lam, Gamma, P, h0)
+    return _float_mode(gap.problem, gap.derivative(), lam, Gamma, P, h0)
 
 
 def ringing_mode(gap: ModalGap, zeta: float, lam: float, Gamma: float, P: np.ndarray, h0: float) -> complex:
@@ -38,37 +36,38 @@ def ringing_mode(gap: ModalGap, zeta: float, lam: float, Gamma: float, P: np.nda
     G(0) the slow limit, gap.quasi_static().  (P, h0): the steady float on G(0).  The kept
     modes' inertia and damping enter; the modes themselves are not roots sought here (the
     secant starts at the float's quasi-static oscillator)."""
-    A, B, Om = gap.A, gap.B, gap.Omega
-
-    def G(mu):
-        return gap.G_res + A @ (B / (Om * Om + 2.0 * zeta * Om * mu + mu * mu)[:, None])
-
-    return _float_mode(gap.problem, G, gap.quasi_static(), lam, Gamma, P, h0)
+    Om = gap.Omega
+    return _float_mode(gap.problem, gap.G_res, lam, Gamma, P, h0,
+                       (gap.A, gap.B, lambda mu: 1.0 / (Om * Om + 2.0 * zeta * Om * mu + mu * mu)))
 
 
-def _float_mode(prob: FilmProblem, G_at: Callable, G0: np.ndarray, lam: float, Gamma: float, P: np.ndarray,
-                h0: float) -> complex:
-    """mu^2 = Gamma K(mu) (see sphere_mode) with the compliance G_at(mu); G0 = G_at(0) gives
-    the steady gap."""
+def _float_mode(prob: FilmProblem, G: np.ndarray, lam: float, Gamma: float, P: np.ndarray, h0: float,
+                modal: tuple | None = None) -> complex:
+    """mu^2 = Gamma K(mu) (see sphere_mode) on the compliance G + A diag(d(mu)) B, modal =
+    (A, B, d) (none: G alone).  The fixed part of the linearised rows is formed once; each mu
+    adds the modes' rank-N part."""
     m = prob.m
-    h = h0 + prob.base + G0 @ P
+    A, B, d = modal if modal is not None else (np.zeros((prob.n, 0)), np.zeros((0, prob.n)), lambda mu: 0.0)
+    h = h0 + prob.base + G @ P + A @ (d(0.0) * (B @ P))   # the steady gap, on G(0)
     (pl, pd, pu), (hl, hd, hu) = prob.rey.derivatives(h, P, lam)
     T = np.zeros((m, prob.n))  # dR/dh (tridiagonal, rows 0..m-1)
     idx = np.arange(m)
     T[idx, idx] = hd
     T[idx[1:], idx[1:] - 1] = hl[1:]
     T[idx, idx + 1] = hu
+    JP0 = T @ G[:, :m]
+    JP0[idx, idx] += pd
+    JP0[idx[1:], idx[:-1]] += pl[1:]
+    JP0[idx[:-1], idx[1:]] += pu[:-1]
     Jh = T.sum(axis=1)
     Sh = h[:m] / lam
+    SP0 = Sh[:, None] * G[:m, :m]
+    TA, Am, Bm = T @ A, Sh[:, None] * A[:m], B[:, :m]
     wt = prob.w[:m] / prob.target
 
     def K(mu):
-        G = G_at(mu)
-        JP = (T @ G[:, :m]).astype(complex)
-        JP[idx, idx] += pd
-        JP[idx[1:], idx[:-1]] += pl[1:]
-        JP[idx[:-1], idx[1:]] += pu[:-1]
-        SP = Sh[:, None] * G[:m, :m]
+        D = d(mu)
+        JP, SP = JP0 + (TA * D) @ Bm, SP0 + (Am * D) @ Bm
         return complex(wt @ np.linalg.solve(JP - mu * SP, -(Jh - mu * Sh)))
 
     def F(mu):

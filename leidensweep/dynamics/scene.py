@@ -168,7 +168,7 @@ DROP_PARAMS: tuple[DropParam, ...] = (
               "wall-time cap of the run [s]: the run stops there with the state it reached", 0.0, math.inf,
               target="settings", sweep=False, option="max-time"),
     DropParam("max_steps", 200000, "1", "step cap of one run, whole number 1 <= N <= 2e6 (its history is kept:"
-              " about 3 kB a step)", "step cap of the run: the run stops there with the state it reached",
+              " 3-4.5 kB a step)", "step cap of the run: the run stops there with the state it reached",
               1.0, 2e6, low_open=False, high_open=False, target="settings", sweep=False, integer=True,
               option="max-steps"),
 )
