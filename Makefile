@@ -26,16 +26,17 @@ DATA := $(FIGS:%=data/%.nc)
 PIN ?= 1
 CONSTRAINTS := $(if $(filter 1,$(PIN)),-c constraints.txt,)
 
-## pip byte-compiles what it installs (32 of the install's 44 s), and that is kept: where
-## PYTHONDONTWRITEBYTECODE is set, as on the machines this was measured on, nothing else
-## writes .pyc files, and with --no-compile every process compiled its imports anew
-## (clean-clone pytest 137 -> 165 s).  The editable package itself is not compiled by pip,
-## so it is compiled here: every test's subprocess and pool worker imports it.
+## Byte-compiled once, here: where PYTHONDONTWRITEBYTECODE is set, as on the machines this was
+## measured on, nothing else writes .pyc files, and every test subprocess and pool worker would
+## compile its imports anew (clean-clone pytest 137 -> 165 s without them).  pip compiles what
+## it installs one file at a time and the packages' own test suites with it (32 of the
+## install's 44 s); compileall on every core, without the never-imported tests/ folders, does
+## the same job in 11 s.  pip does not compile the editable package itself.
 $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet $(CONSTRAINTS) -e '.[test]'
-	$(BIN)/python -m compileall -q leidensweep
+	$(BIN)/python -m pip install --quiet --no-compile $(CONSTRAINTS) -e '.[test]'
+	$(BIN)/python -m compileall -q -j0 -x '/tests?/' $(VENV)/lib leidensweep
 	touch $(STAMP)
 
 install: $(STAMP)
