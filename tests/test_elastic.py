@@ -4,7 +4,8 @@ C1 and its Jacobian exact, a dry impact is Hertz's (contact time and maximum app
 2 %), its restitution tends to 1 without damping as V -> 0 while the energy left in vibration
 grows with V, and a damped sphere loses what its damping dissipates; the float's small
 oscillation on the ringing sphere meets its linearised mode and tends to the quasi-static
-drop's as the modes' inertia vanishes (at second order)."""
+drop's as the modes' inertia vanishes (at second order); a slow string lowering settles at the
+quasi-static drop's float, decaying at the linearised rate where the steps resolve it."""
 
 import math
 from dataclasses import replace
@@ -24,6 +25,7 @@ from leidensweep.film import FilmProblem, newton
 from leidensweep.geometry import SPHERE
 from leidensweep.halfspace import solve_halfspace
 from leidensweep.scales import Material, scales
+from leidensweep.solution import neck_of
 
 
 def _free(worked_modal, zeta=0.0):
@@ -261,3 +263,63 @@ def test_the_ringing_float_keeps_the_quasi_static_period(worked_modal, float_sta
     Tr = _oscillation(*_kicked(worked_modal, float_state, 0.0, 3, 400, mq, skip=0))[0]
     assert Tr / Tq - 1 == pytest.approx(0.0, abs=1e-2)
     assert Tr / Tq - 1 == pytest.approx(mq.imag / mr.imag - 1, abs=1e-3)
+
+
+def _lowered(worked_modal, zeta, rtol):
+    """The ringing worked sphere lowered on a string (1 mm/s, 50 N/m, from 50 um) until it has
+    settled on its film (to 1e-6) or 1.5 s."""
+    pt, u, _, gap = worked_modal
+    sc = pt.scales
+    nd = NDScene(height=50e-6 / sc.delta_H, string_speed=1e-3 * u.T / sc.delta_H,
+                 string_stiffness=50.0 * sc.delta_H / sc.F, support_fraction=0.0, contact_height=1e-6 / sc.delta_H,
+                 t_end=1.5 / u.T, inertia=True, evaporation=True, ablation=False, v_scale=1e-3, film=True,
+                 contact_modulus=pt.material.E / sc.P_H)
+    st = DropSettings(settle_tol=1e-6, stop_at="settle", rtol=rtol)
+    sp = ElasticDropSystem(gap, sc.lam, u.Gamma, u.eps, nd, st, zeta, 100.0, 10)
+    return integrate(gap, sc.lam, u.Gamma, u.eps, nd, {"h0": nd.height, "V": 0.0}, st, system=sp)
+
+
+def _assert_settled_at(res, float_state):
+    slow, steady = float_state
+    H = res.history
+    assert res.outcome == "float" and H.support[-1] == 0.0, res.message
+    h_neck, _ = neck_of(slow.problem.r, steady.h)
+    assert H.h_center[-1] / steady.h[0] - 1 == pytest.approx(0.0, abs=1e-4)
+    assert H.h_neck[-1] / h_neck - 1 == pytest.approx(0.0, abs=1e-4)
+    assert H.min_gap[-1] / steady.h.min() - 1 == pytest.approx(0.0, abs=1e-4)
+
+
+def test_a_string_lowering_settles_at_the_quasi_static_float(worked_modal, float_state):
+    """The quasi-static limit of a slow deposition: the ringing sphere lowered on a string
+    settles, once the string is slack, at the quasi-static drop's float on the same nodes (its
+    fixed point: the steady float on the slow limit G_res + A Omega^-2 B) to 1e-4 in h(0), the
+    neck and the minimum gap.  Measured at zeta = 0.3 and the default rtol 1e-4 (settled at
+    0.93 s): 2.2e-8, 3.5e-9 and 1.4e-8; at the default zeta = 0.01 (settled at 3.4 s):
+    1.8e-8, 2.6e-9, 1.1e-8.  Where it settles is exact; how soon is the integrator's once the
+    float's oscillation is below the step's error tolerance (the next test)."""
+    _assert_settled_at(_lowered(worked_modal, 0.3, 1e-4), float_state)
+
+
+@pytest.mark.slow  # 10-15 s: 6,000 steps
+def test_the_settling_float_decays_at_its_linearised_rate_where_the_steps_resolve_it(worked_modal, float_state):
+    """The gel's damping against the integrator's, kept apart: after the string goes slack the
+    float's oscillation (its peaks of h(0) over 0.04-0.19 s after slack, amplitudes 8e-4 ->
+    3e-4 of h(0)) decays at the rate of the linearised ringing float (dynamics.modes.ringing_mode,
+    7.329 /s at zeta = 0.3) to 2 % at rtol 1e-5 (measured 7.336 /s); at rtol 1e-4 the steps
+    outgrow the float's period as its amplitude falls below about 1e-3 and the decay is
+    numerical (measured 16.3 /s, more than twice the gel's).  Both settle at the same float."""
+    pt, u, _, gap = worked_modal
+    steady = float_state[1]
+    rate = -ringing_mode(gap, 0.3, pt.scales.lam, u.Gamma, steady.P, steady.h0).real / u.T
+    measured = []
+    for rtol in (1e-5, 1e-4):
+        res = _lowered(worked_modal, 0.3, rtol)
+        _assert_settled_at(res, float_state)
+        H = res.history
+        t, h = H.t * u.T, H.h_center / steady.h[0] - 1
+        t0 = t[np.argmax(H.support == 0.0)] + 0.04
+        pk = np.array([i for i in range(1, t.size - 1) if h[i] > h[i - 1] and h[i] >= h[i + 1]
+                       and t0 <= t[i] < t0 + 0.15 and h[i] > 0])
+        measured.append(-np.polyfit(t[pk], np.log(h[pk]), 1)[0])
+    assert measured[0] / rate - 1 == pytest.approx(0.0, abs=2e-2), (measured, rate)
+    assert measured[1] > 1.5 * rate, (measured, rate)
