@@ -76,3 +76,15 @@ def test_a_shifted_factorisation_is_its_own():
     A = (el.K + 0.7 * el.M).tocsr()
     free = b.free
     assert np.linalg.norm((A @ x - f)[free]) < 1e-10 * np.linalg.norm(f)
+
+
+def test_the_modes_are_reproducible_to_the_bit():
+    """Solved twice, the same modes, bit for bit: ARPACK's default start vector is random, and
+    with it the modes (and every ringing drop, by 1e-12 m in its apexes) differed from run to
+    run at round-off; each mode's sign is fixed too (its largest entry positive)."""
+    el = SphereElasticity(uniform_sphere_mesh(2 * DEFAULT_SIZE), 0.45)
+    a, b = free_modes(el, 4), free_modes(el, 4)
+    assert [m.eta for m in a] == [m.eta for m in b]
+    for ma, mb in zip(a, b):
+        assert np.array_equal(ma.vector, mb.vector)
+        assert ma.vector[np.argmax(np.abs(ma.vector))] > 0

@@ -97,7 +97,11 @@ def free_modes(el, count: int = 12, shift: float = -0.05) -> list[Mode]:
     K = el.K[free][:, free]
     M = el.M[free][:, free]
     op = spla.LinearOperator(K.shape, matvec=lambda x: lu.lu.solve(np.asarray(x, float)), dtype=float)
-    w2, V = spla.eigsh(K, k=count + 1, M=M, sigma=shift, which="LM", OPinv=op)
+    # ARPACK's default start vector is random: the modes then differ at round-off from run to
+    # run, and so does every ringing drop (its apexes by 1e-12 m).  A fixed one makes a run
+    # reproducible, and each mode's sign is fixed below for the same reason.
+    v0 = np.random.default_rng(0).standard_normal(K.shape[0])
+    w2, V = spla.eigsh(K, k=count + 1, M=M, sigma=shift, which="LM", OPinv=op, v0=v0)
     if shift > 0 and not np.any(np.abs(w2) < 1e-8 * max(float(np.max(np.abs(w2))), 1.0)):
         raise ValueError(f"the {count + 1} modes nearest omega^2 = {shift:g} miss the rigid translation:"
                          " not the lowest; ask for more or shift lower")
@@ -106,7 +110,7 @@ def free_modes(el, count: int = 12, shift: float = -0.05) -> list[Mode]:
         if w2[j] < 1e-8:          # the rigid vertical translation
             continue
         phi = np.zeros(el.n)
-        phi[free] = V[:, j]
+        phi[free] = V[:, j] * np.sign(V[np.argmax(np.abs(V[:, j])), j])   # its largest entry positive
         n, purity = _degree(el, phi)
         out.append(Mode(float(np.sqrt(w2[j] / mu)), n, purity, phi))
     return out[:count]
