@@ -295,7 +295,7 @@ def test_a_string_lowering_settles_at_the_quasi_static_float(worked_modal, float
     fixed point: the steady float on the slow limit G_res + A Omega^-2 B) to 1e-4 in h(0), the
     neck and the minimum gap.  Measured at zeta = 0.3 and the default rtol 1e-4 (settled at
     0.93 s): 2.2e-8, 3.5e-9 and 1.4e-8; at the default zeta = 0.01 (settled at 3.4 s):
-    1.8e-8, 2.6e-9, 1.1e-8.  Where it settles is exact; how soon is the integrator's once the
+    1.8e-8, 2.3e-9, 1.1e-8.  Where it settles is exact; how soon is the integrator's once the
     float's oscillation is below the step's error tolerance (the next test)."""
     _assert_settled_at(_lowered(worked_modal, 0.3, 1e-4), float_state)
 

@@ -273,6 +273,7 @@ class Integrator:
 
     def __init__(self, sp: DropSystem, nd: NDScene, st: DropSettings, fixed_dt):
         self.sp, self.nd, self.st, self.fixed_dt = sp, nd, st, fixed_dt
+        sp.fixed_step = fixed_dt is not None
         self.rec = Recorder(sp, nd, st)
         self.ctrl = StepController(st.rtol, nd.v_scale, nd.inertia)
         self.touchdown, self.apex, self.settled = Touchdown(), Apex(), Settled()

@@ -192,13 +192,24 @@ def split_keywords(keywords: dict) -> tuple[dict, dict, dict, dict]:
     return out["scene"], out["settings"], out["run"], rest
 
 
+#: a step's Newton solve stops at this fraction of its error tolerance rtol (its scaled
+#: residual): the solve's error stays 1e4 below the step's.  Measured on six ringing bounces
+#: from 3 mm at rtol 1e-3, against the fixed 1e-10 it replaces: Newton iterations 57,932 ->
+#: 43,119, wall 14.3 -> 10.7 s, the same 9,584 steps; restitutions by 4e-10, apexes by 1e-9
+NEWTON_PER_RTOL = 1e-4
+#: ... and with constant steps (convergence studies: no error tolerance to follow, and a
+#: small oscillation's changes are 1e-4 of the state's size)
+FIXED_STEP_NEWTON_TOL = 1e-10
+
+
 @dataclass(frozen=True)
 class DropSettings:
     """Integrator settings (dimensionless unless stated); rtol, stop_at, settle_tol, bounces,
     max_time_s and max_steps are validated by DROP_PARAMS, the rest are numerical internals."""
 
     rtol: float = _default("rtol")              # local error per step, relative (gap, velocity)
-    newton_tol: float = 1e-10     # max scaled residual of a step's Newton solve
+    newton_tol: float | None = None  # max scaled residual of a step's Newton solve (None: NEWTON_PER_RTOL
+    #                                  rtol, or FIXED_STEP_NEWTON_TOL with constant steps)
     max_newton: int = 25
     max_steps: int = _default("max_steps")       # step cap of one run
     max_time_s: float = _default("max_time_s")  # wall-time cap of one run [s]

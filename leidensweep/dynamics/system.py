@@ -24,7 +24,7 @@ import scipy.linalg as sla
 
 from ..coupling.compliance import Gap
 from ..film import reynolds_jacobian
-from .scene import DropSettings, NDScene
+from .scene import FIXED_STEP_NEWTON_TOL, NEWTON_PER_RTOL, DropSettings, NDScene
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,17 @@ class ChordNewton:
     A system provides evaluate (residual, gap, gap rate, row scales), jacobian_of, gap,
     increment, and the unknowns' layout (P[:m], h0, V, then its solid state q)."""
 
+    fixed_step = False   # set by the integrator for constant steps
+
+    def residual_tol(self) -> float:
+        """The scaled residual a step's Newton solve stops at: DropSettings.newton_tol, or by
+        default NEWTON_PER_RTOL of the step's error tolerance (FIXED_STEP_NEWTON_TOL with
+        constant steps)."""
+        st = self.st
+        if st.newton_tol is not None:
+            return st.newton_tol
+        return FIXED_STEP_NEWTON_TOL if self.fixed_step else NEWTON_PER_RTOL * st.rtol
+
     def solve_step(self, y0, t, k: "History"):
         """Newton for one step from the guess y0 = (P, h0, V, q); returns (P, h0, V, q, a, h,
         hdot, iterations) or None when it fails (q: empty without a solid state)."""
@@ -62,6 +73,10 @@ class ChordNewton:
         a = k.a
         step_rel = np.inf
         rn_prev = None
+        # accepted short of tol only where Newton has stalled at round-off, or ran out
+        # of iterations, and then no looser than 1e-5
+        tol = self.residual_tol()
+        fallback = max(tol, min(math.sqrt(tol), 1e-5))
         for it in range(1, st.max_newton + 1):
             if self.ablation:  # lagged: a's coupling to the step is O(eps)
                 h = self.gap(P, h0, a, q)
@@ -70,7 +85,7 @@ class ChordNewton:
             if not np.all(np.isfinite(R)) or np.any(h <= 0):
                 return None
             rn = float(np.max(np.abs(R) / scale))
-            if rn < st.newton_tol or (step_rel < 1e-13 and rn < math.sqrt(st.newton_tol)):
+            if rn < tol or (step_rel < 1e-13 and rn < fallback):
                 self.last_residual = rn
                 return P, h0, V, q, a, h, hdot, it - 1
             # chord Newton: the last factorisation while it converges fast and the step's c0 is
@@ -98,7 +113,7 @@ class ChordNewton:
         R, h, hdot, scale = self.evaluate(P, h0, V, q, a, t, k)
         ok = bool(np.all(np.isfinite(R)) and np.all(h > 0))
         self.last_residual = float(np.max(np.abs(R) / scale)) if ok else math.inf
-        ok = ok and self.last_residual < math.sqrt(st.newton_tol)
+        ok = ok and self.last_residual < fallback
         return (P, h0, V, q, a, h, hdot, st.max_newton) if ok else None
 
 
