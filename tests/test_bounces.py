@@ -62,3 +62,36 @@ def test_a_ringing_drop_reports_its_elasticity_and_bounces_in_json(capsys):
     assert set(b) >= {"impact_velocity", "rebound_velocity", "restitution", "contact_time", "max_compression_m",
                       "min_gap_m", "apex_height_m", "touched", "frequency_hz", "peak_strain"}
     assert b["complete"] is False and b["apex_height_m"] is None
+
+
+def _history(t_stop):
+    """A synthetic ringing history: free fall onto the plate from 1 (Hertzian units), a
+    compression below the contact height 0.1 between t = 1 and 1.2, the rebound at the
+    speed it hit with, to its apex at t = 2.2; cut at t_stop."""
+    from types import SimpleNamespace
+
+    t = np.linspace(0.0, t_stop, 400)
+    V = np.where(t < 1.0, -t, np.where(t < 1.2, -1.0 + 10.0 * (t - 1.0), 1.0 - (t - 1.2)))
+    g = np.where(t < 1.0, 1.0 - 0.5 * t**2, np.where(t < 1.2, 0.05, 0.5))
+    z = np.zeros_like(t)
+    return SimpleNamespace(t=t, V=V, min_gap=g, force=np.where((t >= 1.0) & (t < 1.2), 5.0, 0.0),
+                           h_center=g, h0=g, r_neck=z, r_contact=z)
+
+
+@pytest.mark.parametrize("t_stop, over", [(1.1, False), (1.8, True)])
+def test_a_run_stopped_inside_a_compression_gives_no_restitution(t_stop, over):
+    """Cut inside the compression (a run that failed there, or reached t_end), the bounce has
+    no rebound speed, restitution or contact time (NaN, null in JSON): a 1 m/s ringing run
+    that failed mid-contact reported restitution 0.  Cut after lift-off, they are measured."""
+    from types import SimpleNamespace
+
+    from leidensweep.dynamics.bounces import bounce_table
+
+    units = SimpleNamespace(scales=SimpleNamespace(delta_H=1.0), T=1.0)
+    b = bounce_table(_history(t_stop), (), units, 0.0, 0.1, 0.1)[0]
+    assert b["touched"] and not b["complete"]
+    assert b["impact_velocity"] == pytest.approx(1.0, abs=0.05)
+    if over:
+        assert b["restitution"] == pytest.approx(1.0, abs=0.05) and b["contact_time"] == pytest.approx(0.2, abs=0.01)
+    else:
+        assert all(math.isnan(b[k]) for k in ("rebound_velocity", "restitution", "contact_time"))

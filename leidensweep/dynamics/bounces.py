@@ -9,7 +9,9 @@ the maximum compression (the bottom pole's elastic displacement against the rigi
 the minimum gap, the apex height reached at its end, the peak strain (the contact radius over
 R, the Hertz strain scale; the linear sphere holds below FEM_MAX_LH_OVER_R) and the dominant
 frequency of the gap's oscillation during the compression (the largest peak of the spectrum of
-h(0, t), uniformly resampled, its cubic envelope removed, above two cycles per duration).
+h(0, t), uniformly resampled, its cubic envelope removed, above two cycles per duration).  A
+run that stopped inside a compression gives no rebound speed, restitution or contact time for
+that bounce (NaN: null in JSON).
 """
 
 from __future__ import annotations
@@ -71,14 +73,17 @@ def bounce_table(H, t_apex: tuple, units, t_start: float, contact_height: float,
         tb = t[busy] if np.any(busy) else t
         seg = (t >= tb[0]) & (t <= tb[-1])
         finished = k < len(t_apex)
+        # a run that stopped inside the compression (it failed there, or hit t_end) has not
+        # rebounded: no rebound speed, restitution or contact time to give
+        over = finished or not (np.any(busy) and busy[-1])
         out.append({
             "bounce": k + 1,
             "t_impact": float((t[int(np.argmax(-V))] + t_start) * T),
             "impact_velocity": down * vel,
-            "rebound_velocity": max(up, 0.0) * vel,
-            "restitution": max(up, 0.0) / down if down > 0 else math.nan,
+            "rebound_velocity": max(up, 0.0) * vel if over else math.nan,
+            "restitution": (max(up, 0.0) / down if down > 0 else math.nan) if over else math.nan,
             "touched": touched,
-            "contact_time": _contact_time(t, g, contact_height) * T,
+            "contact_time": _contact_time(t, g, contact_height) * T if over else math.nan,
             "max_compression_m": float(np.max(H.h_center[sel] - H.h0[sel])) * dH,
             "min_gap_m": float(np.min(g)) * dH,
             "apex_height_m": float(np.interp(t_apex[k], H.t, H.h0)) * dH if finished else math.nan,
