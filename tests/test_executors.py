@@ -15,9 +15,12 @@ from leidensweep.errors import ParameterError
 from leidensweep.executors import executor
 from leidensweep.sweep import part_dir
 
-SLOW_CFG = """
+#: a sweep of 40 points in chunks: the tests pause it at its first checkpoint (_paused_run.py),
+#: so it need not be slow, and the fast preset keeps it cheap
+SWEEP_CFG = """
 [scene]
 model = "halfspace"
+preset = "fast"
 [grid]
 lam = { log = [1e-12, 1e-4], num = 40 }
 """
@@ -52,7 +55,7 @@ def start_sweep(tmp_path, workers=2):
     """A sweep paused (main process waiting, pool workers alive) after its first checkpoint:
     the test waits for that state, not for a time, so the run cannot finish first."""
     cfg = tmp_path / "slow.toml"
-    cfg.write_text(SLOW_CFG)
+    cfg.write_text(SWEEP_CFG)
     out = tmp_path / "slow.nc"
     ready = tmp_path / "ready"
     p = subprocess.Popen([sys.executable, str(PAUSED), str(ready), "1", "run", str(cfg), "-o", str(out),
@@ -147,7 +150,7 @@ def test_sigint_stops_a_run_started_with_sigint_ignored(tmp_path):
     """A background job of a script (and some CI runners) starts with SIGINT ignored; `kill
     -INT` is then the only interrupt, and the run honours it (exit 130, chunks kept)."""
     cfg = tmp_path / "slow.toml"
-    cfg.write_text(SLOW_CFG)
+    cfg.write_text(SWEEP_CFG)
     out, ready = tmp_path / "slow.nc", tmp_path / "ready"
 
     def ignore_sigint():

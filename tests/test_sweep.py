@@ -125,10 +125,12 @@ def test_refuses_other_config_unless_overwrite(tmp_path):
 
 
 # -- interrupts ----------------------------------------------------------------------------
-SLOW_CFG = """
+#: a sweep of 32 points in chunks: the tests pause it at a checkpoint (_paused_run.py), so it
+#: need not be slow, and the fast preset keeps it cheap (was the default preset: 5-10 s a test)
+SWEEP_CFG = """
 [scene]
 model = "halfspace"
-preset = "default"
+preset = "fast"
 [grid]
 lam = { log = [1e-10, 1e-3], num = 32 }
 """
@@ -142,7 +144,7 @@ def _cli(args, **kw):
 @pytest.mark.parametrize("sig", [signal.SIGINT, pytest.param(signal.SIGKILL, marks=pytest.mark.slow)])
 def test_interrupt_and_resume(tmp_path, sig, capsys):
     cfgfile = tmp_path / "slow.toml"
-    cfgfile.write_text(SLOW_CFG)
+    cfgfile.write_text(SWEEP_CFG)
     out = tmp_path / "slow.nc"
     ready = tmp_path / "ready"
     # paused after its second checkpoint (tests/_paused_run.py): signalled in that state
@@ -172,7 +174,7 @@ def test_interrupt_and_resume(tmp_path, sig, capsys):
     solved, loaded = int(m.group(1)), int(m.group(2))
     assert solved + loaded == 32 and loaded >= 2 * 4 and solved < 32
     # uninterrupted reference: same chunk plan, so identical numbers
-    ref = run(loads(SLOW_CFG, name="slow"), tmp_path / "ref.nc", workers=2, quiet=True)
+    ref = run(loads(SWEEP_CFG, name="slow"), tmp_path / "ref.nc", workers=2, quiet=True)
     assert ref.n_solved == 32
     a, b = xr.open_dataset(out), xr.open_dataset(tmp_path / "ref.nc")
     for v in ("h_center", "h_neck", "h", "p", "converged"):
@@ -289,7 +291,7 @@ def test_second_run_on_same_output_is_refused(tmp_path):
     from leidensweep.sweep import OutputBusy
 
     cfgfile = tmp_path / "slow.toml"
-    cfgfile.write_text(SLOW_CFG)
+    cfgfile.write_text(SWEEP_CFG)
     out = tmp_path / "slow.nc"
     ready = tmp_path / "ready"
     # the first run paused after its first checkpoint (tests/_paused_run.py): it holds the output
@@ -303,7 +305,7 @@ def test_second_run_on_same_output_is_refused(tmp_path):
     try:
         assert ready.exists()
         with pytest.raises(OutputBusy, match="busy"):
-            run(loads(SLOW_CFG, name="slow"), out, workers=1, quiet=True)
+            run(loads(SWEEP_CFG, name="slow"), out, workers=1, quiet=True)
         r = subprocess.run([sys.executable, "-m", "leidensweep.cli", "run", str(cfgfile), "-o", str(out),
                             "--quiet"], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and "busy" in r.stderr and len(r.stderr.strip().splitlines()) == 1
@@ -570,7 +572,7 @@ def test_a_full_disk_at_a_checkpoint_with_chunks_queued_exits(tmp_path):
     hang at exit 4 times in 5 when only interrupts left by the pool-safe path; the old path did
     not hang in 5 tries on this machine, so this guards the contract, not the race itself.)"""
     cfgfile = tmp_path / "slow.toml"
-    cfgfile.write_text(SLOW_CFG)
+    cfgfile.write_text(SWEEP_CFG)
     out = tmp_path / "slow.nc"
     for _ in range(3):
         r = subprocess.run([sys.executable, str(Path(__file__).with_name("_full_disk_run.py")), "2", "run",
