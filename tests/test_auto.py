@@ -143,10 +143,12 @@ def test_auto_takes_the_cheapest_neohookean_mesh_that_meets_the_accuracy():
 
 
 def test_the_neohookean_error_grows_where_the_coarse_meshes_lose_the_neck():
-    """Below lambda = 1e-4 the claim is at least each preset's measured distance from the fine
-    preset (the speed-accuracy table, read here straight from its rows), and auto then leaves
-    the fast mesh: at Fig 2b's E = 1 kPa (lambda 4.7e-11, l_H/R 0.974) it is 1.5e-2 off in
-    h_center, so 1e-3 takes the default mesh there."""
+    """The claim is at least each preset's measured distance from the fine preset (the
+    speed-accuracy table, read here straight from its rows; at lambda >= 1e-4 its 1e-4 row),
+    and auto then leaves the fast mesh: at lambda 4.7e-11, l_H/R 0.975 the fast mesh is
+    3.7e-2 off in h_neck, so 1e-3 takes the default mesh (6e-4).  At l_H/R 0.9 both coarse
+    meshes are 4.4e-2 off in h_neck, and the claim interpolated to 0.974 (Fig 2b's E = 1 kPa)
+    is 1.01e-3: no coarse mesh meets 1e-3 there, so the finest is taken."""
     import json
     from importlib import resources
 
@@ -163,5 +165,7 @@ def test_the_neohookean_error_grows_where_the_coarse_meshes_lose_the_neck():
     assert checked >= 10
     assert auto.neohookean_error(0.5, "fast", 4.7e-11) > 10 * auto.neohookean_error(0.5, "fast", 1e-4)
     assert auto.neohookean_error(0.5, "fast", 1e-3) == auto.neohookean_error(0.5, "fast")
-    assert auto.neohookean_rung(0.974, 1e-3, 4.7e-11)[0] == "neohookean:default"
+    assert auto.neohookean_rung(0.975, 1e-3, 4.7e-11)[0] == "neohookean:default"
+    assert auto.neohookean_rung(0.974, 1e-3, 4.7e-11)[0] == "neohookean:fine"
+    assert auto.neohookean_rung(0.9, 1e-3, 4.7e-11)[0] == "neohookean:fine"
     assert auto.neohookean_rung(0.7, 1e-3, 1e-4)[0] == "neohookean:fast"

@@ -285,10 +285,13 @@ def neohookean_error(lH_over_R: float, preset: str = Preset.DEFAULT, lam: float 
     distance from the fine preset, linear in l_H/R, 0.5's below): the coarse meshes lose the
     narrowing neck (fast: 1.4e-2 at lambda 4.7e-11, l_H/R 0.5, docs/neohookean.md)."""
     e = float(np.interp(lH_over_R, *NEOHOOKEAN_ERROR_AT[preset]))
-    if lam is None or lam >= NEOHOOKEAN_STUDY_LAM:
-        return e
     rows = neohookean_pareto().get(preset, {})
     lams = sorted(rows, reverse=True)
+    if lam is None or lam >= NEOHOOKEAN_STUDY_LAM:
+        # the table's row at the study's lambda bounds it too (its l_H/R reach further: at
+        # 0.15 the default mesh is 4.6e-4 from fine, the study's 0.5 gives 3e-4)
+        at = [m for m in lams if math.isclose(m, NEOHOOKEAN_STUDY_LAM, rel_tol=1e-9)]
+        return max([e] + [float(np.interp(lH_over_R, *rows[m])) for m in at])
     # the row at lambda, else the two that bracket it (the larger), else the nearest end's
     near = ([m for m in lams if math.isclose(m, lam, rel_tol=1e-9)]
             or [m for m in lams if m > lam][-1:] + [m for m in lams if m < lam][:1])
@@ -306,7 +309,9 @@ def neohookean_rung(lH_over_R: float, accuracy: float, lam: float | None = None)
     """('neohookean:<preset>', its measured error): the cheapest neo-Hookean mesh preset whose
     error at (l_H/R, lambda) meets the accuracy, else the most accurate."""
     errs = [(p, neohookean_error(lH_over_R, p, lam)) for p in NEOHOOKEAN_PRESETS]
-    p, e = next(((p, e) for p, e in errs if e <= accuracy), min(errs, key=lambda x: x[1]))
+    # none meets it: the finest mesh, the most accurate by construction (below the study's
+    # lambda fine's claim is default's distance from it, so a coarser claim can undercut it)
+    p, e = next(((p, e) for p, e in errs if e <= accuracy), errs[-1])
     return f"neohookean:{p}", e
 
 
