@@ -511,9 +511,13 @@ def test_outputs_never_replace_devices_links_or_the_input(tmp_path):
 def test_start_line_estimates_the_cost_of_the_chosen_rungs(tmp_path, capsys):
     """The start line resolves each point to its rung (auto's choice) and counts the builds
     the points share: four radii at E = 10 kPa are four finite-sphere FE builds (at an
-    accuracy the linear sphere meets there), or four neo-Hookean solves (at 1e-3: on the default
-    mesh, the fast one misses it at these lambda ~ 1e-8)."""
+    accuracy the linear sphere meets there), or four neo-Hookean solves at 1e-3, each on the
+    mesh auto chooses for its point (default at R = 20, 22 mm, fine at 24, 26 mm, where the
+    table's rows at l_H/R 0.15 and 0.5 put the default mesh's claim past 1e-3)."""
+    from collections import Counter
+
     from leidensweep import sweep
+    from leidensweep.models import auto, registry
 
     grid = "[material]\nE = \"10 kPa\"\n[grid]\nR = [\"20 mm\", \"22 mm\", \"24 mm\", \"26 mm\"]\n"
     cfg = loads("[scene]\nmodel = \"auto\"\naccuracy = 0.06\n" + grid)
@@ -521,7 +525,11 @@ def test_start_line_estimates_the_cost_of_the_chosen_rungs(tmp_path, capsys):
     assert line.startswith("estimated") and "fem 4" in line and "4 FE build(s)" in line
     cfg = loads("[scene]\nmodel = \"auto\"\n" + grid)
     line = sweep.estimate(cfg, sweep.plan(cfg).keys, cfg.scene.settings(), 2)
-    assert "neohookean:default 4" in line
+    rungs = Counter(auto.choose(pt.lam, 1e-3, pt.lH_over_R, 0.5)[0] for pt in
+                    (registry.AUTO.point(material=dict(R=R, E=10e3)) for R in (20e-3, 22e-3, 24e-3, 26e-3)))
+    assert sum(rungs.values()) == 4 and all(k.startswith("neohookean:") for k in rungs), rungs
+    for k, n in rungs.items():
+        assert f"{k} {n}" in line, (rungs, line)
     lam_cfg = loads("[scene]\nmodel = \"rigid\"\n[grid]\nlam = [1.0, 2.0]\n")
     run(lam_cfg, tmp_path / "r.nc", workers=1, quiet=False)
     assert "; estimated" in capsys.readouterr().err
