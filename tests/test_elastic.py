@@ -125,22 +125,27 @@ def test_restitution_tends_to_one_as_the_impact_slows():
     assert 0 < loss[0] < loss[1] < 2e-3, loss
 
 
+def _lowered(worked_modal, zeta, st, t_end):
+    """The ringing worked sphere (gel damping zeta) lowered on a string (1 mm/s, 50 N/m, from
+    50 um), integrated with the settings st to t_end [s] or its stop rule."""
+    pt, u, _, gap = worked_modal
+    sc = pt.scales
+    nd = NDScene(height=50e-6 / sc.delta_H, string_speed=1e-3 * u.T / sc.delta_H,
+                 string_stiffness=50.0 * sc.delta_H / sc.F, support_fraction=0.0, contact_height=1e-6 / sc.delta_H,
+                 t_end=t_end / u.T, inertia=True, evaporation=True, ablation=False, v_scale=1e-3, film=True,
+                 contact_modulus=pt.material.E / sc.P_H)
+    sp = ElasticDropSystem(gap, sc.lam, u.Gamma, u.eps, nd, st, zeta, 100.0, 10)
+    return integrate(gap, sc.lam, u.Gamma, u.eps, nd, {"h0": nd.height, "V": 0.0}, st, system=sp)
+
+
 def test_a_ringing_sphere_on_a_string_has_no_rebound_apex(worked_modal):
     """Lowered on a string (1 mm/s, 50 N/m, from 50 um), the ringing sphere's modes make it
     wiggle (V > 0 for a moment) as the film takes its load: that is no rebound apex.  The
     default stop rule (apex) ended such a run 'float' after 29 steps with the string still
     carrying 99.85 % of the weight; it now runs on to its settling or t_end."""
-    pt, u, _, gap = worked_modal
-    sc = pt.scales
-    nd = NDScene(height=50e-6 / sc.delta_H, string_speed=1e-3 * u.T / sc.delta_H,
-                 string_stiffness=50.0 * sc.delta_H / sc.F, support_fraction=0.0, contact_height=1e-6 / sc.delta_H,
-                 t_end=0.01 / u.T, inertia=True, evaporation=True, ablation=False, v_scale=1e-3, film=True,
-                 contact_modulus=pt.material.E / sc.P_H)
-    st = DropSettings()                               # the default stop rule: apex
-    sp = ElasticDropSystem(gap, sc.lam, u.Gamma, u.eps, nd, st, 0.01, 100.0, 10)
-    res = integrate(gap, sc.lam, u.Gamma, u.eps, nd, {"h0": nd.height, "V": 0.0}, st, system=sp)
+    res = _lowered(worked_modal, 0.01, DropSettings(), 0.01)   # the default stop rule: apex
     assert res.outcome == "running" and not res.t_apex, res.message
-    assert res.history.t[-1] == pytest.approx(nd.t_end, rel=1e-9)
+    assert res.history.t[-1] * worked_modal[1].T == pytest.approx(0.01, rel=1e-9)
 
 
 @pytest.mark.slow  # 70 s: three impacts of the worked sphere
@@ -265,18 +270,11 @@ def test_the_ringing_float_keeps_the_quasi_static_period(worked_modal, float_sta
     assert Tr / Tq - 1 == pytest.approx(mq.imag / mr.imag - 1, abs=1e-3)
 
 
-def _lowered(worked_modal, zeta, rtol):
-    """The ringing worked sphere lowered on a string (1 mm/s, 50 N/m, from 50 um) until it has
-    settled on its film (to 1e-6) or 1.5 s."""
-    pt, u, _, gap = worked_modal
-    sc = pt.scales
-    nd = NDScene(height=50e-6 / sc.delta_H, string_speed=1e-3 * u.T / sc.delta_H,
-                 string_stiffness=50.0 * sc.delta_H / sc.F, support_fraction=0.0, contact_height=1e-6 / sc.delta_H,
-                 t_end=1.5 / u.T, inertia=True, evaporation=True, ablation=False, v_scale=1e-3, film=True,
-                 contact_modulus=pt.material.E / sc.P_H)
-    st = DropSettings(settle_tol=1e-6, stop_at="settle", rtol=rtol)
-    sp = ElasticDropSystem(gap, sc.lam, u.Gamma, u.eps, nd, st, zeta, 100.0, 10)
-    return integrate(gap, sc.lam, u.Gamma, u.eps, nd, {"h0": nd.height, "V": 0.0}, st, system=sp)
+
+
+def _settling(rtol):
+    """Run until settled on the film (to 1e-6), at the local error rtol."""
+    return DropSettings(settle_tol=1e-6, stop_at="settle", rtol=rtol)
 
 
 def _assert_settled_at(res, float_state):
@@ -297,7 +295,7 @@ def test_a_string_lowering_settles_at_the_quasi_static_float(worked_modal, float
     0.93 s): 2.2e-8, 3.5e-9 and 1.4e-8; at the default zeta = 0.01 (settled at 3.4 s):
     1.8e-8, 2.3e-9, 1.1e-8.  Where it settles is exact; how soon is the integrator's once the
     float's oscillation is below the step's error tolerance (the next test)."""
-    _assert_settled_at(_lowered(worked_modal, 0.3, 1e-4), float_state)
+    _assert_settled_at(_lowered(worked_modal, 0.3, _settling(1e-4), 1.5), float_state)
 
 
 @pytest.mark.slow  # 10-15 s: 6,000 steps
@@ -313,7 +311,7 @@ def test_the_settling_float_decays_at_its_linearised_rate_where_the_steps_resolv
     rate = -ringing_mode(gap, 0.3, pt.scales.lam, u.Gamma, steady.P, steady.h0).real / u.T
     measured = []
     for rtol in (1e-5, 1e-4):
-        res = _lowered(worked_modal, 0.3, rtol)
+        res = _lowered(worked_modal, 0.3, _settling(rtol), 1.5)
         _assert_settled_at(res, float_state)
         H = res.history
         t, h = H.t * u.T, H.h_center / steady.h[0] - 1
