@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
 from .. import kernels
 from ..cache import Cache
@@ -138,6 +137,8 @@ class Correction:
 
     def matrix(self, r: np.ndarray, w: np.ndarray) -> np.ndarray:
         """The correction to the compliance of hats on nodes r (force weights w)."""
+        from scipy.interpolate import RegularGridInterpolator  # scipy.interpolate: ~0.25 s to import
+
         f = RegularGridInterpolator((self.r_target, self.r_mode), self.dK, bounds_error=False, fill_value=None)
         R, Rp = np.meshgrid(np.minimum(r, self.r_target[-1]), np.minimum(r, self.r_mode[-1]), indexing="ij")
         return f((R, Rp)) * w[None, :]

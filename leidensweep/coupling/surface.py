@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.interpolate import CubicHermiteSpline
 from skfem import BilinearForm, ElementTriP1, FacetBasis, asm
 
 from ..solid.sparse import RankOne
@@ -36,6 +35,8 @@ def hermite(x_new: np.ndarray, x_old: np.ndarray, y: np.ndarray, outside: float 
     Why not np.interp: the film's plate nodes are the film vertices' reference radii, so a
     material point sits a tiny u_r away from a node, exactly where a piecewise-linear
     interpolant's derivative jumps; Newton on the coupling then converges only linearly."""
+    from scipy.interpolate import CubicHermiteSpline  # scipy.interpolate: ~0.25 s to import
+
     f = CubicHermiteSpline(x_old, y, np.gradient(y, x_old, axis=0), axis=0, extrapolate=outside is None)
     out = f(x_new)
     if outside is not None:

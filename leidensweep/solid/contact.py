@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .meshes import hemisphere_mesh
 from .neohookean import NeoHookeanBody
@@ -109,4 +108,6 @@ def extended_hertz_plate_force(delta: float, nu: float) -> float:
     f_hi = f_hertz
     while half_approach(f_hi) < delta:  # the correction lowers the approach: F is above Hertz's
         f_hi *= 2.0
+    from scipy.optimize import brentq  # scipy.optimize only here (~0.2 s to import)
+
     return float(brentq(lambda f: half_approach(f) - delta, 0.5 * f_hertz, f_hi, xtol=1e-15 * f_hertz, rtol=1e-13))

@@ -23,7 +23,6 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.sparse.linalg as spla
-from scipy.optimize import brentq
 from scipy.special import eval_legendre, spherical_jn
 
 from .material import lame
@@ -53,6 +52,8 @@ def lamb_roots(n: int, nu: float, eta_max: float = 12.0, samples: int = 4000) ->
     on a fine grid, each refined by Brent's method."""
     e = np.linspace(0.05, eta_max, samples)
     f = lamb_determinant(e, n, nu)
+    from scipy.optimize import brentq  # scipy.optimize only here (~0.2 s to import)
+
     return tuple(brentq(lambda x: float(lamb_determinant(x, n, nu)), e[i], e[i + 1], xtol=1e-14)
                  for i in range(samples - 1) if f[i] * f[i + 1] < 0)
 
