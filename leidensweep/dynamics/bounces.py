@@ -75,13 +75,13 @@ def bounce_table(H, t_apex: tuple, units, t_start: float, contact_height: float,
         finished = k < len(t_apex)
         # a run that stopped inside the compression (it failed there, or hit t_end) has not
         # rebounded: no rebound speed, restitution or contact time to give
-        over = finished or not (np.any(busy) and busy[-1])
+        over = finished or not busy[-1]
         out.append({
             "bounce": k + 1,
             "t_impact": float((t[int(np.argmax(-V))] + t_start) * T),
             "impact_velocity": down * vel,
             "rebound_velocity": max(up, 0.0) * vel if over else math.nan,
-            "restitution": (max(up, 0.0) / down if down > 0 else math.nan) if over else math.nan,
+            "restitution": max(up, 0.0) / down if over and down > 0 else math.nan,
             "touched": touched,
             "contact_time": _contact_time(t, g, contact_height) * T if over else math.nan,
             "max_compression_m": float(np.max(H.h_center[sel] - H.h0[sel])) * dH,

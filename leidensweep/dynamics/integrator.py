@@ -273,7 +273,7 @@ class Integrator:
 
     def __init__(self, sp: DropSystem, nd: NDScene, st: DropSettings, fixed_dt):
         self.sp, self.nd, self.st, self.fixed_dt = sp, nd, st, fixed_dt
-        sp.fixed_step = fixed_dt is not None
+        self.newton_tol = st.newton_tol_for(fixed_dt is not None)
         self.rec = Recorder(sp, nd, st)
         self.ctrl = StepController(st.rtol, nd.v_scale, nd.inertia)
         self.touchdown, self.apex, self.settled = Touchdown(), Apex(), Settled()
@@ -292,7 +292,7 @@ class Integrator:
         k = History(c0, c2, x.P, x.h0, x.V, x.a, inc[0], inc[1], inc[2], inc[3], x.q, inc[5])
         w = dt / self.dt_prev if two else 0.0
         guess = self.guess(x, dt, w)
-        res = sp.solve_step(guess, x.t + dt, k)
+        res = sp.solve_step(guess, x.t + dt, k, self.newton_tol)
         if res is None:
             return None, None, 0.25
         P, h0, V, q, a, h, hdot, its = res

@@ -226,6 +226,14 @@ class DropSettings:
             object.__setattr__(self, name, PARAM[name].check(getattr(self, name)))
         object.__setattr__(self, "stop_at", StopAt(self.stop_at))
 
+    def newton_tol_for(self, fixed_step: bool) -> float:
+        """The scaled residual a step's Newton solve stops at: newton_tol, or by default
+        NEWTON_PER_RTOL of the step's error tolerance (FIXED_STEP_NEWTON_TOL with constant
+        steps)."""
+        if self.newton_tol is not None:
+            return self.newton_tol
+        return FIXED_STEP_NEWTON_TOL if fixed_step else NEWTON_PER_RTOL * self.rtol
+
 
 @dataclass(frozen=True)
 class DropScene:

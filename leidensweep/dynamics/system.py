@@ -24,7 +24,7 @@ import scipy.linalg as sla
 
 from ..coupling.compliance import Gap
 from ..film import reynolds_jacobian
-from .scene import FIXED_STEP_NEWTON_TOL, NEWTON_PER_RTOL, DropSettings, NDScene
+from .scene import DropSettings, NDScene
 
 
 @dataclass(frozen=True)
@@ -54,20 +54,10 @@ class ChordNewton:
     A system provides evaluate (residual, gap, gap rate, row scales), jacobian_of, gap,
     increment, and the unknowns' layout (P[:m], h0, V, then its solid state q)."""
 
-    fixed_step = False   # set by the integrator for constant steps
-
-    def residual_tol(self) -> float:
-        """The scaled residual a step's Newton solve stops at: DropSettings.newton_tol, or by
-        default NEWTON_PER_RTOL of the step's error tolerance (FIXED_STEP_NEWTON_TOL with
-        constant steps)."""
-        st = self.st
-        if st.newton_tol is not None:
-            return st.newton_tol
-        return FIXED_STEP_NEWTON_TOL if self.fixed_step else NEWTON_PER_RTOL * st.rtol
-
-    def solve_step(self, y0, t, k: "History"):
-        """Newton for one step from the guess y0 = (P, h0, V, q); returns (P, h0, V, q, a, h,
-        hdot, iterations) or None when it fails (q: empty without a solid state)."""
+    def solve_step(self, y0, t, k: "History", tol: float):
+        """Newton for one step from the guess y0 = (P, h0, V, q) to the scaled residual tol
+        (DropSettings.newton_tol_for); returns (P, h0, V, q, a, h, hdot, iterations) or None
+        when it fails (q: empty without a solid state)."""
         P, h0, V, q = y0
         st, m = self.st, self.m
         a = k.a
@@ -75,7 +65,6 @@ class ChordNewton:
         rn_prev = None
         # accepted short of tol only where Newton has stalled at round-off, or ran out
         # of iterations, and then no looser than 1e-5
-        tol = self.residual_tol()
         fallback = max(tol, min(math.sqrt(tol), 1e-5))
         for it in range(1, st.max_newton + 1):
             if self.ablation:  # lagged: a's coupling to the step is O(eps)
