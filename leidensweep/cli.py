@@ -17,7 +17,6 @@ from . import __version__, measurements, reports, store, sweep, threads
 from . import config as cfgmod
 from .infer import MAX_TIME_S as MAX_INFER_S, check_options, infer
 from .api import drop, solve
-from .config import ConfigError
 from .errors import ParameterError
 from .executors import Terminated, check_workers, interruptible, workers_killed
 from .dynamics.scene import DROP_PARAMS, Outcome
@@ -216,9 +215,10 @@ def fit_cmd(data, outdir, window, settle, include_invalid, no_mesh_check, no_fig
 @cli.command("figures")
 @click.option("--data", "datadir", type=click.Path(file_okay=False), default="data", show_default=True)
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default="figures", show_default=True)
-def figures_cmd(datadir, outdir):
+@click.option("--workers", type=int, default=None, help="parallel workers (default: all cores)")
+def figures_cmd(datadir, outdir, workers):
     """Draw every paper figure whose dataset exists in DATA (run the configs first)."""
-    reports.draw_figures(datadir, outdir, progress=lambda p: click.echo(f"wrote {p}"))
+    reports.draw_figures(datadir, outdir, progress=lambda p: click.echo(f"wrote {p}"), workers=workers)
 
 
 @cli.command("power")
@@ -302,7 +302,7 @@ def main(argv=None) -> int:
     except ParameterError as e:
         click.echo(f"leidensweep: error: {e}", err=True)
         return 2
-    except ConfigError as e:
+    except cfgmod.ConfigError as e:
         for line in e.problems:
             click.echo(f"leidensweep: error: {line}", err=True)
         return 2

@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import json
 import math
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
 
-from . import drop_figures, figures, fit_figures, power, ringing_figures
+from . import drop_figures, executors, figures, fit_figures, plotting, power, ringing_figures
 from .errors import ParameterError
 from .regimes import FitRegime
 from .fit import fit_dataset, invalid_points, table_markdown
@@ -139,35 +140,60 @@ CATALOGUE = [
 ]
 
 
-def draw_figures(datadir, outdir, progress=None) -> list[Path]:
-    """Every figure of the catalogue whose dataset is in datadir; progress, a callable(Path),
-    hears of each file as it is written (the whole catalogue takes ~15 s)."""
-    d = Path(datadir)
-
+def _dataset_reader(d: Path):
     def dataset(name, required=True):
         p = d / f"{name}.nc"
         if not p.exists() and not required:
             return None
         return open_dataset(p)
+    return dataset
 
-    made = []
-    for name, draw in CATALOGUE:
-        if (d / f"{name}.nc").exists():
-            try:
-                new = draw(dataset, outdir)
-            except ParameterError:
-                raise
-            except (KeyError, IndexError, ValueError, TypeError) as e:
-                # a dataset of that name that is not the sweep the figure's config makes
-                raise ParameterError(f"{d / name}.nc", "not the dataset of this figure",
-                                     f"the sweep configs/{name}.toml makes (leidensweep run configs/{name}.toml"
-                                     f" -o {d / name}.nc)", hint=f"{type(e).__name__}: {str(e)[:120]}") from None
-            made += new
-            for p in new if progress else ():
-                progress(p)
-    if not made:
+
+def _draw_entry(i: int, datadir: str, outdir: str) -> tuple[list[Path], dict]:
+    """CATALOGUE[i]'s figures from the datasets in datadir: (paths, their layout checks)."""
+    d = Path(datadir)
+    name, draw = CATALOGUE[i]
+    try:
+        new = draw(_dataset_reader(d), outdir)
+    except ParameterError:
+        raise
+    except (KeyError, IndexError, ValueError, TypeError) as e:
+        # a dataset of that name that is not the sweep the figure's config makes
+        raise ParameterError(f"{d / name}.nc", "not the dataset of this figure",
+                             f"the sweep configs/{name}.toml makes (leidensweep run configs/{name}.toml"
+                             f" -o {d / name}.nc)", hint=f"{type(e).__name__}: {str(e)[:120]}") from None
+    return new, {p.stem: plotting.CHECKS[p.stem] for p in new if p.stem in plotting.CHECKS}
+
+
+def draw_figures(datadir, outdir, progress=None, workers: int | None = None) -> list[Path]:
+    """Every figure of the catalogue whose dataset is in datadir, on `workers` processes (None:
+    every core; 1: in this process); progress, a callable(Path), hears of each file as it is
+    written.  The layout checks of every figure land in plotting.CHECKS of this process.  The
+    entries are independent, and each file is the same to the byte on any number of workers;
+    on 2 cores the whole catalogue took 10.3 and 11.5 s on two workers, 18.8 and 22.2 s on one."""
+    d = Path(datadir)
+    todo = [i for i, (name, _) in enumerate(CATALOGUE) if (d / f"{name}.nc").exists()]
+    if not todo:
         raise ParameterError("data", str(datadir), "a folder holding sweep datasets (run `make figures`)")
-    return made
+    workers = executors.check_workers(workers) or executors.default_workers()
+    drawn: dict[int, list[Path]] = {}
+
+    def done(i, new, checks):
+        plotting.CHECKS.update(checks)
+        drawn[i] = new
+        for p in new if progress else ():
+            progress(p)
+
+    if workers == 1 or len(todo) == 1:
+        for i in todo:
+            done(i, *_draw_entry(i, str(d), str(outdir)))
+    else:
+        # the catalogue's order puts its longest entry (Fig 3 with Fig 2a) first
+        with executors.executor("process", workers=min(workers, len(todo))) as ex:
+            futs = {ex.submit(_draw_entry, i, str(d), str(outdir)): i for i in todo}
+            for f in as_completed(futs):
+                done(futs[f], *f.result())
+    return [p for i in todo for p in drawn[i]]
 
 
 def power_report(ds, outdir, figdir, n_sims: int = 20000, seed: int = 0, progress=None) -> list[str]:

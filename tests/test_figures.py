@@ -1,6 +1,7 @@
 """Every figure renders from datasets alone (PNG and PDF), and `leidensweep fit` writes its tables."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -41,6 +42,43 @@ def test_figures_command(datadir, tmp_path, capsys):
     assert {"fig2a", "fig3", "fig3_detail", "fig2b", "fig2c", "figS3", "crossover", "exponents"} <= set(plotting.CHECKS)
     bad = {k: v for k, v in plotting.CHECKS.items() if any(v.values())}
     assert not bad, bad
+
+
+def _subset(datadir, tmp_path, names, as_names=None):
+    d = tmp_path / "data"
+    d.mkdir()
+    for name, as_name in zip(names, as_names or names):
+        shutil.copy(datadir / f"{name}.nc", d / f"{as_name}.nc")
+    return d
+
+
+def test_figures_on_two_workers_are_the_serial_ones(datadir, tmp_path):
+    """The catalogue drawn on two worker processes gives the same files, byte for byte, and
+    the same layout checks (sent back to this process) as drawn here, one after the other."""
+    from leidensweep import plotting
+    from leidensweep.reports import draw_figures
+
+    d = _subset(datadir, tmp_path, ["fig2c", "figS3"])
+    out, checks = {}, {}
+    for w in (1, 2):
+        plotting.CHECKS.clear()
+        paths = draw_figures(d, tmp_path / f"w{w}", workers=w)
+        out[w] = {p.name: p.read_bytes() for p in paths if p.suffix == ".png"}
+        checks[w] = dict(plotting.CHECKS)
+    assert set(out[1]) == {"fig2c.png", "figS3.png"}
+    assert out[1] == out[2]
+    assert checks[1] == checks[2] and set(checks[1]) == {"fig2c", "figS3"}
+
+
+def test_wrong_dataset_in_a_worker_is_one_line(datadir, tmp_path, capsys):
+    """A dataset under a figure's name that is not its sweep (a lambda sweep as fig2c) is
+    refused in one line naming the file, from inside a pool worker."""
+    from leidensweep.cli import main
+
+    d = _subset(datadir, tmp_path, ["fig3", "figS3"], ["fig2c", "figS3"])
+    assert main(["figures", "--data", str(d), "-o", str(tmp_path / "out"), "--workers", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fig2c.nc" in err[0] and "not the dataset of this figure" in err[0], err
 
 
 def test_fit_command_tables(datadir, tmp_path, capsys):
