@@ -27,6 +27,26 @@ from ..film import reynolds_jacobian
 from .scene import DropSettings, NDScene
 
 
+#: LAPACK's dense LU and solve, called directly: scipy.linalg's lu_factor and lu_solve wrap
+#: every call for batched arrays (scipy >= 1.15), about 30 us a call, and a step makes five.
+_GETRF, _GETRS = sla.get_lapack_funcs(("getrf", "getrs"), (np.empty((1, 1)),))
+
+
+def dense_lu(J: np.ndarray):
+    """The LU factors of the square J (overwritten), as scipy.linalg.lu_factor gives them;
+    LinAlgError where a pivot is exactly zero."""
+    lu, piv, info = _GETRF(J, overwrite_a=True)
+    if info != 0:
+        raise sla.LinAlgError(f"getrf: info = {info} (a zero pivot)")
+    return lu, piv
+
+
+def dense_solve(factors, b: np.ndarray) -> np.ndarray:
+    """The solution of J x = b from :func:`dense_lu`'s factors (b overwritten)."""
+    x, _ = _GETRS(factors[0], factors[1], b, overwrite_b=True)
+    return x
+
+
 @dataclass(frozen=True)
 class History:
     """What a BDF step needs of the past: the last state and the increments of the step
@@ -84,11 +104,11 @@ class ChordNewton:
             if fresh:
                 try:
                     J = self.jacobian_of(P, h0, q, a, t, k, h, hdot)
-                    self._lu = (sla.lu_factor(J, check_finite=False), k.c0)
+                    self._lu = (dense_lu(J), k.c0)
                 except (ValueError, sla.LinAlgError):
                     return None
             rn_prev = rn
-            dx = sla.lu_solve(self._lu[0], -R, check_finite=False)
+            dx = dense_solve(self._lu[0], -R)
             dP = np.zeros_like(P)
             dP[:m] = dx[:m]
             dq = dx[m + 2:]
