@@ -75,6 +75,65 @@ def test_the_damping_dissipates_what_the_sphere_loses(worked_modal):
     assert float(np.max(np.abs(total - total[0]))) / H.elastic[0] < 2e-3
 
 
+def test_a_free_flight_rings_each_mode_as_the_damped_oscillator(worked_modal):
+    """ElasticDropSystem.free_flight against scipy's integration of the modal equations
+    y' = Omega u, u' = -Omega y - 2 zeta Omega u over a quarter period of the lowest mode,
+    every mode started at random."""
+    from scipy.integrate import solve_ivp
+
+    _, _, _, sp, _ = _free(worked_modal, zeta=0.05)
+    N, Om = sp.N, sp.Om
+    q = np.zeros(sp.nq)
+    q[:2 * N] = np.random.default_rng(3).standard_normal(2 * N)
+    tau = 0.5 * math.pi / Om[0]
+    ref = solve_ivp(lambda t, z: np.r_[Om * z[N:], -Om * z[:N] - 2 * 0.05 * Om * z[N:]], (0, tau), q[:2 * N],
+                    method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+    got, hdot = sp.free_flight(q, tau)
+    assert np.max(np.abs(got[:2 * N] - ref)) < 1e-8 * np.max(np.abs(ref))
+    assert np.all(got[2 * N:] == 0)                                    # no contact in flight
+    assert np.allclose(hdot, sp.A @ (Om * got[N:2 * N]), rtol=1e-12, atol=1e-15)
+
+
+def test_a_thrown_sphere_flies_exactly(worked_modal):
+    """A dry ringing sphere thrown up (no film: the flight starts after the first step):
+    the flight is ballistic to its apex, where the run stops, and its energy (kinetic,
+    gravitational, the modes' and what the damping took) is constant to round-off."""
+    pt, u, _, _ = worked_modal
+    gap, nd, _, sp, y0 = _free(worked_modal, zeta=0.05)
+    st = DropSettings(stop_at="apex", bounces=1)
+    nd = replace(nd, t_end=1e7)                                       # the apex at 1.4e5 T
+    V0 = 0.2 * u.T / pt.scales.delta_H                                # 0.2 m/s up
+    res = integrate(gap, sp.lam, sp.Gamma, sp.eps, nd, {**y0, "V": V0}, st, system=sp)
+    H = res.history
+    assert res.outcome == "float" and res.flights == 1 and res.steps == 1
+    t1, h1, V1 = H.t[1], H.h0[1], H.V[1]                              # after the one step
+    assert res.t_apex[0] == pytest.approx(t1 + V1 / sp.Gamma, rel=1e-12)
+    # as the bounce table reads it: the apex is a sample of the flight
+    assert np.interp(res.t_apex[0], H.t, H.h0) == pytest.approx(h1 + V1**2 / (2 * sp.Gamma), rel=1e-12)
+    total = (H.kinetic + H.elastic + H.gravity + H.damping_work)[1:]
+    assert np.max(np.abs(total - total[0])) < 1e-12 * np.max(np.abs(total))
+    assert H.damping_work[-1] > 0.5 * H.elastic[1]                    # the modes have rung down
+
+
+@pytest.mark.slow
+def test_an_exact_flight_is_the_stepped_one():
+    """One bounce of the worked sphere from 3 mm onto the hot plate, its flight
+    propagated exactly or stepped through (rtol 1e-4): the same impact and restitution (the
+    flight begins after the rebound), the apex within 2e-4 (measured 5.5e-5: the film's
+    force above the start height, below 1e-3 of the weight, which the release neglects too),
+    on fewer than half the steps (measured 0.37)."""
+    out = {}
+    for exact in (True, False):
+        st = DropSettings(rtol=1e-4, bounces=1, stop_at="apex", exact_flight=exact)
+        out[exact] = api.drop(DropScene(height=3e-3, t_end=1.0), settings=st, elasticity="dynamic")
+    (a,), (b,) = out[True].bounces, out[False].bounces
+    assert out[True].result.flights == 1 and out[False].result.flights == 0
+    assert a["impact_velocity"] == pytest.approx(b["impact_velocity"], rel=1e-9)
+    assert a["restitution"] == pytest.approx(b["restitution"], rel=1e-6)
+    assert a["apex_height_m"] == pytest.approx(b["apex_height_m"], rel=2e-4)
+    assert out[True].result.steps < 0.5 * out[False].result.steps
+
+
 def test_the_contact_law_is_c1_at_the_contact_height_and_its_derivative_exact():
     hc, kc = 0.3, 7.0
     h = np.array([0.05, 0.1, 0.2, 0.299999, 0.3, 0.31, 2.0])

@@ -123,6 +123,18 @@ class ElasticDropSystem(ChordNewton):
         u = q[self.N:2 * self.N]
         return self.gapmodel.energy_factor * 2.0 * self.zeta * float(np.sum(self.Om**3 * u * u))
 
+    def free_flight(self, q, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q, dh/dt of the modes) after tau [T] of flight without load (no film, no contact):
+        each mode a free damped oscillator, y'' + 2 zeta Omega y' + Omega^2 y = 0, solved
+        exactly (zeta < 1)."""
+        N, Om = self.N, self.Om
+        y0, v0 = q[:N], Om * q[N:2 * N]
+        sig, wd = self.zeta * Om, Om * np.sqrt(1.0 - self.zeta**2)
+        e, c, s = np.exp(-sig * tau), np.cos(wd * tau), np.sin(wd * tau)
+        y = e * (y0 * c + (v0 + sig * y0) / wd * s)
+        yd = e * (v0 * c - (sig * v0 + Om**2 * y0) / wd * s)
+        return np.concatenate((y, yd / Om, np.zeros(self.mc))), self.A @ yd
+
     # the step -------------------------------------------------------------------------------
     def rates(self, P, h0, V, q, a, k: History):
         dh = self.increment(P - k.P, h0 - k.h0, q - k.q, a - k.a)

@@ -1,7 +1,8 @@
 """Time integration of the drop system: variable-step BDF2 (BDF1 for the first step) with the
-local error estimated from the linear predictor (:class:`StepController`), the bookkeeping of
-works, vapour balance and frames (:class:`Recorder`), and the events that end a run as
-trackers (:class:`Touchdown`, :class:`Apex`, :class:`Settled`), checked after every step.
+local error estimated from the linear predictor (:class:`StepController`), a ringing sphere's
+free flights between bounces propagated exactly (:class:`Flight`), the bookkeeping of works,
+vapour balance and frames (:class:`Recorder`), and the events that end a run as trackers
+(:class:`Touchdown`, :class:`Apex`, :class:`Settled`), checked after every step.
 
 A run also stops at its caps (the wall time, the step count): outcome "stopped", with the
 state it reached and which cap (docs/dynamics.md).
@@ -70,6 +71,7 @@ class DropResult:
     steps: int = 0
     rejected: int = 0
     newton_iterations: int = 0
+    flights: int = 0                # free flights propagated exactly (Flight)
     wall_time_s: float = 0.0
     message: str = ""
     lam: float = math.nan
@@ -187,6 +189,58 @@ class Settled:
         return None
 
 
+class Flight:
+    """A ringing sphere's free flight, propagated exactly instead of stepped.
+
+    Once the sphere has lifted off (rising, no gap below the contact height) to where the
+    rigid sphere's squeeze force, squeeze |V| / D of its net weight, and the film's own force
+    are below `start_force` of it, as where a release's integration starts
+    (run.start_state), the film and the contact are dropped: the rigid motion is
+    ballistic under the net weight, D = D_0 + V_0 t - Gamma (1 - s) t^2 / 2, and each mode
+    rings as a free damped oscillator (ElasticDropSystem.free_flight).  The flight ends back
+    at the height it began, falling as fast as it rose (the film's force is then that small
+    again), or at t_end; the steps resume there from rest of the film (P = 0).  In flight
+    the steps would follow the modes' ringing (about 40 a period of the lowest mode, 4 ms for
+    the worked sphere) over the whole flight.  Recorded at SAMPLES even times, the apex and
+    the frame times; constant-step runs (the convergence studies) step every flight."""
+
+    #: samples of a flight's history (besides its apex and frame times)
+    SAMPLES = 32
+
+    def __init__(self, sp, nd: NDScene, st: DropSettings, fixed_dt):
+        self.sp = sp
+        self.on = bool(sp.nq) and nd.inertia and not nd.string and st.exact_flight and fixed_dt is None
+        self.g = sp.Gamma * (1.0 - nd.support_fraction)   # the net weight's deceleration [delta_H / T^2]
+        self.limit = st.start_force * (1.0 - nd.support_fraction)
+        self.start_force, self.squeeze, self.hc = st.start_force, nd.squeeze, nd.contact_height
+        self.count = 0
+
+    def begins(self, x: StepState) -> bool:
+        # the film's own force alone is not enough: it passes through 0 as a compression
+        # ends, where the suction of the lift-off begins
+        return (self.on and self.g > 0.0 and x.V > 0.0 and self.squeeze * x.V < self.start_force * x.h0
+                and abs(x.f) < self.limit and float(np.min(x.h)) > self.hc)
+
+    def times(self, x: StepState, t_end: float, frame_times) -> np.ndarray:
+        """The sample times of the flight that begins at x (after x.t, its last t_end or its return)."""
+        t1 = min(x.t + 2.0 * x.V / self.g, t_end)
+        ts = np.linspace(x.t, t1, self.SAMPLES + 1)[1:]
+        apex = x.t + x.V / self.g
+        extra = [f for f in frame_times if x.t < f < t1] + ([apex] if apex < t1 else [])
+        return np.union1d(ts, extra)
+
+    def state(self, x: StepState, t: float) -> tuple[StepState, np.ndarray]:
+        """(state, dh/dt) at time t of the flight that began at x."""
+        sp, tau = self.sp, t - x.t
+        q, hdot_modes = sp.free_flight(x.q, tau)
+        h0, V = x.h0 + x.V * tau - 0.5 * self.g * tau * tau, x.V - self.g * tau
+        P = np.zeros_like(x.P)
+        h = sp.gap(P, h0, x.a, q)
+        n = x.P.size
+        inc = (np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n), np.zeros(sp.nq))
+        return StepState(t, P, h0, V, x.a, h, inc, 0.0, sp.support(t, h0)[0], q), V + hdot_modes
+
+
 class Recorder:
     """The run's time series and frames, and the works, vapour balance and volumes per step."""
 
@@ -259,6 +313,23 @@ class Recorder:
             self.frame(new)
             self.next_frame += 1
 
+    def coast(self, x: StepState, new: StepState) -> None:
+        """A flight's sample (Flight): the support's work, the gel's dissipation (all the modes
+        lose: nothing else acts on them in flight), the vapour made, the record and frames.
+        The film is not solved in flight: its work is nil, its mass-balance and residual
+        entries 0."""
+        sp = self.sp
+        self.W_sup += 0.5 * (new.s + x.s) * (new.h0 - x.h0)
+        self.W_damp += sp.modal_energy(x.q) - sp.modal_energy(new.q)
+        prod = self.production(new.h)
+        self.evap += 0.5 * (new.t - x.t) * (prod + self.rate_prev)
+        self.rate_prev = prod
+        sp.last_residual = 0.0
+        self.record(new, 0.0)
+        while self.next_frame < len(self.frame_times) and new.t >= self.frame_times[self.next_frame] * (1 - 1e-12):
+            self.frame(new)
+            self.next_frame += 1
+
     def history(self, x: StepState) -> DropHistory:
         if not self.frames["t"] or self.frames["t"][-1] != x.t:  # the last state as a frame
             self.frame(x)
@@ -277,6 +348,7 @@ class Integrator:
         self.rec = Recorder(sp, nd, st)
         self.ctrl = StepController(st.rtol, nd.v_scale, nd.inertia)
         self.touchdown, self.apex, self.settled = Touchdown(), Apex(), Settled()
+        self.flight = Flight(sp, nd, st, fixed_dt)
         self.trackers = (self.touchdown, self.apex, self.settled)
         self.steps = self.rejected = self.newton_its = 0
         self.dt_prev = None
@@ -330,6 +402,20 @@ class Integrator:
                 return ended
         return None
 
+    def fly(self, x: StepState):
+        """(the state where the flight that begins at x ends, (outcome, message) if an event
+        ended the run in it): its samples recorded and shown to the trackers."""
+        fl = self.flight
+        fl.count += 1
+        for t in fl.times(x, self.nd.t_end, self.rec.frame_times):
+            new, hdot = fl.state(x, t)
+            self.rec.coast(x, new)
+            ended = self.event(x, new, hdot, t - x.t)
+            x = new
+            if ended:
+                return x, ended
+        return x, None
+
     def cap(self, x: StepState, t0w: float):
         """(outcome, message) when a cap or t_end ends the run before the next step, else None.
         A cap is a resource limit, not a result: the run is "stopped" with the state it
@@ -375,6 +461,11 @@ class Integrator:
             self.dt_prev = dt
             if self.fixed_dt is None:
                 dt *= self.ctrl.grow()
+            if self.flight.begins(x):
+                x, ended = self.fly(x)
+                if ended:
+                    return x, *ended
+                self.dt_prev, self.back = None, None   # the steps resume from one state: BDF1
 
 
 def integrate(gap: Gap, lam: float, Gamma: float, eps: float, nd: NDScene, y_start: dict,
@@ -403,5 +494,6 @@ def integrate(gap: Gap, lam: float, Gamma: float, eps: float, nd: NDScene, y_sta
     x, outcome, msg = it.run(x, t0w, progress)
     return DropResult(outcome=outcome, r=gap.problem.r.copy(), history=it.rec.history(x), units=None,
                       t_touch=it.touchdown.t, t_settle=it.settled.t, t_apex=tuple(it.apex.times), steps=it.steps,
-                      rejected=it.rejected, newton_iterations=it.newton_its, wall_time_s=time.perf_counter() - t0w,
+                      rejected=it.rejected, newton_iterations=it.newton_its, flights=it.flight.count,
+                      wall_time_s=time.perf_counter() - t0w,
                       message=msg, lam=lam)

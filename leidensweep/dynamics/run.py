@@ -75,6 +75,13 @@ def choose_elasticity(material: Material, scale: Scales, scene: DropScene, asked
                             " mode: the sphere follows its load")
 
 
+def squeeze_time(units: Units, scene: DropScene) -> float:
+    """6 pi eta R^2 / W_net [s]: the rigid sphere's squeeze force over its net weight is this
+    times v / D (its speed over its gap)."""
+    m = units.material
+    return 6.0 * math.pi * m.eta * m.R**2 / (units.scales.F * (1.0 - scene.support_fraction))
+
+
 def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float, float, float]:
     """(D, downward speed, free-fall time) where the integration starts, all SI.
 
@@ -85,12 +92,10 @@ def start_state(units: Units, scene: DropScene, st: DropSettings) -> tuple[float
     t_end (D = H - V t - g (1 - F) t^2 / 2): the run then reports that state, not one it never
     reached.  A string-held sphere starts at H at rest (the string carries it), as does a
     release below that point."""
-    m = units.material
-    W_net = units.scales.F * (1.0 - scene.support_fraction)
     if scene.string or not scene.with_inertia:  # held, or in force balance (no free fall)
         return scene.height, 0.0, 0.0
-    c = 6.0 * math.pi * m.eta * m.R**2 / (st.start_force * W_net)
-    g_eff = m.g * (1.0 - scene.support_fraction)
+    c = squeeze_time(units, scene) / st.start_force
+    g_eff = units.material.g * (1.0 - scene.support_fraction)
     D = scene.height
     for _ in range(60):  # D = c v(D), v(D)^2 = V^2 + 2 g_eff (H - D): a contraction
         v = math.sqrt(scene.velocity**2 + 2.0 * g_eff * max(scene.height - D, 0.0))
@@ -140,7 +145,8 @@ def run(material: Material, scale: Scales, scene: DropScene, compliance: "str | 
                  support_fraction=scene.support_fraction, contact_height=scene.contact_height / dH,
                  t_end=max(scene.t_end / T - t_fall / T, 0.0), inertia=scene.with_inertia,
                  evaporation=scene.evaporation, ablation=scene.ablation, v_scale=max(v * T / dH, 1e-3 * h_est * omega),
-                 film=scene.film, contact_modulus=material.E / scale.P_H)
+                 film=scene.film, contact_modulus=material.E / scale.P_H,
+                 squeeze=squeeze_time(u, scene) / T if scene.film and scene.support_fraction < 1 else 0.0)
     if ringing is not None:
         nd = replace(nd, inertia=True)
         system = ElasticDropSystem(gap, lam, u.Gamma, u.eps, nd, drop_settings, ringing.damping, ringing.hardness,
@@ -268,7 +274,7 @@ class DropRun:
         r = self.result
         out = {"outcome": r.outcome, "t_touch": self.t_touch, "t_settle": self.t_settle,
                "t_apex": [self._s(t) for t in r.t_apex], "min_gap_m": self.min_gap_m, "steps": r.steps,
-               "rejected_steps": r.rejected, "newton_iterations": r.newton_iterations,
+               "rejected_steps": r.rejected, "newton_iterations": r.newton_iterations, "flights": r.flights,
                "wall_time_s": r.wall_time_s, "final": self.final(), "lam": r.lam, "compliance": self.compliance,
                "quasi_static_ratio": self.quasi_static_ratio, "energy_error": self.energy_error,
                "elasticity": self.elasticity, "elasticity_reason": self.elasticity_reason,

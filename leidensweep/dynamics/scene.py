@@ -217,6 +217,8 @@ class DropSettings:
     frames: int = 48              # h(r, t), P(r, t) stored at about this many times
     contact_frames: bool = False  # ... and at every step of a compression (film force above the weight)
     start_force: float = 1e-3     # integration starts where the rigid squeeze force is this fraction of W
+    exact_flight: bool = True     # a ringing sphere's flight, where the film force is below start_force of
+    #                               its net weight, propagated exactly (integrator.Flight), not stepped
     dt_first: float = 1e-3        # first step, in units of the film time T
     stop_at: StopAt = _default("stop_at")   # a free drop's float is decided at the first apex, or when settled
     bounces: int = _default("bounces")      # with stop_at = apex: stop at this apex
@@ -323,6 +325,7 @@ class NDScene:
     v_scale: float            # the velocity scale of the error control
     film: bool = True
     contact_modulus: float = 1.0   # E / P_H: the contact law's pressure scale
+    squeeze: float = 0.0      # the rigid squeeze force over the net weight is squeeze |V| / D (0: no film)
 
     @property
     def string(self) -> bool:
