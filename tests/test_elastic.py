@@ -116,6 +116,22 @@ def test_a_thrown_sphere_flies_exactly(worked_modal):
 
 
 @pytest.mark.slow
+def test_a_dry_rebound_flies_as_stepped():
+    """A dry impact (no film: nothing is neglected in flight) to its rebound apex, the flight
+    exact (the default) and stepped through (exact_flight=False, the API's keyword): the same
+    restitution, the apex within 1e-6 (measured 7e-8), on 319 steps instead of 5,877."""
+    out = {}
+    for exact in (True, False):
+        run, _, _, _ = _dry_impact(0.05, stop_at="apex", t_end=1.0, exact_flight=exact)
+        out[exact] = run
+    (a,), (b,) = out[True].bounces, out[False].bounces
+    assert out[True].result.flights == 1 and out[False].result.flights == 0
+    assert a["restitution"] == pytest.approx(b["restitution"], rel=1e-9)
+    assert a["apex_height_m"] == pytest.approx(b["apex_height_m"], rel=1e-6)
+    assert out[True].result.steps < 0.2 * out[False].result.steps
+
+
+@pytest.mark.slow
 def test_an_exact_flight_is_the_stepped_one():
     """One bounce of the worked sphere from 3 mm onto the hot plate, its flight
     propagated exactly or stepped through (rtol 1e-4): the same impact and restitution (the
@@ -146,17 +162,18 @@ def test_the_contact_law_is_c1_at_the_contact_height_and_its_derivative_exact():
     assert np.all(np.diff(p[:4]) < 0)                # it grows as the gap closes
 
 
-def _dry_impact(a_over_R, rtol=1e-3, damping=0.0):
+def _dry_impact(a_over_R, rtol=1e-3, damping=0.0, **run):
     """A dry impact of a small stiff sphere (R = 0.125 mm, E = 1 MPa: gravity 0.1 % of the
     peak force) at the speed whose Hertz contact radius is a_over_R R (a = sqrt(R delta),
-    delta from the impact energy), just above the plate, to shortly after lift-off."""
+    delta from the impact energy), just above the plate, to shortly after lift-off (run:
+    other drop keywords, t_end among them)."""
     R, E, rho, nu = 1.25e-4, 1e6, 1000.0, 0.5
     Es = E / (1 - nu**2)
     V = math.sqrt(a_over_R**5 * 4 * Es / (5 * math.pi * rho))
     m = 4 / 3 * math.pi * rho * R**3
     tc = 2.87 * (m**2 / (R * Es**2 * V)) ** 0.2
-    run = api.drop(R=R, E=E, height=2e-6, velocity=V, t_end=2e-6 / V + 1.5 * tc, film=False, contact_height=1e-8,
-                   elasticity="dynamic", damping=damping, rtol=rtol)
+    run = api.drop(R=R, E=E, height=2e-6, velocity=V, film=False, contact_height=1e-8, elasticity="dynamic",
+                   damping=damping, rtol=rtol, **{"t_end": 2e-6 / V + 1.5 * tc, **run})
     b = run.bounces[0]
     v = b["impact_velocity"]
     return run, b, 2.87 * (m**2 / (R * Es**2 * v)) ** 0.2, (15 * m * v**2 / (16 * Es * math.sqrt(R))) ** 0.4

@@ -161,6 +161,9 @@ DROP_PARAMS: tuple[DropParam, ...] = (
     DropParam("stop_at", "apex", "1", " | ".join(s.value for s in StopAt),
               "decide a float when settled, or at the first rebound apex", choices=tuple(s.value for s in StopAt),
               target="settings"),
+    DropParam("exact_flight", True, "1", "0 (stepped through, the film's force in it) or 1",
+              "a ringing sphere's flights between bounces propagated exactly (--no-exact-flight: stepped"
+              " through, the film's force above 1e-3 of the weight in them)", flag=True, target="settings"),
     DropParam("settle_tol", 1e-5, "1", "0 <= tol < 1 (0: run to t_end)",
               "settled: force balance and rates below this (0: never, run to --t-end)", 0.0, 1.0,
               low_open=False, target="settings"),
@@ -205,7 +208,8 @@ FIXED_STEP_NEWTON_TOL = 1e-10
 @dataclass(frozen=True)
 class DropSettings:
     """Integrator settings (dimensionless unless stated); rtol, stop_at, settle_tol, bounces,
-    max_time_s and max_steps are validated by DROP_PARAMS, the rest are numerical internals."""
+    exact_flight, max_time_s and max_steps are validated by DROP_PARAMS, the rest are
+    numerical internals."""
 
     rtol: float = _default("rtol")              # local error per step, relative (gap, velocity)
     newton_tol: float | None = None  # max scaled residual of a step's Newton solve (None: NEWTON_PER_RTOL
@@ -217,14 +221,14 @@ class DropSettings:
     frames: int = 48              # h(r, t), P(r, t) stored at about this many times
     contact_frames: bool = False  # ... and at every step of a compression (film force above the weight)
     start_force: float = 1e-3     # integration starts where the rigid squeeze force is this fraction of W
-    exact_flight: bool = True     # a ringing sphere's flight, where the film force is below start_force of
-    #                               its net weight, propagated exactly (integrator.Flight), not stepped
+    exact_flight: bool = _default("exact_flight")   # a ringing sphere's flights propagated exactly
+    #                                                 (integrator.Flight), not stepped
     dt_first: float = 1e-3        # first step, in units of the film time T
     stop_at: StopAt = _default("stop_at")   # a free drop's float is decided at the first apex, or when settled
     bounces: int = _default("bounces")      # with stop_at = apex: stop at this apex
 
     def __post_init__(self):
-        for name in ("rtol", "max_time_s", "max_steps", "settle_tol", "stop_at", "bounces"):
+        for name in ("rtol", "max_time_s", "max_steps", "settle_tol", "stop_at", "bounces", "exact_flight"):
             object.__setattr__(self, name, PARAM[name].check(getattr(self, name)))
         object.__setattr__(self, "stop_at", StopAt(self.stop_at))
 
