@@ -115,6 +115,19 @@ def test_a_thrown_sphere_flies_exactly(worked_modal):
     assert H.damping_work[-1] > 0.5 * H.elastic[1]                    # the modes have rung down
 
 
+@pytest.mark.parametrize("t_end, flights", [(1e-3, 0), (5e4, 1)])
+def test_a_flight_ends_at_t_end(worked_modal, t_end, flights):
+    """t_end at the first step (no flight left to fly) or inside the flight (its apex at
+    1.4e5 T): the run ends there, its record strictly increasing in time."""
+    pt, u, _, _ = worked_modal
+    gap, nd, _, sp, y0 = _free(worked_modal, zeta=0.05)
+    res = integrate(gap, sp.lam, sp.Gamma, sp.eps, replace(nd, t_end=t_end),
+                    {**y0, "V": 0.2 * u.T / pt.scales.delta_H}, DropSettings(stop_at="apex"), system=sp)
+    t = res.history.t
+    assert res.outcome == "running" and res.flights == flights and res.steps == 1
+    assert t[-1] == pytest.approx(t_end, rel=1e-12) and np.all(np.diff(t) > 0)
+
+
 @pytest.mark.slow
 def test_a_dry_rebound_flies_as_stepped():
     """A dry impact (no film: nothing is neglected in flight) to its rebound apex, the flight

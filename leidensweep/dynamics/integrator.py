@@ -213,17 +213,19 @@ class Flight:
         self.g = sp.Gamma * (1.0 - nd.support_fraction)   # the net weight's deceleration [delta_H / T^2]
         self.limit = st.start_force * (1.0 - nd.support_fraction)
         self.start_force, self.squeeze, self.hc = st.start_force, nd.squeeze, nd.contact_height
+        self.t_end = nd.t_end
         self.count = 0
 
     def begins(self, x: StepState) -> bool:
         # the film's own force alone is not enough: it passes through 0 as a compression
         # ends, where the suction of the lift-off begins
-        return (self.on and self.g > 0.0 and x.V > 0.0 and self.squeeze * x.V < self.start_force * x.h0
-                and abs(x.f) < self.limit and float(np.min(x.h)) > self.hc)
+        return (self.on and self.g > 0.0 and x.V > 0.0 and x.t < self.t_end * (1 - 1e-12)
+                and self.squeeze * x.V < self.start_force * x.h0 and abs(x.f) < self.limit
+                and float(np.min(x.h)) > self.hc)
 
-    def times(self, x: StepState, t_end: float, frame_times) -> np.ndarray:
+    def times(self, x: StepState, frame_times) -> np.ndarray:
         """The sample times of the flight that begins at x (after x.t, its last t_end or its return)."""
-        t1 = min(x.t + 2.0 * x.V / self.g, t_end)
+        t1 = min(x.t + 2.0 * x.V / self.g, self.t_end)
         ts = np.linspace(x.t, t1, self.SAMPLES + 1)[1:]
         apex = x.t + x.V / self.g
         extra = [f for f in frame_times if x.t < f < t1] + ([apex] if apex < t1 else [])
@@ -405,10 +407,10 @@ class Integrator:
     def fly(self, x: StepState):
         """(the state where the flight that begins at x ends, (outcome, message) if an event
         ended the run in it): its samples recorded and shown to the trackers."""
-        fl = self.flight
+        fl, x0 = self.flight, x
         fl.count += 1
-        for t in fl.times(x, self.nd.t_end, self.rec.frame_times):
-            new, hdot = fl.state(x, t)
+        for t in fl.times(x0, self.rec.frame_times):
+            new, hdot = fl.state(x0, t)
             self.rec.coast(x, new)
             ended = self.event(x, new, hdot, t - x.t)
             x = new
