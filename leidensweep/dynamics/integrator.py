@@ -104,6 +104,11 @@ class StepState:
     q: np.ndarray = field(default_factory=lambda: np.zeros(0))   # the solid's own state (a ringing sphere)
 
 
+def no_increments(n: int, nq: int) -> tuple:
+    """StepState.inc where no step led to the state (the start, a flight's sample)."""
+    return np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n), np.zeros(nq)
+
+
 @dataclass
 class StepController:
     """The step size from the local error: err = C |y - y_pred| / (rtol scale), C = 0.2 for BDF2
@@ -238,9 +243,8 @@ class Flight:
         h0, V = x.h0 + x.V * tau - 0.5 * self.g * tau * tau, x.V - self.g * tau
         P = np.zeros_like(x.P)
         h = sp.gap(P, h0, x.a, q)
-        n = x.P.size
-        inc = (np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n), np.zeros(sp.nq))
-        return StepState(t, P, h0, V, x.a, h, inc, 0.0, sp.support(t, h0)[0], q), V + hdot_modes
+        return (StepState(t, P, h0, V, x.a, h, no_increments(P.size, sp.nq), 0.0, sp.support(t, h0)[0], q),
+                V + hdot_modes)
 
 
 class Recorder:
@@ -267,7 +271,9 @@ class Recorder:
         sp = self.sp
         return float(np.sum(sp.e * sp.lam * sp.area[: sp.m] / h[: sp.m]))
 
-    def record(self, x: StepState, merr: float) -> None:
+    def record(self, x: StepState, merr: float, residual: float | None = None) -> None:
+        """The state's entry of every series; residual: its Newton residual (default: the
+        system's last accepted one)."""
         sp, H = self.sp, self.hist
         hn, rn = neck_of(sp.prob.r, x.h)
         on = np.nonzero(x.h < self.nd.contact_height)[0]
@@ -275,7 +281,7 @@ class Recorder:
                 float(sp.prob.r[on[-1]]) if on.size else 0.0,
                 x.V * x.V / (2.0 * sp.Gamma) if self.nd.inertia else 0.0, x.h0, self.W_film, self.W_sup,
                 sp.modal_energy(x.q) + sp.residual_energy(x.P, x.q), self.W_con, self.W_damp, merr,
-                sp.last_residual, self.evap, self.abl)
+                sp.last_residual if residual is None else residual, self.evap, self.abl)
         for k, v in zip(self.SERIES, vals):
             H[k].append(v)
 
@@ -311,6 +317,10 @@ class Recorder:
         self.record(new, merr)
         if self.contact_frames and new.f > 1.0:
             self.frame(new)
+        self.frames_due(new)
+
+    def frames_due(self, new: StepState) -> None:
+        """new as the frame of each frame time it has reached."""
         while self.next_frame < len(self.frame_times) and new.t >= self.frame_times[self.next_frame] * (1 - 1e-12):
             self.frame(new)
             self.next_frame += 1
@@ -326,11 +336,8 @@ class Recorder:
         prod = self.production(new.h)
         self.evap += 0.5 * (new.t - x.t) * (prod + self.rate_prev)
         self.rate_prev = prod
-        sp.last_residual = 0.0
-        self.record(new, 0.0)
-        while self.next_frame < len(self.frame_times) and new.t >= self.frame_times[self.next_frame] * (1 - 1e-12):
-            self.frame(new)
-            self.next_frame += 1
+        self.record(new, 0.0, residual=0.0)
+        self.frames_due(new)
 
     def history(self, x: StepState) -> DropHistory:
         if not self.frames["t"] or self.frames["t"][-1] != x.t:  # the last state as a frame
@@ -490,8 +497,8 @@ def integrate(gap: Gap, lam: float, Gamma: float, eps: float, nd: NDScene, y_sta
     a = np.zeros(n)
     q = np.array(y_start["q"], float) if "q" in y_start else np.zeros(sp.nq)
     h0, V, t = float(y_start["h0"]), float(y_start["V"]), float(y_start.get("t", 0.0))
-    x = StepState(t, P, h0, V, a, sp.gap(P, h0, a, q), (np.zeros(n), 0.0, 0.0, np.zeros(n), np.zeros(n),
-                                                        np.zeros(sp.nq)), sp.force(P, q), sp.support(t, h0)[0], q)
+    x = StepState(t, P, h0, V, a, sp.gap(P, h0, a, q), no_increments(n, sp.nq), sp.force(P, q),
+                  sp.support(t, h0)[0], q)
     it = Integrator(sp, nd, st, fixed_dt)
     x, outcome, msg = it.run(x, t0w, progress)
     return DropResult(outcome=outcome, r=gap.problem.r.copy(), history=it.rec.history(x), units=None,
