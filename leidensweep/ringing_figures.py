@@ -7,8 +7,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from scipy.fft import rfft, rfftfreq
 
+from .dynamics.bounces import gap_spectrum
 from .plotting import colormap, save, subplots
 
 
@@ -105,18 +105,17 @@ def impact_spacetime(ds, outdir, name="impact_spacetime"):
     a.set_title("(a) the gap through one impact", fontsize=9)
     tc, hc = t[sel], h[sel][:, 0]
     if tc.size >= 8:
-        n = 1024
-        tu = np.linspace(tc[0], tc[-1], n)
-        xu = np.interp(tu, tc, hc)
-        s = (tu - tu[0]) / (tu[-1] - tu[0])
-        xu = xu - np.polyval(np.polyfit(s, xu, 3), s)   # the compression's envelope
-        p = np.abs(rfft(xu * np.hanning(n))) ** 2
-        f = rfftfreq(n, d=(tu[-1] - tu[0]) / (n - 1))
+        f, p, _ = gap_spectrum(tc, hc)    # the spectrum the bounce's frequency is read from
         b.semilogy(f[1:], p[1:] / p[1:].max(), "-", color="k", lw=1.0)
         b.set_xlim(0, min(f[-1], 5e3))
-    modes = json.loads(ds.attrs["summary"]).get("ringing", {}).get("lowest_mode_hz")
+    summary = json.loads(ds.attrs["summary"])
+    modes = summary.get("ringing", {}).get("lowest_mode_hz")
     if modes:
         b.axvline(modes, color="tab:red", lw=0.8, ls="--", label=f"lowest mode {modes:.0f} Hz")
+    gap_hz = next((x["frequency_hz"] for x in summary.get("bounces", []) if x.get("frequency_hz")), None)
+    if gap_hz:
+        b.axvline(gap_hz, color="tab:blue", lw=0.8, ls=":", label=f"the bounce's gap frequency {gap_hz:.0f} Hz")
+    if modes or gap_hz:
         b.legend(fontsize=7)
     b.set_xlabel("frequency [Hz]")
     b.set_ylabel("power of h(0, t), envelope removed (normalised)")

@@ -21,6 +21,19 @@ def test_the_dominant_frequency_of_a_sine_on_a_trend():
     assert dominant_frequency(t, x) == pytest.approx(300.0, abs=1.0 / 0.05)
 
 
+@pytest.mark.parametrize("f0", [800.1, 1436.0, 2208.8])
+def test_the_dominant_frequency_is_refined_between_the_spectral_samples(f0):
+    """A decaying tone (5.6-15 cycles) between the resolution's bins (1 / 7 ms = 143 Hz) on
+    a compression's cubic envelope, as a bounce's gap: found to 1 % of that resolution, where
+    the largest sample of the plain periodogram is off by up to half of it."""
+    rng = np.random.default_rng(1)
+    t = np.sort(rng.uniform(0.0, 7e-3, 900))
+    s = t / 7e-3
+    envelope = 10.0 - 30.0 * s * (1.0 - s) + 4.0 * s**3
+    x = envelope + 0.05 * np.exp(-t / 5e-3) * np.sin(2 * np.pi * f0 * t + 0.3)
+    assert dominant_frequency(t, x) == pytest.approx(f0, abs=0.01 / 7e-3)
+
+
 def test_the_contact_time_interpolates_its_crossings():
     """A gap 1 - sin(pi t) below 0.5 for t in (1/6, 5/6): 2/3, to the linear interpolation's
     error at the crossings."""

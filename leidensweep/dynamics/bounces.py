@@ -9,7 +9,8 @@ the maximum compression (the bottom pole's elastic displacement against the rigi
 the minimum gap, the apex height reached at its end, the peak strain (the contact radius over
 R, the Hertz strain scale; the linear sphere holds below FEM_MAX_LH_OVER_R) and the dominant
 frequency of the gap's oscillation during the compression (the largest peak of the spectrum of
-h(0, t), uniformly resampled, its cubic envelope removed, above two cycles per duration).  A
+h(0, t), uniformly resampled, its cubic envelope removed, windowed and zero-padded, at three or
+more cycles per duration, refined between its samples).  A
 run that stopped inside a compression gives no rebound speed, restitution or contact time for
 that bounce (NaN: null in JSON).
 """
@@ -35,22 +36,42 @@ def _contact_time(t: np.ndarray, g: np.ndarray, hc: float) -> float:
     return total
 
 
-def dominant_frequency(t: np.ndarray, x: np.ndarray) -> float:
-    """The largest peak of the power spectrum of x(t) above two cycles per duration, x
-    resampled uniformly with its cubic trend (the compression's envelope) removed [1 / unit
-    of t] (NaN if too short).  scipy.fft, not scipy.signal:
+def gap_spectrum(t: np.ndarray, x: np.ndarray, pad: int = 8) -> tuple[np.ndarray, np.ndarray, float]:
+    """The power spectrum of x(t) over its duration: x resampled uniformly, its cubic trend
+    (the compression's own slow envelope) removed, a Hann window (its side lobes fall off,
+    so that the envelope's leakage does not pass for a peak), zero-padded `pad`-fold (the
+    spectrum sampled `pad` times finer than its resolution 1 / duration).  Returns the
+    frequencies [1 / unit of t], the power and the duration.  scipy.fft, not scipy.signal:
     the latter's import would add 0.4 s to every command."""
-    if t.size < 8 or t[-1] <= t[0]:
-        return math.nan
     n = int(min(4096, max(64, 4 * t.size)))
     tu = np.linspace(t[0], t[-1], n)
     xu = np.interp(tu, t, x)
     s = (tu - tu[0]) / (tu[-1] - tu[0])
-    xu = xu - np.polyval(np.polyfit(s, xu, 3), s)     # the compression's own slow envelope
-    power = np.abs(rfft(xu)) ** 2
-    f = rfftfreq(n, d=(tu[-1] - tu[0]) / (n - 1))
-    k = 3 + int(np.argmax(power[3:]))                  # above the envelope's 1-2 cycles per duration
-    return float(f[k]) if power[k] > 0 else math.nan
+    xu = xu - np.polyval(np.polyfit(s, xu, 3), s)
+    power = np.abs(rfft(xu * np.hanning(n), pad * n)) ** 2
+    return rfftfreq(pad * n, d=(tu[-1] - tu[0]) / (n - 1)), power, float(tu[-1] - tu[0])
+
+
+def dominant_frequency(t: np.ndarray, x: np.ndarray) -> float:
+    """The largest peak of :func:`gap_spectrum` at three or more cycles per duration (below,
+    the envelope's own 1-2 cycles), refined by a parabola through the log power of its three
+    samples [1 / unit of t] (NaN if too short or flat).  A tone is found to a small fraction
+    of the resolution 1 / duration (tests/test_bounces.py)."""
+    if t.size < 8 or t[-1] <= t[0]:
+        return math.nan
+    f, power, duration = gap_spectrum(t, x)
+    k0 = int(np.searchsorted(f, 3.0 / duration))
+    if k0 >= f.size - 1:
+        return math.nan
+    k = k0 + int(np.argmax(power[k0:-1]))
+    if not power[k] > 0:
+        return math.nan
+    if k == k0 or power[k - 1] <= 0 or power[k + 1] <= 0:
+        return float(f[k])
+    a, b, c = np.log(power[k - 1 : k + 2])
+    denom = a - 2.0 * b + c
+    shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
+    return float(f[k] + shift * (f[1] - f[0]))
 
 
 def bounce_table(H, t_apex: tuple, units, t_start: float, contact_height: float, lH_over_R: float) -> list[dict]:
