@@ -189,7 +189,9 @@ def main():
                   f" cached; the previous solution as guess): fem {t_sw * 1e3:.1f} ms, halfspace"
                   f" {t_hsw * 1e3:.1f} ms ({t_sw / t_hsw:.1f}x).", ""]
         print("\n".join(lines[-12:]), flush=True)
-    lines += gauge_rows() + sweep_rows()
+    lines += ["## Cold fem against cold halfspace, the two alternated", "",
+              "`python scripts/bench_fem.py --ratios`: 7 pairs per scene, one BLAS thread.", ""]
+    lines += interleaved_ratios() + [""] + gauge_rows() + sweep_rows()
     Path(args.out).write_text("\n".join(lines) + "\n")
 
 
