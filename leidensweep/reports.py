@@ -254,7 +254,10 @@ def drop_text(run) -> str:
              f" {num(f['supported_fraction'], '.2f', 100, ' %')} of the weight, the support"
              f" {num(f['support_fraction'], '.2f', 100, ' %')}",
              f"  evidence: max vapour mass-balance error {num(d['mass_error_max'], '.1e')}, energy balance"
-             f" {num(d['energy_error'], '.1e')}, film time / elastic transit {num(d['quasi_static_ratio'], '.3g')}"]
+             f" {num(d['energy_error'], '.1e')}"
+             + (f" (the collocation's work, counted apart: {num(d['collocation_work'], '.1e')})"
+                if d.get("collocation_work") else "")
+             + f", film time / elastic transit {num(d['quasi_static_ratio'], '.3g')}"]
     lines.insert(1, f"  elasticity: {d['elasticity']} ({d['elasticity_reason']})")
     for b in d["bounces"] if run.result.history.elastic.any() else ():   # a ringing sphere's
         lines.append(f"  bounce {b['bounce']}: {'touched' if b['touched'] else 'on vapour'}, impact"

@@ -225,6 +225,8 @@ DROP_VARIABLES = {
     "elastic": ("J", "elastic energy of a ringing sphere (its modes and static correction; 0 when quasi-static)"),
     "contact_work": ("J", "work done on the sphere by the plate's contact law since the start"),
     "damping_work": ("J", "energy dissipated by the gel's damping since the start"),
+    "collocation_work": ("J", "work of the load through the antisymmetric part of a ringing sphere's collocated"
+                         " compliance since the start (not stored as elastic energy; a discretisation's residue)"),
     "mass_error": ("1", "vapour mass balance of the step: |storage - production + outflow| / production"),
     "evaporated": ("m^3", "vapour volume produced since the start"),
     "ablated": ("m^3", "gel volume ablated since the start"),
@@ -252,6 +254,7 @@ def drop_dataset(run):
               "gravity": H.gravity * W * dH, "film_work": H.film_work * W * dH,
               "support_work": H.support_work * W * dH, "elastic": H.elastic * W * dH,
               "contact_work": H.contact_work * W * dH, "damping_work": H.damping_work * W * dH,
+              "collocation_work": H.collocation_work * W * dH,
               "mass_error": H.mass_error, "evaporated": H.evaporated * dH * lH**2,
               "ablated": H.ablated * dH * lH**2}
     data = {k: ("time", v) for k, v in series.items()}

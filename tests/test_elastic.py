@@ -161,6 +161,49 @@ def test_an_exact_flight_is_the_stepped_one():
     assert a["restitution"] == pytest.approx(b["restitution"], rel=1e-6)
     assert a["apex_height_m"] == pytest.approx(b["apex_height_m"], rel=2e-4)
     assert out[True].result.steps < 0.5 * out[False].result.steps
+    # the energy balance, the collocation's work counted apart, closes to the integrator's
+    # error (measured 5.0e-6 both ways), where that work itself is 7.4e-3
+    for r in out.values():
+        assert r.energy_error < 2e-5 and r.collocation_work > 1e-3
+
+
+def test_the_energy_balance_closes_with_the_time_step():
+    """The same bounce at rtol 1e-3 and 1e-4: the energy balance (the collocation's work
+    counted apart) falls with the step (measured 1.25e-4 -> 5.0e-6 on 567 -> 1756 steps: 25x,
+    order 2.9 in the number of steps, BDF2's local error), while the collocation's work
+    stays what it is (7.38e-3, 7.43e-3): a property of the compliance, not of the steps."""
+    runs = [api.drop(DropScene(height=3e-3, t_end=1.0), settings=DropSettings(rtol=rtol, bounces=1, stop_at="apex"),
+                     elasticity="dynamic") for rtol in (1e-3, 1e-4)]
+    coarse, fine = runs
+    assert fine.energy_error < coarse.energy_error / 10
+    order = math.log(coarse.energy_error / fine.energy_error) / math.log(fine.result.steps / coarse.result.steps)
+    assert order > 2.0
+    assert fine.collocation_work == pytest.approx(coarse.collocation_work, rel=0.05)
+
+
+def test_the_collocation_work_closes_the_static_corrections_energy(worked_modal):
+    """Loads p_k on the ringing sphere's static correction G_res: the trapezoid of their work
+    on its displacement, sum (p_k + p_k+1)/2 . diag(wt) G_res (p_k+1 - p_k), is the change of
+    its stored energy 1/2 p.S.p plus the collocation's work, sum p_k . K p_k+1 (S and K the
+    symmetric and antisymmetric parts of diag(wt) G_res), to round-off; the latter is not
+    small (the compliance is 4 % asymmetric), so the balance needs it."""
+    _, _, _, sp, _ = _free(worked_modal)
+    rng = np.random.default_rng(5)
+    loads = []
+    for _ in range(12):
+        P = np.abs(rng.normal(size=sp.n)) * np.exp(-np.linspace(0.0, 4.0, sp.n))
+        P[-1] = 0.0
+        q = np.zeros(sp.nq)
+        q[2 * sp.N:] = np.abs(rng.normal(size=sp.mc))
+        loads.append((P, q))
+    work = colloc = 0.0
+    for (P0, q0), (P1, q1) in zip(loads[:-1], loads[1:]):
+        p0, p1 = sp.load(P0, q0), sp.load(P1, q1)
+        work += 0.5 * float((sp.wt * (p0 + p1)) @ (sp.G @ (p1 - p0)))
+        colloc += sp.collocation_work(P0, q0, P1, q1)
+    stored = sp.residual_energy(*loads[-1]) - sp.residual_energy(*loads[0])
+    assert work == pytest.approx(stored + colloc, rel=1e-12, abs=1e-14 * abs(work))
+    assert abs(colloc) > 1e-3 * abs(work)
 
 
 def test_the_contact_law_is_c1_at_the_contact_height_and_its_derivative_exact():

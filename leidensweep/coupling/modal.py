@@ -29,8 +29,9 @@ modes whose static part the compliance holds are kept.  The collocated G_free is
 symmetric in the force pairing diag(w) (4 % in the contact zone; `asymmetry`), nor is the
 half-space collocation itself; it is kept as it is, so that the slow limit is the
 quasi-static sphere exactly.  The elastic energy 1/2 p.diag(w) G_res p / target is then its
-symmetric part, and the energy balance closes to about 1 %, not to the integrator's error
-(measured in docs/dynamics.md).
+symmetric part; the load's work through the antisymmetric part (about 1 % of the energy of an
+impact) is counted apart, as the collocation's work (dynamics.elastic), and the energy balance
+closes to the integrator's error (measured in docs/dynamics.md).
 """
 
 from __future__ import annotations

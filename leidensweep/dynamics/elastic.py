@@ -66,6 +66,10 @@ class ElasticDropSystem(ChordNewton):
         self.hc = nd.contact_height
         self.kc = hardness * nd.contact_modulus / nd.contact_height
         self.wt = prob.w / prob.target
+        # the antisymmetric part of the collocated compliance in the force pairing: the load's
+        # work through it is not stored as elastic energy (collocation_work)
+        WG = self.wt[:, None] * self.G
+        self.G_skew = 0.5 * (WG - WG.T)
         self.nq = 2 * self.N + self.mc
         self._lu = None
         self.last_residual = 0.0
@@ -118,6 +122,15 @@ class ElasticDropSystem(ChordNewton):
         """1/2 p.diag(w) G_res p / target: the static correction's stored energy."""
         p = self.load(P, q)
         return 0.5 * float((self.wt * p) @ (self.G @ p))
+
+    def collocation_work(self, P_old, q_old, P_new, q_new) -> float:
+        """The load's work through the antisymmetric part K of diag(w) G_res / target over a
+        step, p_old.K.p_new: the trapezoid of the load's work on the static correction's
+        displacement is the change of its stored energy 1/2 p.S.p (S the symmetric part)
+        plus exactly this.  A non-conservative residue of the collocation (the compliance is
+        not symmetric in the force pairing), not of the physics; the energy balance counts
+        it apart, so that what is left of the balance is the integrator's."""
+        return float(self.load(P_old, q_old) @ (self.G_skew @ self.load(P_new, q_new)))
 
     def damping_power(self, q) -> float:
         u = q[self.N:2 * self.N]

@@ -46,6 +46,7 @@ class DropHistory:
     elastic: np.ndarray        # the ringing sphere's elastic energy: modes and static correction (else 0)
     contact_work: np.ndarray   # work done on the sphere by the contact law (cumulative)
     damping_work: np.ndarray   # energy dissipated by the gel's damping (cumulative)
+    collocation_work: np.ndarray  # the load's work through the compliance's antisymmetric part (cumulative)
     mass_error: np.ndarray     # per step: |storage - production + outflow| / (sum of their sizes)
     residual: np.ndarray       # per step: the accepted Newton residual (each row against its own terms)
     evaporated: np.ndarray     # cumulative vapour volume produced (Hertzian units: delta_H l_H^2)
@@ -251,8 +252,8 @@ class Recorder:
     """The run's time series and frames, and the works, vapour balance and volumes per step."""
 
     SERIES = ("t", "h0", "V", "force", "support", "h_center", "h_neck", "r_neck", "min_gap", "r_contact", "kinetic",
-              "gravity", "film_work", "support_work", "elastic", "contact_work", "damping_work", "mass_error",
-              "residual", "evaporated", "ablated")
+              "gravity", "film_work", "support_work", "elastic", "contact_work", "damping_work", "collocation_work",
+              "mass_error", "residual", "evaporated", "ablated")
 
     def __init__(self, sp: DropSystem, nd: NDScene, st: DropSettings):
         self.sp, self.nd = sp, nd
@@ -265,7 +266,8 @@ class Recorder:
                             if t_end > 0 else [])
         self.next_frame = 0
         self.contact_frames = st.contact_frames
-        self.W_film = self.W_sup = self.W_con = self.W_damp = self.evap = self.abl = self.rate_prev = 0.0
+        self.W_film = self.W_sup = self.W_con = self.W_damp = self.W_col = 0.0
+        self.evap = self.abl = self.rate_prev = 0.0
 
     def production(self, h) -> float:
         sp = self.sp
@@ -280,7 +282,7 @@ class Recorder:
         vals = (x.t, x.h0, x.V, x.f, x.s, float(x.h[0]), hn, rn, float(np.min(x.h)),
                 float(sp.prob.r[on[-1]]) if on.size else 0.0,
                 x.V * x.V / (2.0 * sp.Gamma) if self.nd.inertia else 0.0, x.h0, self.W_film, self.W_sup,
-                sp.modal_energy(x.q) + sp.residual_energy(x.P, x.q), self.W_con, self.W_damp, merr,
+                sp.modal_energy(x.q) + sp.residual_energy(x.P, x.q), self.W_con, self.W_damp, self.W_col, merr,
                 sp.last_residual if residual is None else residual, self.evap, self.abl)
         for k, v in zip(self.SERIES, vals):
             H[k].append(v)
@@ -303,6 +305,7 @@ class Recorder:
             pc_new, pc_old = sp.split(new.q)[2], sp.split(x.q)[2]
             self.W_con += 0.5 * float((wt[: sp.mc] * (pc_new + pc_old)) @ dh[: sp.mc])
             self.W_damp += 0.5 * dt * (sp.damping_power(new.q) + sp.damping_power(x.q))
+            self.W_col += sp.collocation_work(x.P, x.q, new.P, new.q)
         else:       # the film's work on the rigid motion (its elastic energy is not kept)
             self.W_film += 0.5 * (new.f + x.f) * dh0
         prod = self.production(new.h)

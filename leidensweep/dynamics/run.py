@@ -223,15 +223,27 @@ class DropRun:
         return t_film / self.units.elastic_transit_s
 
     @cached_property
+    def _energy_scale(self) -> float:
+        H = self.result.history
+        return max(float(np.max(np.abs(H.kinetic))), float(np.ptp(H.gravity)), float(np.max(H.elastic)), 1e-300)
+
+    @cached_property
     def energy_error(self) -> float:
         """The change over the run of kinetic + elastic + gravitational energy - the works of
-        film, contact and support + the damping's dissipation, in units of the largest of
-        those terms (a quasi-static sphere keeps no elastic energy: its film work is on the
-        rigid motion).  Zero but for the integrator's error."""
+        film, contact and support + the damping's dissipation + the collocation's work (a
+        ringing sphere's load through its compliance's antisymmetric part), in units of the
+        largest of those terms (a quasi-static sphere keeps no elastic energy: its film work
+        is on the rigid motion).  Zero but for the integrator's error."""
         H = self.result.history
-        total = H.kinetic + H.elastic + H.gravity - H.film_work - H.contact_work - H.support_work + H.damping_work
-        big = max(float(np.max(np.abs(H.kinetic))), float(np.ptp(H.gravity)), float(np.max(H.elastic)), 1e-300)
-        return float(np.max(np.abs(total - total[0]))) / big
+        total = (H.kinetic + H.elastic + H.gravity - H.film_work - H.contact_work - H.support_work + H.damping_work
+                 + H.collocation_work)
+        return float(np.max(np.abs(total - total[0]))) / self._energy_scale
+
+    @cached_property
+    def collocation_work(self) -> float:
+        """The largest |collocation work| of the run in the units of energy_error: what the
+        balance would miss without it (a ringing sphere's; 0 when quasi-static)."""
+        return float(np.max(np.abs(self.result.history.collocation_work))) / self._energy_scale
 
     @cached_property
     def bounces(self) -> list[dict]:
@@ -277,7 +289,7 @@ class DropRun:
                "rejected_steps": r.rejected, "newton_iterations": r.newton_iterations, "flights": r.flights,
                "wall_time_s": r.wall_time_s, "final": self.final(), "lam": r.lam, "compliance": self.compliance,
                "quasi_static_ratio": self.quasi_static_ratio, "energy_error": self.energy_error,
-               "elasticity": self.elasticity, "elasticity_reason": self.elasticity_reason,
+               "collocation_work": self.collocation_work, "elasticity": self.elasticity, "elasticity_reason": self.elasticity_reason,
                "bounces": self.bounces, "ringing": dict(r.settings),
                "mass_error_max": float(np.max(r.history.mass_error)), "valid": self.valid,
                "warnings": list(self.warnings), "message": r.message,

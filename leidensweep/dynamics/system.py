@@ -182,6 +182,9 @@ class DropSystem(ChordNewton):
     def damping_power(self, q) -> float:
         return 0.0
 
+    def collocation_work(self, P_old, q_old, P_new, q_new) -> float:
+        return 0.0
+
     def contact(self, h):
         return np.zeros(0), np.zeros(0)
 
