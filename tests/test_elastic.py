@@ -181,6 +181,16 @@ def test_the_energy_balance_closes_with_the_time_step():
     assert fine.collocation_work == pytest.approx(coarse.collocation_work, rel=0.05)
 
 
+def test_an_impact_beyond_the_contact_laws_nodes_fails_with_its_reason():
+    """At 1 m/s the worked sphere's contact (Hertz: 0.57 R) spreads past the film's core,
+    where the contact law acts: the run ends there as failed, saying why, its energy balance
+    intact (measured 4.9e-7), the bounce without a restitution (it did not rebound)."""
+    out = api.drop(DropScene(height=1e-3, velocity=1.0, t_end=1.0), elasticity="dynamic")
+    assert out.result.outcome == "failed" and "past the contact law's nodes" in out.result.message
+    assert out.energy_error < 1e-4
+    assert out.bounces[0]["touched"] and math.isnan(out.bounces[0]["restitution"])
+
+
 def test_the_collocation_work_closes_the_static_corrections_energy(worked_modal):
     """Loads p_k on the ringing sphere's static correction G_res: the trapezoid of their work
     on its displacement, sum (p_k + p_k+1)/2 . diag(wt) G_res (p_k+1 - p_k), is the change of

@@ -155,6 +155,25 @@ class Touchdown:
         return None
 
 
+class ContactEdge:
+    """A ringing sphere's contact spreads past the nodes its contact law acts on (the film's
+    uniform core, sized for the expected Hertz contact): beyond them nothing holds the gap
+    open, so the run ends here, failed, with the reason, instead of shrinking its step to
+    nothing on a collapsing gap."""
+
+    def __call__(self, it, x, new, hdot, dt):
+        sp = it.sp
+        if not sp.nq or sp.mc >= sp.n:
+            return None
+        beyond = np.nonzero(new.h[sp.mc:] < it.nd.contact_height)[0]
+        if beyond.size:
+            r = float(sp.prob.r[sp.mc + beyond[-1]])
+            return Outcome.FAILED, (f"the contact spread to r = {r:.3g} l_H, past the contact law's nodes"
+                                    f" (r <= {float(sp.prob.r[sp.mc - 1]):.3g} l_H), at t = {new.t:.4g} T: an impact"
+                                    " beyond the ringing sphere's range")
+        return None
+
+
 class Apex:
     """V changes from up to down (a rebound apex); ends the run with stop_at = apex.  A
     sphere lowered on a string has no rebound: its first wiggle on the string (a ringing
@@ -361,7 +380,7 @@ class Integrator:
         self.ctrl = StepController(st.rtol, nd.v_scale, nd.inertia)
         self.touchdown, self.apex, self.settled = Touchdown(), Apex(), Settled()
         self.flight = Flight(sp, nd, st, fixed_dt)
-        self.trackers = (self.touchdown, self.apex, self.settled)
+        self.trackers = (self.touchdown, ContactEdge(), self.apex, self.settled)
         self.steps = self.rejected = self.newton_its = 0
         self.dt_prev = None
         self.back = None    # (dt, increments) of the step before the last: the quadratic guess
