@@ -1,6 +1,6 @@
 """Measure each rung's own error per reported quantity (what `Solution.accuracy` reports).
 
-Usage:  python scripts/accuracy_table.py [-o leidensweep/data/accuracy.json]
+Usage:  python scripts/accuracy_table.py [-o leidensweep/data/accuracy.json] [--keep-fem | --fem-only]
 
 * halfspace presets (fast, default, fine): the relative error of h_center, h_neck, r_neck and
   p_max against a refine-4 solve, 8 lambdas per decade over [1e-12, 1e6] (two processes),
@@ -70,8 +70,17 @@ def main():
     ap.add_argument("-o", "--out", default="leidensweep/data/accuracy.json")
     ap.add_argument("--keep-fem", action="store_true", help="re-measure the halfspace presets only, keeping the"
                     " fem rows of the existing table")
+    ap.add_argument("--fem-only", action="store_true", help="re-measure the fem rows only, keeping the"
+                    " halfspace rows of the existing table")
     args = ap.parse_args()
     t0 = time.perf_counter()
+    if args.fem_only:
+        old = json.loads(Path(args.out).read_text())
+        rows, fem_err = _fem_rows()
+        out = {**old, "fem": fem_err, "fem_scenes": rows, "fem_reference_mesh": FINER.__dict__, "version": __version__}
+        Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+        print("wrote the fem rows of", args.out, f"in {time.perf_counter() - t0:.1f} s")
+        return
     hs = {p: {k: [] for k in QUANTITIES + EXTRA} for p in PRESETS}
     from concurrent.futures import ProcessPoolExecutor
 

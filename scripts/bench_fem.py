@@ -1,6 +1,7 @@
 """Benchmark of the finite sphere: the corrected path against the reference path (Pareto).
 
 Usage:  python scripts/bench_fem.py [-o docs/benchmarks_fem.md] [--ratios | --gauge]
+(--ratios: the cold ratios alone; the whole run also measures the independent scenes)
 
 For three scenes (the worked sphere, Fig S4's softest sphere, and l_H/R = 0.26 at
 lambda = 1e-8), measured side by side in this run with the product's settings (one BLAS
@@ -66,6 +67,45 @@ def interleaved_ratios(repeats: int = 7) -> list[str]:
         mh, mf = float(np.median(th)), float(np.median(tf))
         pairs = sorted(f / h for f, h in zip(tf, th))
         out.append(f"| {name} | {mh:.3f} | {mf:.3f} | {mf / mh:.1f} | {pairs[0]:.1f}-{pairs[-1]:.1f} |")
+        print(out[-1], flush=True)
+    return out
+
+
+#: scenes apart from SCENES (lambda, l_H/R, nu): the mesh's depth grading judged away from the
+#: scenes it was tuned on
+INDEPENDENT = [(1e-10, 0.05, 0.5), (1e-6, 0.1, 0.5), (1e-3, 0.2, 0.5), (1e-11, 0.3, 0.5), (1e-8, 0.45, 0.5),
+               (1e-5, 0.55, 0.5), (1e-7, 0.2, 0.3)]
+
+
+def independent_rows(repeats: int = 5) -> list[str]:
+    """The default fem path with and without its mesh's depth grading on INDEPENDENT: dofs,
+    cold cost over a cold halfspace solve (the three alternated, medians) and the errors
+    against the reference path."""
+    from dataclasses import replace
+
+    flat = replace(condensed.FAST, depth_grading=0.0)
+    out = ["| lambda | l_H/R | nu | FE dofs (no depth grading -> default) | cold / halfspace cold |"
+           " errors, no depth grading (h_center, h_neck, r_neck, profile) | errors, default |", "|---|---|---|---|---|---|---|"]
+    for lam, rc, nu in INDEPENDENT:
+        ref = steady.solve_fem(lam, rc, nu, spec=condensed.REFERENCE, start=solve_halfspace(lam))
+        th, tn, to = [], [], []
+        for _ in range(repeats):
+            for ts, fn in ((th, lambda: solve_halfspace(lam)),
+                           (tn, lambda: steady.solve_fem(lam, rc, nu, start=solve_halfspace(lam))),
+                           (to, lambda: steady.solve_fem(lam, rc, nu, spec=flat, start=solve_halfspace(lam)))):
+                cold()
+                t = time.perf_counter()
+                sol = fn()
+                ts.append(time.perf_counter() - t)
+                if ts is tn:
+                    new = sol
+                elif ts is to:
+                    old = sol
+        mh = float(np.median(th))
+        dofs = lambda s: s.message.split(" FE dofs")[0].split(", ")[-1]
+        out.append(f"| {lam:g} | {rc} | {nu} | {dofs(old)} -> {dofs(new)} | {np.median(to) / mh:.1f}x -> {np.median(tn) / mh:.1f}x"
+                   " | " + " ".join(f"{e:.1e}" for e in errors(old, ref)) + " | " + " ".join(f"{e:.1e}" for e in errors(new, ref))
+                   + " |")
         print(out[-1], flush=True)
     return out
 
@@ -191,7 +231,9 @@ def main():
         print("\n".join(lines[-12:]), flush=True)
     lines += ["## Cold fem against cold halfspace, the two alternated", "",
               "`python scripts/bench_fem.py --ratios`: 7 pairs per scene, one BLAS thread.", ""]
-    lines += interleaved_ratios() + [""] + gauge_rows() + sweep_rows()
+    lines += interleaved_ratios() + [""]
+    lines += ["## Independent scenes: the mesh with and without its depth grading", ""] + independent_rows() + [""]
+    lines += gauge_rows() + sweep_rows()
     Path(args.out).write_text("\n".join(lines) + "\n")
 
 

@@ -50,9 +50,11 @@ class FemSpec:
     film_max: float = 0.9     # the film is truncated at r = film_max R (P = 0 there)
     mixed: bool = True        # Taylor-Hood u-p (required at nu = 0.5)
     neck: bool = True         # refine the FE mesh at the neck (the direct path needs it)
+    depth_grading: float = 0.0  # growth of the element size with depth below the surface
 
     def meridian(self) -> MeridianSpec:
-        return MeridianSpec(n_contact=self.n_contact, n_neck=self.n_neck, grading=self.grading, neck=self.neck)
+        return MeridianSpec(n_contact=self.n_contact, n_neck=self.n_neck, grading=self.grading, neck=self.neck,
+                            depth_grading=self.depth_grading)
 
 
 #: The reference path (`preset = "fine"`): the film problem on the FE mesh's own film nodes.
@@ -71,10 +73,12 @@ class CorrectionSpec:
     film_max: float = 0.9
     mixed: bool = True
     balanced: bool = False    # each load mode balanced by its share of the weight (see finite_size_correction)
+    depth_grading: float = 0.25  # the FE elements grow with depth below the surface (sphere_mesh)
 
     def fem_spec(self) -> FemSpec:
         return FemSpec(n_contact=self.n_contact, n_neck=max(self.n_neck, 1e-9), grading=self.grading,
-                       film_max=self.film_max, mixed=self.mixed, neck=self.n_neck > 0)
+                       film_max=self.film_max, mixed=self.mixed, neck=self.n_neck > 0,
+                       depth_grading=self.depth_grading)
 
 
 FAST = CorrectionSpec()

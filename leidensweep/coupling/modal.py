@@ -53,8 +53,10 @@ from ..geometry import SPHERE
 from .compliance import Gap, sphere_base
 from .condensed import FAST, Correction, CorrectionSpec, corrected_problem, fe_mesh, finite_size_correction
 
-#: the corrected sphere's finite-size correction with balanced load modes (no pin offset)
-BALANCED = replace(FAST, balanced=True, film_max=0.5)
+#: the corrected sphere's finite-size correction with balanced load modes (no pin offset),
+#: on a mesh that keeps the contact zone's elements through the sphere's inside: the free
+#: modes are computed on it too, and every figure of the ringing sphere was measured so
+BALANCED = replace(FAST, balanced=True, film_max=0.5, depth_grading=0.0)
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,7 @@ class MeridianSpec:
     n_neck: float = 10.0      # elements per neck width at the rim of contact
     grading: float = 0.25     # growth of the element size with distance
     neck: bool = True         # refine at the rim at all
+    depth_grading: float = 0.0  # growth of the element size with depth below the surface
 
 
 def _seed(angles: np.ndarray, extra: list) -> MeshTri:
@@ -60,11 +61,16 @@ def _seed(angles: np.ndarray, extra: list) -> MeshTri:
 def sphere_mesh(rho_c: float, d_neck: float, spec: MeridianSpec = MeridianSpec(), check=None):
     """Half-disk (r >= 0, unit radius, centre at the origin) refined towards the bottom pole.
 
-    Target size: the smallest of  rho_c / n_contact + grading * max(d - 1.5 rho_c, 0)  (d the
-    distance to the bottom pole) and, near the rim of contact, d_neck / n_neck + grading
+    Target size: the smallest of  rho_c / n_contact + grading * max(d - 1.5 rho_c, 0)
+    + depth_grading * max(depth - rho_c / 2, 0)  (d the distance to the bottom pole, depth the
+    distance below the sphere's surface) and, near the rim of contact, d_neck / n_neck + grading
     * |distance to the rim point (rho_c, -sqrt(1 - rho_c^2))|, capped at MAX_SIZE.  d_neck is
     the width to resolve at the rim [R] (no rim refinement when it is half rho_c or more).
     check(): called each round (a wall-time cap).
+
+    depth_grading: a surface compliance is made in a layer about a contact radius deep, so
+    the contact zone's fine elements need not fill the sphere's inside below it (measured on
+    the corrected sphere at 0.25: 40 % fewer dofs, its errors unchanged, docs/fem.md).
     """
     m = _seed(np.linspace(-np.pi / 2, np.pi / 2, 13), [[0.0, -0.5], [0.0, 0.5]])
     rim = np.array([rho_c, -np.sqrt(max(1.0 - rho_c**2, 0.0))])
@@ -72,6 +78,8 @@ def sphere_mesh(rho_c: float, d_neck: float, spec: MeridianSpec = MeridianSpec()
     def target(c):
         d = np.hypot(c[0], c[1] + 1.0)
         t = rho_c / spec.n_contact + spec.grading * np.maximum(d - 1.5 * rho_c, 0.0)
+        if spec.depth_grading > 0.0:
+            t = t + spec.depth_grading * np.maximum(1.0 - np.hypot(c[0], c[1]) - 0.5 * rho_c, 0.0)
         if spec.neck and d_neck < 0.5 * rho_c:
             dr = np.hypot(c[0] - rim[0], c[1] - rim[1])
             t = np.minimum(t, d_neck / spec.n_neck + spec.grading * np.maximum(dr - 2 * d_neck, 0.0))
