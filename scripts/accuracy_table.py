@@ -8,7 +8,8 @@ Usage:  python scripts/accuracy_table.py [-o leidensweep/data/accuracy.json] [--
 * the finite sphere (fem at the default preset, the corrected path, and the reference
   path): per quantity, the largest relative error over a set of scenes against the
   reference path on a 1.5x finer FE mesh (n_contact 24), whose own change from the
-  reference mesh is recorded too.
+  reference mesh is recorded too; and the same rows at two scenes below lambda 1e-8
+  (`fem_small_lambda`), where the corrected path's error grows.
 
 The lateral coupling (the film on the deformed surface) is a model error, measured apart
 (scripts/lateral_map.py, leidensweep/data/lateral.json).
@@ -43,6 +44,9 @@ LAMS = [float(x) for x in 10.0 ** np.arange(-12, 6.001, 0.125)]
 FEM_SCENES = [(1.648e-5, 0.148, 0.5, "worked sphere"), (1e-4, 0.38, 0.5, "l_H/R 0.38"),
               (1e-8, 0.26, 0.5, "l_H/R 0.26, lambda 1e-8")]
 FEM_DIMENSIONAL = [(18.46e-3, 22.7e3, 0.35, "R 18.46 mm, E 22.7 kPa, nu 0.35")]
+#: below the scenes' smallest lambda (1e-8) the corrected path's error grows (the neck is
+#: thinner than its FE mesh resolves): measured apart, and read by `auto` only there
+FEM_SMALL_LAMBDA = [(1e-10, 0.05, 0.5, "lambda 1e-10, l_H/R 0.05"), (1e-11, 0.3, 0.5, "lambda 1e-11, l_H/R 0.3")]
 FINER = condensed.FemSpec(n_contact=24.0, n_neck=15.0)
 
 
@@ -77,7 +81,8 @@ def main():
     if args.fem_only:
         old = json.loads(Path(args.out).read_text())
         rows, fem_err = _fem_rows()
-        out = {**old, "fem": fem_err, "fem_scenes": rows, "fem_reference_mesh": FINER.__dict__, "version": __version__}
+        out = {**old, "fem": fem_err, "fem_scenes": rows, "fem_small_lambda": _fem_rows(FEM_SMALL_LAMBDA, [])[0],
+               "fem_reference_mesh": FINER.__dict__, "version": __version__}
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
         print("wrote the fem rows of", args.out, f"in {time.perf_counter() - t0:.1f} s")
         return
@@ -92,19 +97,20 @@ def main():
             print(lam, {p: {k: f"{v:.1e}" for k, v in q.items()} for p, q in row.items()}, flush=True)
     if args.keep_fem:
         old = json.loads(Path(args.out).read_text())
-        rows, fem_err = old["fem_scenes"], old["fem"]
+        rows, fem_err, small = old["fem_scenes"], old["fem"], old.get("fem_small_lambda", [])
     else:
         rows, fem_err = _fem_rows()
+        small = _fem_rows(FEM_SMALL_LAMBDA, [])[0]
     out = {"quantities": list(QUANTITIES), "recorded": list(EXTRA), "lam": LAMS, "halfspace": hs, "presets_digest": presets_digest(),
-           "fem": fem_err, "fem_scenes": rows, "fem_reference_mesh": FINER.__dict__,
+           "fem": fem_err, "fem_scenes": rows, "fem_small_lambda": small, "fem_reference_mesh": FINER.__dict__,
            "version": __version__, "wall_time_s": round(time.perf_counter() - t0, 1)}
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
     print("wrote", args.out, f"in {out['wall_time_s']} s")
 
 
-def _fem_rows():
-    scenes = list(FEM_SCENES)
-    for R, E, nu, name in FEM_DIMENSIONAL:
+def _fem_rows(scenes=FEM_SCENES, dimensional=FEM_DIMENSIONAL):
+    scenes = list(scenes)
+    for R, E, nu, name in dimensional:
         sc = scales(Material(R=R, E=E, nu=nu))
         scenes.append((sc.lam, sc.lH_over_R, nu, name))
     rows = []

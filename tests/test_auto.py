@@ -169,3 +169,36 @@ def test_the_neohookean_error_grows_where_the_coarse_meshes_lose_the_neck():
     assert auto.neohookean_rung(0.974, 1e-3, 4.7e-11)[0] == "neohookean:fine"
     assert auto.neohookean_rung(0.9, 1e-3, 4.7e-11)[0] == "neohookean:fine"
     assert auto.neohookean_rung(0.7, 1e-3, 1e-4)[0] == "neohookean:fast"
+
+
+def test_the_fem_claim_grows_below_the_benchmark_lambdas():
+    """The finite sphere's stated error: as its benchmark scenes' (lambda 1.6e-5 to 1e-8) at
+    and above their smallest lambda; below it, at least the small-lambda scenes' measured
+    error from the nearest one at or below lambda (the corrected path's error grows there:
+    4e-3 in h_center at lambda 1e-10), never less as lambda falls."""
+    t = auto.accuracy_table()
+    base = auto.fem_errors()
+    assert auto.fem_errors(lam=1e-4) == base and auto.fem_errors(lam=1e-8) == base
+    claims = [auto.fem_errors(lam=x)["h_center"] for x in (1e-8, 1e-9, 1e-10, 1e-11, 1e-13)]
+    assert all(a <= b for a, b in zip(claims, claims[1:]))
+    for row in t["fem_small_lambda"]:
+        own = auto.fem_errors(lam=row["lam"])
+        assert all(own[k] >= row["default"][k] for k in auto.QUANTITIES)
+    assert auto.fem_errors(lam=1e-10)["h_center"] > 5 * base["h_center"]
+
+
+@pytest.mark.slow  # two finite-sphere solves, the reference path's ~10 s
+def test_the_fem_claim_covers_a_small_lambda_scene():
+    """At lambda 3e-10, l_H/R 0.1 (between the small-lambda scenes, not one of them), the
+    default path's h_center and h_neck against the reference path's are within what the
+    result states."""
+    from leidensweep.coupling import condensed, steady
+    from leidensweep.halfspace import solve_halfspace
+
+    lam, rc = 3e-10, 0.1
+    hs = solve_halfspace(lam)
+    ref = steady.solve_fem(lam, rc, 0.5, spec=condensed.REFERENCE, start=hs)
+    got = steady.solve_fem(lam, rc, 0.5, start=hs)
+    claim = auto.fem_errors(lam=lam)
+    for q in ("h_center", "h_neck"):
+        assert abs(getattr(got, q) / getattr(ref, q) - 1) <= claim[q], q

@@ -60,8 +60,8 @@ def finite_size_table() -> dict:
 
 
 #: Below this l_H/R the measured map is not used directly: there the finite-size effect is
-#: smaller than the corrected fem path's own error at small lambda (up to 1e-3 in h_center at
-#: lambda 1e-8..1e-10 and l_H/R 0.02-0.05, docs/benchmarks_fem.md); each row is carried
+#: smaller than the corrected fem path's own error at small lambda (4e-3 in h_center at
+#: lambda 1e-10, l_H/R 0.05: fem_errors); each row is carried
 #: down by the power law fitted through its entries at and above it (order ~2 at nu = 0.5,
 #: ~1 at nu = 0.3).  Checked against the reference fem path: at lambda 1e-10, l_H/R 0.05
 #: the law gives 7.3e-4 where the half-space model's measured error is 7.6e-4.
@@ -141,7 +141,7 @@ def choose(lam: float, accuracy: float, lH_over_R: float | None = None, nu: floa
     own = [(k, measured_error(k, lam) + fs, f"finite size {fs:.1e}, " if dim else "") for k in rungs]
     fem_ok = dim and lH_over_R < fem_max
     if fem_ok:
-        fe = fem_errors()
+        fe = fem_errors(lam=lam)
         own.append(("fem", max(fe["h_center"], fe["h_neck"]), ""))
     if dim and not fem_ok:
         k, e, _ = min(own, key=lambda x: x[1])
@@ -373,10 +373,26 @@ def halfspace_errors(preset: str, lam: float) -> dict:
     return {q: BETWEEN_GRID * float(max(t["halfspace"][preset][q][i] for i in idx)) for q in QUANTITIES}
 
 
-def fem_errors(reference: bool = False) -> dict:
-    """The finite sphere's measured discretisation error per quantity: the largest over the
-    benchmark scenes, of the default (corrected) path or the reference path."""
-    return dict(accuracy_table()["fem"][Preset.REFERENCE if reference else Preset.DEFAULT])
+def fem_errors(reference: bool = False, lam: float | None = None) -> dict:
+    """The finite sphere's measured discretisation error per quantity, of the default
+    (corrected) path or the reference path: the largest over the benchmark scenes (lambda
+    1.6e-5 to 1e-8); below their smallest lambda, at least the largest over the
+    small-lambda scenes (lambda 1e-10 and 1e-11) from the nearest one at or below lam up,
+    where the corrected path's error grows tenfold (its FE mesh does not resolve the neck).
+    lam None: the benchmark scenes' alone."""
+    t = accuracy_table()
+    path = Preset.REFERENCE if reference else Preset.DEFAULT
+    out = dict(t["fem"][path])
+    small = t.get("fem_small_lambda", [])
+    lam_min = min((r["lam"] for r in t["fem_scenes"]), default=0.0)
+    if lam is None or not small or lam >= lam_min:
+        return out
+    below = [r["lam"] for r in small if r["lam"] <= lam]
+    floor = max(below) if below else min(r["lam"] for r in small)
+    for r in small:
+        if r["lam"] >= floor:
+            out = {k: max(v, r[path][k]) for k, v in out.items()}
+    return out
 
 
 def with_model_errors(errs: dict, lam: float, lH_over_R: float | None, nu: float,

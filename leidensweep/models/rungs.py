@@ -124,8 +124,8 @@ class Fem(Model):
     def measured_errors(self, raw, point, preset, nu):
         path = (raw.settings.get("fem") or {}).get("path")
         deformed = path == Preset.DEFORMED   # the FE paths carry their preset's name
-        return ladder.with_model_errors(ladder.fem_errors(reference=path != "corrected"), raw.lam,
-                                        point.lH_over_R, nu, finite_size=False, lateral=not deformed)
+        own = ladder.fem_errors(reference=path != "corrected", lam=raw.lam)
+        return ladder.with_model_errors(own, raw.lam, point.lH_over_R, nu, finite_size=False, lateral=not deformed)
 
     def validity(self, lH_over_R, slender=math.nan):
         return validity.fem_warnings(lH_over_R) + validity.film_warnings(slender)
