@@ -80,8 +80,8 @@ def main():
     t0 = time.perf_counter()
     if args.fem_only:
         old = json.loads(Path(args.out).read_text())
-        rows, fem_err = _fem_rows()
-        out = {**old, "fem": fem_err, "fem_scenes": rows, "fem_small_lambda": _fem_rows(FEM_SMALL_LAMBDA, [])[0],
+        rows, fem_err, small = _fem_tables()
+        out = {**old, "fem": fem_err, "fem_scenes": rows, "fem_small_lambda": small,
                "fem_reference_mesh": FINER.__dict__, "version": __version__}
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
         print("wrote the fem rows of", args.out, f"in {time.perf_counter() - t0:.1f} s")
@@ -99,13 +99,18 @@ def main():
         old = json.loads(Path(args.out).read_text())
         rows, fem_err, small = old["fem_scenes"], old["fem"], old.get("fem_small_lambda", [])
     else:
-        rows, fem_err = _fem_rows()
-        small = _fem_rows(FEM_SMALL_LAMBDA, [])[0]
+        rows, fem_err, small = _fem_tables()
     out = {"quantities": list(QUANTITIES), "recorded": list(EXTRA), "lam": LAMS, "halfspace": hs, "presets_digest": presets_digest(),
            "fem": fem_err, "fem_scenes": rows, "fem_small_lambda": small, "fem_reference_mesh": FINER.__dict__,
            "version": __version__, "wall_time_s": round(time.perf_counter() - t0, 1)}
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
     print("wrote", args.out, f"in {out['wall_time_s']} s")
+
+
+def _fem_tables():
+    """(the benchmark scenes' rows, their largest errors per path, the small-lambda rows)."""
+    rows, fem_err = _fem_rows()
+    return rows, fem_err, _fem_rows(FEM_SMALL_LAMBDA, [])[0]
 
 
 def _fem_rows(scenes=FEM_SCENES, dimensional=FEM_DIMENSIONAL):

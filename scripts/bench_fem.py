@@ -37,14 +37,17 @@ def cold():
     cache.clear_all()
 
 
+def cold_run(fn):
+    """(seconds, result) of fn() with every cache cleared first."""
+    cold()
+    t = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t, out
+
+
 def timed(fn, repeats=3):
-    ts, out = [], None
-    for _ in range(repeats):
-        cold()
-        t = time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t)
-    return float(np.median(ts)), out
+    runs = [cold_run(fn) for _ in range(repeats)]
+    return float(np.median([t for t, _ in runs])), runs[-1][1]
 
 
 def interleaved_ratios(repeats: int = 7) -> list[str]:
@@ -56,14 +59,8 @@ def interleaved_ratios(repeats: int = 7) -> list[str]:
     for lam, rc, name in SCENES:
         th, tf = [], []
         for _ in range(repeats):
-            cold()
-            t = time.perf_counter()
-            solve_halfspace(lam)
-            th.append(time.perf_counter() - t)
-            cold()
-            t = time.perf_counter()
-            steady.solve_fem(lam, rc, 0.5, start=solve_halfspace(lam))
-            tf.append(time.perf_counter() - t)
+            th.append(cold_run(lambda: solve_halfspace(lam))[0])
+            tf.append(cold_run(lambda: steady.solve_fem(lam, rc, 0.5, start=solve_halfspace(lam)))[0])
         mh, mf = float(np.median(th)), float(np.median(tf))
         pairs = sorted(f / h for f, h in zip(tf, th))
         out.append(f"| {name} | {mh:.3f} | {mf:.3f} | {mf / mh:.1f} | {pairs[0]:.1f}-{pairs[-1]:.1f} |")
@@ -90,17 +87,11 @@ def independent_rows(repeats: int = 5) -> list[str]:
         ref = steady.solve_fem(lam, rc, nu, spec=condensed.REFERENCE, start=solve_halfspace(lam))
         th, tn, to = [], [], []
         for _ in range(repeats):
-            for ts, fn in ((th, lambda: solve_halfspace(lam)),
-                           (tn, lambda: steady.solve_fem(lam, rc, nu, start=solve_halfspace(lam))),
-                           (to, lambda: steady.solve_fem(lam, rc, nu, spec=flat, start=solve_halfspace(lam)))):
-                cold()
-                t = time.perf_counter()
-                sol = fn()
-                ts.append(time.perf_counter() - t)
-                if ts is tn:
-                    new = sol
-                elif ts is to:
-                    old = sol
+            th.append(cold_run(lambda: solve_halfspace(lam))[0])
+            t, new = cold_run(lambda: steady.solve_fem(lam, rc, nu, start=solve_halfspace(lam)))
+            tn.append(t)
+            t, old = cold_run(lambda: steady.solve_fem(lam, rc, nu, spec=flat, start=solve_halfspace(lam)))
+            to.append(t)
         mh = float(np.median(th))
         dofs = lambda s: s.message.split(" FE dofs")[0].split(", ")[-1]
         out.append(f"| {lam:g} | {rc} | {nu} | {dofs(old)} -> {dofs(new)} | {np.median(to) / mh:.1f}x -> {np.median(tn) / mh:.1f}x"
