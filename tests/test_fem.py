@@ -354,3 +354,27 @@ def test_picard_is_refused_for_the_finite_spheres_not_replaced():
     for model in ("fem", "neohookean"):
         with pytest.raises(ParameterError, match="newton for model"):
             Scene(model=model, method="picard")
+
+
+def test_traction_loads_are_the_per_node_hat_assemblies():
+    """The film's unit hat loads, assembled at once from the P1 vertex hats, against one
+    assembly per node of the np.interp hat itself (the definition), for all film vertices up
+    to film_max and for every fourth of them (the corrected path's load modes)."""
+    from skfem import FacetBasis, LinearForm, asm
+    from skfem.helpers import dot
+
+    from leidensweep.solid.linear import SphereElasticity
+
+    spec = condensed.FemSpec(n_contact=4, n_neck=3, grading=0.4)
+    el = SphereElasticity(condensed.fe_mesh(0.3, 1e-4, spec), 0.5, True)
+    keep = el.film_r <= spec.film_max
+    fb = FacetBasis(el.mesh, el.ub.elem, facets=el.film_facets(), intorder=6)
+    for r_nodes in (el.film_r[keep], el.film_r[keep][np.r_[0:keep.sum():4, keep.sum() - 1]]):
+        cols = []
+        for e in np.eye(r_nodes.size):
+            @LinearForm
+            def trac(v, w, e=e):
+                return -np.interp(w.x[0], r_nodes, e, right=0.0) * dot(w.n, v) * w.x[0]
+            cols.append(el.pad(asm(trac, fb)))
+        ref = np.array(cols).T
+        assert np.max(np.abs(el.traction_loads(r_nodes) - ref)) <= 1e-13 * np.max(np.abs(ref))

@@ -34,6 +34,7 @@ from ..kernels import DeadlineExceeded, check_deadline
 from .material import inverse_lambda, lame, uses_mixed_form
 from .meshes import Surface
 from .sparse import lu as sparse_lu
+from .sparse import solve_columns
 
 #: Seconds of one sparse LU of the stiffness at 75,000 dofs on one core (the cap's estimate).
 LU_SECONDS_75K = 5.0
@@ -104,9 +105,8 @@ class Factor:
         """Solutions for load vectors F (columns), constrained dofs = 0."""
         F = np.atleast_2d(F.T).T
         X = np.zeros((self.n, F.shape[1]))
-        for j in range(0, F.shape[1], 32):  # in batches: the wall-time cap is checked between them
-            check_deadline(self.deadline, "solving for the sphere's compliance")
-            X[self.free, j:j + 32] = self.lu.solve(np.ascontiguousarray(F[self.free, j:j + 32]))
+        X[self.free] = solve_columns(self.lu, F[self.free],
+                                     lambda: check_deadline(self.deadline, "solving for the sphere's compliance"))
         return X
 
 
@@ -211,22 +211,32 @@ class SphereElasticity:
         return np.vstack([F, np.zeros((self.n - self.nu_dofs, F.shape[1]))])
 
     def traction_loads(self, r_nodes: np.ndarray) -> np.ndarray:
-        """Load vectors of unit hat pressures on nodes r_nodes (lower hemisphere), -P n."""
-        fb = FacetBasis(self.mesh, self.ub.elem, facets=self.film_facets(), intorder=6)
-        cols = []
-        for j in range(r_nodes.size):
-            if j % 16 == 0:
-                check_deadline(self.deadline, "assembling the film loads")
-            e = np.zeros(r_nodes.size)
-            e[j] = 1.0
+        """Load vectors of unit hat pressures on nodes r_nodes (lower hemisphere), -P n: the
+        hats of np.interp(r, r_nodes, e_j, right=0), r_nodes ascending film vertex radii (all
+        of them up to a radius, or a subset).
 
-            @LinearForm
-            def trac(v, w, e=e):
-                P = np.interp(w.x[0], r_nodes, e, right=0.0)
-                return -P * dot(w.n, v) * w.x[0]
+        One assembly for all columns: on a straight facet r is linear along it, so such a hat
+        is the P1 function of its values at the film vertices, and its load is the P1 vertex
+        hats' load matrix times those values (up to round-off the same as one assembly per
+        column; at 165 nodes 0.45 s less).  Only the facets up to the last node carry it (right
+        = 0 past that vertex)."""
+        surf = self.surface
+        mesh = self.mesh
+        r_last = r_nodes[-1] + 1e-12
+        fr = mesh.p[0, mesh.facets[:, surf.film_facets]]
+        facets = surf.film_facets[np.all(fr <= r_last, axis=0)]
+        fu = FacetBasis(mesh, self.ub.elem, facets=facets, intorder=6)
+        fp = FacetBasis(mesh, ElementTriP1(), facets=facets, intorder=6)
 
-            cols.append(asm(trac, fb))
-        return self.pad(np.array(cols).T)
+        @BilinearForm
+        def trac(phi, v, w):
+            return -phi * dot(w.n, v) * w.x[0]
+
+        verts = surf.film_vertices[surf.film_r <= r_last]
+        hats = np.array([np.interp(surf.film_r[surf.film_r <= r_last], r_nodes, e, right=0.0)
+                         for e in np.eye(r_nodes.size)]).T
+        check_deadline(self.deadline, "assembling the film loads")
+        return self.pad(np.asarray(asm(trac, fp, fu).tocsc()[:, verts] @ hats))
 
     @property
     def volume(self) -> float:

@@ -25,6 +25,10 @@ import scipy.sparse.linalg as spla
 SYMMETRIC = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
 #: SuperLU's default: COLAMD with partial pivoting.
 FALLBACK: dict = {}
+#: Right-hand sides per SuperLU solve: its supernodal solve slows per column past ~24 of them
+#: (the blocks fall out of cache).  165 columns on a 29,055-dof neo-Hookean tangent, medians of
+#: 7, one core: 0.45 s in 16s, 0.51 s in 32s, 0.75 s at once.
+SOLVE_BATCH = 16
 #: Largest normwise backward error |A x - b| / (|A| |x| + |b|) (infinity norms) of a solve with
 #: the diagonal-pivot factorisation; a stable one is at a few 1e-16 times its growth.
 BACKWARD_TOL = 1e-10
@@ -104,5 +108,34 @@ class _ShermanMorrison:
             raise RuntimeError("the rank-one update makes the matrix singular")
 
     def solve(self, b):
-        y = self.f.solve(b)
-        return y - np.multiply.outer(self.z, self.v @ y) / self.d
+        y, c = self.parts(b)
+        return y - np.multiply.outer(self.z, c)
+
+    def parts(self, b):
+        """(y, c) with the solution x = y - z c^T, kept apart: for many right-hand sides the
+        dense rank-one product is as large as the solutions, and a caller that needs a few rows
+        of x, or x times a vector, forms only those."""
+        y = solve_columns(self.f, b)
+        return y, (self.v @ y) / self.d
+
+
+def solve_columns(f, b: np.ndarray, check=None) -> np.ndarray:
+    """f.solve of the columns of b (a vector: one solve) in batches of SOLVE_BATCH, check()
+    called before each batch (a wall-time cap)."""
+    if b.ndim == 1:
+        return f.solve(b)
+    out = np.empty(b.shape)
+    for j in range(0, b.shape[1], SOLVE_BATCH):
+        if check is not None:
+            check()
+        out[:, j:j + SOLVE_BATCH] = f.solve(np.ascontiguousarray(b[:, j:j + SOLVE_BATCH]))
+    return out
+
+
+def solve_parts(f, b) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """(y, z, c) with f's solution of the columns of b as y - z c^T (z, c None where f has no
+    rank-one term)."""
+    if isinstance(f, _ShermanMorrison):
+        y, c = f.parts(b)
+        return y, f.z, c
+    return solve_columns(f, b), None, None
