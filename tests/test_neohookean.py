@@ -316,6 +316,61 @@ def test_the_equilibrium_residual_tells_an_unsolved_sphere_from_a_solved_one():
     assert c.equilibrium_residual(X, P) < 1e-8
 
 
+def _film_result(P):
+    from leidensweep.film import SolveResult, State
+
+    return SolveResult(state=State(P=P, h=np.ones_like(P), h0=0.0), iterations=0, residual=0.0, converged=True,
+                       message="")
+
+
+def test_the_chords_response_predicts_the_sphere_at_second_order():
+    """The chord's response (the sphere's dofs per plate pressure, Sherman-Morrison term kept
+    apart) is the exact derivative of the sphere's equilibrium: X(P) + response(eps dP) misses
+    the solved X(P + eps dP) by O(eps^2), so relative to the change itself by O(eps), halving
+    with eps (a wrong or missing rank-one term leaves an O(1) relative error)."""
+    c = Coupling(1e-2, 0.5, 0.5, NeoHookeanSpec(n_contact=3.0, n_neck=2.0), SolverSettings(), math.inf)
+    f, Fg, weight = c.loads(0.5)
+    rho = c.rho_n
+    P = np.where(rho < 0.6, 1.0 - (rho / 0.6) ** 2, 0.0)
+    P = P * weight / np.sum(c.load.follower(P * f["PH"])(np.zeros(c.body.n), False)[0][c.load.zdofs])
+    X, rep, follower = c.sphere(_film_result(P), None, 0.5)
+    assert rep.converged
+    from leidensweep.coupling.surface import hermite_matrix as hm
+
+    chord = c.tangent(X, _film_result(P), 0.5, follower, hm(c.rho_n, c.load.surface(X)[0]))
+    dP = P * np.cos(3.0 * rho)          # moves load inwards and outwards, and its total
+    rel = []
+    for eps in (0.08, 0.04, 0.02):
+        Xe, rep, _ = c.sphere(_film_result(P + eps * dP), X, 0.5)
+        assert rep.converged
+        pred = X.copy()
+        pred[c.el.free] += chord.response(eps * dP)
+        rel.append(np.linalg.norm(Xe - pred) / np.linalg.norm(Xe - X))
+    assert rel[-1] < 0.02
+    assert 1.6 < rel[0] / rel[1] < 2.5 and 1.6 < rel[1] / rel[2] < 2.5, rel
+
+
+def test_passes_on_a_loosely_solved_sphere_reach_the_state_of_exact_ones(monkeypatch):
+    """The passes solve the sphere to SPHERE_RATIO times the last gap mismatch (not past
+    SPHERE_LOOSE) and confirm a converged pass at SPHERE_TOL: the same state as every pass at
+    SPHERE_TOL, to the coupling's tolerance, with fewer FE Newton iterations, and the sphere in
+    equilibrium at SPHERE_TOL either way."""
+    from leidensweep.coupling import tangent
+
+    spec = NeoHookeanSpec(n_contact=3.0, n_neck=2.25)
+    out = {}
+    for loose in (tangent.SPHERE_TOL, tangent.SPHERE_LOOSE):
+        monkeypatch.setattr(tangent, "SPHERE_LOOSE", loose)
+        s = solve_neohookean(1e-4, 0.3, spec=spec)
+        assert s.converged, s.message
+        assert s.extras["equilibrium_residual"] < 10 * tangent.SPHERE_TOL
+        out[loose] = s
+    exact, loose = out[tangent.SPHERE_TOL], out[tangent.SPHERE_LOOSE]
+    assert loose.extras["neohookean_iterations"] < exact.extras["neohookean_iterations"]
+    for q in ("h_center", "h_neck", "r_neck", "p_max"):
+        assert getattr(loose, q) == pytest.approx(getattr(exact, q), rel=1e-7), q
+
+
 def test_an_element_inverted_in_its_plane_and_through_the_axis_is_not_a_state():
     """u_r = -2 r, u_z = z: the in-plane block diag(-1, 2) and the hoop stretch -1 are both
     inverted, yet J = 2 > 0.  The residual must be undefined there (Newton backs off), and the

@@ -111,10 +111,11 @@ class FilmLoad:
         the plate, int P 2 pi rho d rho = weight)."""
         return float(self.mz @ self._q(X[self.ir], X[self.iz], P)) / weight
 
-    def per_pressure(self, X, P=None, weight: float | None = None) -> np.ndarray:
-        """d F / d P at X (dense, a column per plate pressure hat).  With `weight`, of the load
-        balanced to it at the plate pressure P (as :meth:`follower` applies it), its scale's own
-        derivative included: scale M (A - q mz^T A / total), q = A P, total = mz q."""
+    def per_pressure(self, X, P=None, weight: float | None = None, rows=None) -> np.ndarray:
+        """d F / d P at X (dense, a column per plate pressure hat; only the dofs `rows` if
+        given).  With `weight`, of the load balanced to it at the plate pressure P (as
+        :meth:`follower` applies it), its scale's own derivative included:
+        scale M (A - q mz^T A / total), q = A P, total = mz q."""
         rho, c, slope = self._geometry(X[self.ir], X[self.iz])
         A = hermite_matrix(rho, self.rho_n, 0.0) * c[:, None]
         A = np.vstack([A, -slope[:, None] * A])
@@ -123,7 +124,7 @@ class FilmLoad:
             total = float(self.mz @ q)
             if total > 0.0:
                 A = (weight / total) * (A - np.outer(q, self.mz @ A) / total)
-        return self.M @ A
+        return (self.M if rows is None else self.M[rows]) @ A
 
     def follower(self, P, weight: float | None = None):
         """The load F(X) of the plate pressure P and its tangent.  With `weight`, F is scaled

@@ -23,7 +23,7 @@ from ..kernels import DeadlineExceeded
 from ..settings import Preset, SolverSettings
 from ..solid.material import check_nu, hertzian_factors
 from ..solid.neohookean import NeoHookeanBody, principal_stretches
-from ..solid.sparse import block
+from ..solid.sparse import block, solve_parts
 from ..solid.sparse import lu as sparse_lu
 from .condensed import FemProblem, FemSolution, FemSpec
 from .steady import capped
@@ -40,6 +40,9 @@ LAM_CONTINUE = 1e-4
 #: The coupling's passes reuse the last tangent compliance while each pass reduces the gap
 #: mismatch by at least this factor (a chord); otherwise the tangent is formed afresh
 CHORD_RATIO = 0.1
+#: The sphere's FE Newton residual (relative to the loads) in a pass: SPHERE_RATIO times the
+#: last pass's gap mismatch, between SPHERE_TOL (the converged state's) and SPHERE_LOOSE
+SPHERE_TOL, SPHERE_RATIO, SPHERE_LOOSE = 1e-10, 1e-3, 1e-6
 #: Largest FE Newton residual (relative to the loads) of the sphere at the returned state
 #: under the film's returned pressure: the sphere's own equilibrium, evaluated afresh.
 EQUILIBRIUM_TOL = 1e-6
@@ -84,6 +87,37 @@ def _guess(state: SolveResult, P, h, h0) -> SolveResult:
 
 
 @dataclass
+class Chord:
+    """The tangent compliance G (plate nodes x plate pressure hats, Hertzian units) the passes
+    reuse at l_H/R lr, and the sphere's response it came from: the free dofs' change per
+    plate pressure hat, y - z c^T (the Sherman-Morrison term kept apart; z, c None without)."""
+
+    lr: float
+    G: np.ndarray | None
+    free: np.ndarray
+    y: np.ndarray
+    z: np.ndarray | None
+    c: np.ndarray | None
+
+    def rows(self, dofs: np.ndarray) -> np.ndarray:
+        """The response at these dofs (0 at a constrained one)."""
+        pos = np.minimum(np.searchsorted(self.free, dofs), self.free.size - 1)
+        ok = self.free[pos] == dofs
+        out = np.zeros((dofs.size, self.y.shape[1]))
+        out[ok] = self.y[pos[ok]]
+        if self.z is not None:
+            out[ok] -= np.multiply.outer(self.z[pos[ok]], self.c)
+        return out
+
+    def response(self, dP: np.ndarray) -> np.ndarray:
+        """The free dofs' first-order change under a plate pressure change dP."""
+        out = self.y @ dP
+        if self.z is not None:
+            out -= self.z * float(self.c @ dP)
+        return out
+
+
+@dataclass
 class Pass:
     """What a run of coupling passes reached: the film result, the sphere's dofs, the passes,
     FE Newton iterations, the last gap mismatch and why it stopped ('' when converged)."""
@@ -110,7 +144,7 @@ class Coupling:
         # gravity sag per (l_H/R)^3, in R, / l_H/R^2
         self.ug1 = (self.prob0.base - sv / lH_over_R**2) / lH_over_R
         self._loads: dict = {}
-        self._chord: tuple | None = None   # (l_H/R, G_T): the tangent the passes reuse
+        self._chord: Chord | None = None   # the tangent the passes reuse
 
     def linear_problem(self, lr: float) -> FilmProblem:
         """The linear finite sphere on this mesh at l_H/R = lr (its compliance and sag rescaled)."""
@@ -134,40 +168,47 @@ class Coupling:
         X[self.body.nu_dofs:] *= -1.0
         return X
 
-    def sphere(self, res, X, lr):
+    def sphere(self, res, X, lr, tol: float = SPHERE_TOL, X0=None):
         """(1) the sphere under the film's pressure, the load following the deformed surface
-        and scaled to the weight: (dofs, report, follower).  The first pass (X None) starts
-        from the linear sphere under the same pressure, in one load step (from rest it took
-        four)."""
+        and scaled to the weight, to FE residual tol: (dofs, report, follower).  Newton starts
+        at X0 (the chord's prediction) or at X (the last pass's); the first pass (X None) from
+        the linear sphere under the same pressure, in one load step (from rest it took four).
+        A prediction that does not converge is retried from X."""
         f, Fg, weight = self.loads(lr)
         follower = self.load.follower(res.state.P * f["PH"], weight)
-        X0 = self.linear_start(res.state.P, lr) if X is None else X
-        X1, rep = self.body.solve(Fg, self.el.fixed, X0=X0, steps=1, follower=follower)
+        start = self.linear_start(res.state.P, lr) if X is None else X
+        X1, rep = self.body.solve(Fg, self.el.fixed, X0=start if X0 is None else X0, steps=1, tol=tol,
+                                  follower=follower)
+        if not rep.converged and X0 is not None:
+            X1, rep = self.body.solve(Fg, self.el.fixed, X0=start, steps=1, tol=tol, follower=follower)
         if not rep.converged and X is None:   # the linear start too far off: from rest
-            X1, rep = self.body.solve(Fg, self.el.fixed, X0=None, steps=4, follower=follower)
+            X1, rep = self.body.solve(Fg, self.el.fixed, X0=None, steps=4, tol=tol, follower=follower)
         return X1, rep, follower
 
-    def tangent(self, X, res, lr, follower, B) -> np.ndarray:
+    def tangent(self, X, res, lr, follower, B, lu=None) -> Chord:
         """(2) the tangent surface compliance at this state, G_T = d h(rho) / d P: follower
         stiffness included, so it is the exact derivative of the deformed gap in the plate
         pressure of the load balanced to the weight (its scale's derivative included, as in
         the FE tangent: a rank-one term, by Sherman-Morrison on the sparse LU).  B: this
         state's surface map, hermite_matrix(rho_n, rho) (the pass built it for the deformed
-        gap)."""
+        gap).  lu: a factorisation of the sphere's tangent at an iterate of this pass's Newton
+        (the same pressure, a state near X) to use instead of factorising at X: a chord's
+        derivative, not the exact one.  Returned with the sphere's response (:class:`Chord`)."""
         f, Fg, weight = self.loads(lr)
         free, body, load = self.el.free, self.body, self.load
-        K = body.equations(X, Fg, True, follower)[1]
-        lu = sparse_lu(block(K, free, free))
-        # the next pass's sphere Newton starts from this state: its first matrix differs from
-        # this one only by the follower stiffness of the new pressure, so its modified Newton
-        # starts on this factorisation (and refactorises if it stops contracting)
-        body.kept.adopt(lu, self.el.fixed, True)
-        L = load.per_pressure(X, res.state.P * f["PH"], weight) * f["PH"]
-        dX = np.zeros((body.n, L.shape[1]))
-        dX[free] = lu.solve(np.ascontiguousarray(L[free]))
+        if lu is None:
+            K = body.equations(X, Fg, True, follower)[1]
+            lu = sparse_lu(block(K, free, free))
+            # the next pass's sphere Newton starts from this state: its first matrix differs from
+            # this one only by the follower stiffness of the new pressure, so its modified Newton
+            # starts on this factorisation (and refactorises if it stops contracting)
+            body.kept.adopt(lu, self.el.fixed, True)
+        L = load.per_pressure(X, res.state.P * f["PH"], weight, rows=free) * f["PH"]
+        chord = Chord(lr, None, free, *solve_parts(lu, L))
         rho_v, z_v = load.surface(X)
         slope = np.gradient(z_v, rho_v)
-        return B @ (dX[load.iz] - slope[:, None] * dX[load.ir]) / f["deltaH"]
+        chord.G = B @ (chord.rows(load.iz) - slope[:, None] * chord.rows(load.ir)) / f["deltaH"]
+        return chord
 
     def film(self, res, h_def, G_T, lr, lam_k):
         """(3) the film with the linearised sphere about this state.  The new deformed surface
@@ -191,38 +232,68 @@ class Coupling:
                 dw *= 0.5
         return res
 
+    def mismatch(self, res, X, lr):
+        """(B, h_def, err): the surface map of dofs X, the deformed gap it gives, and its largest
+        mismatch with the film's gap relative to it; None where the lower surface folds over."""
+        rho_v, z_v = self.load.surface(X)
+        if np.any(np.diff(rho_v) <= 0):
+            return None
+        B = hermite_matrix(self.rho_n, rho_v)   # the surface map of this pass (the gap and G_T)
+        h_def = B @ z_v / hertzian_factors(lr, self.nu)["deltaH"]
+        s = res.state
+        return B, h_def, float(np.max(np.abs(s.h0 + h_def - s.h) / s.h))
+
     def couple(self, lr, state, X, lam_k) -> Pass:
         """The coupled passes at (lam_k, l_H/R = lr) from a film state and sphere dofs (None: at
         rest).  A chord on the tangent: the last G_T (of this l_H/R, from an earlier pass or
         continuation step) is reused while the gap mismatch falls by CHORD_RATIO a pass, and
-        formed afresh otherwise, or when the film fails to converge on a reused one."""
-        res, passes, its, err = state, 0, 0, np.inf
+        formed afresh otherwise, or when the film fails to converge on a reused one.  Each
+        pass's sphere Newton starts from the chord's prediction of its response to the film's
+        new pressure, and is solved to SPHERE_RATIO times the last mismatch (at least to
+        SPHERE_TOL, at most to SPHERE_LOOSE): a pass that converges on a looser sphere is
+        confirmed with the sphere at SPHERE_TOL."""
+        res, passes, its, err, P_solved = state, 0, 0, np.inf, None
         while res.converged:
             err_prev = err
-            X1, rep, follower = self.sphere(res, X, lr)
+            tol = min(max(SPHERE_RATIO * err_prev, SPHERE_TOL), SPHERE_LOOSE)
+            X0 = None
+            if P_solved is not None and self._chord is not None and self._chord.lr == lr:
+                X0 = X.copy()
+                X0[self.el.free] += self._chord.response(res.state.P - P_solved)
+            made = self.body.kept.made
+            X1, rep, follower = self.sphere(res, X, lr, tol, X0)
             its += rep.iterations
             if not rep.converged:
                 return Pass(res, X, passes, its, err, f"neo-Hookean sphere: {rep.message}")
-            X = X1
+            X, P_solved = X1, res.state.P
             passes += 1
-            rho_v, z_v = self.load.surface(X)
-            if np.any(np.diff(rho_v) <= 0):
+            m = self.mismatch(res, X, lr)
+            if m is not None and m[2] < self.spec.tol and tol > SPHERE_TOL:
+                X1, rep, follower = self.sphere(res, X, lr)
+                its += rep.iterations
+                if not rep.converged:
+                    return Pass(res, X, passes, its, err, f"neo-Hookean sphere: {rep.message}")
+                X = X1
+                m = self.mismatch(res, X, lr)
+            if m is None:
                 return Pass(res, X, passes, its, err, "the deformed lower surface folds over (rho not increasing with r)")
-            B = hermite_matrix(self.rho_n, rho_v)   # the surface map of this pass (the gap and G_T)
-            h_def = B @ z_v / hertzian_factors(lr, self.nu)["deltaH"]
-            s = res.state
-            err = float(np.max(np.abs(s.h0 + h_def - s.h) / s.h))
+            B, h_def, err = m
             if err < self.spec.tol:
                 return Pass(res, X, passes, its, err, "")
             if passes >= self.spec.max_outer or time.perf_counter() > self.t_end:
                 return Pass(res, X, passes, its, err, f"coupling not converged after {passes} passes (gap mismatch {err:.1e})")
-            fresh = self._chord is None or self._chord[0] != lr or err > CHORD_RATIO * err_prev
-            if fresh:
-                self._chord = (lr, self.tangent(X, res, lr, follower, B))
-            trial = self.film(res, h_def, self._chord[1], lr, lam_k)
-            if not trial.converged and not fresh:
-                self._chord = (lr, self.tangent(X, res, lr, follower, B))
-                trial = self.film(res, h_def, self._chord[1], lr, lam_k)
+            # a chord for a new l_H/R (or the first) on this pass's own factorisation, where its
+            # Newton made one; formed exactly at X when a chord stopped contracting or the film
+            # failed on it
+            new_lr = self._chord is None or self._chord.lr != lr
+            exact = False
+            if new_lr or err > CHORD_RATIO * err_prev:
+                own = self.body.kept.lu if new_lr and self.body.kept.made > made else None
+                self._chord, exact = self.tangent(X, res, lr, follower, B, own), own is None
+            trial = self.film(res, h_def, self._chord.G, lr, lam_k)
+            if not trial.converged and not exact:
+                self._chord = self.tangent(X, res, lr, follower, B)
+                trial = self.film(res, h_def, self._chord.G, lr, lam_k)
             res = trial
         return Pass(res, X, passes, its, err, res.message)
 

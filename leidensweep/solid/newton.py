@@ -38,12 +38,14 @@ class KeptFactor:
 
     def __init__(self):
         self.lu, self.key = None, None
+        self.made = 0   # factorisations made so far (a caller tells whether one was made since)
 
     def usable(self, key) -> bool:
         return self.lu is not None and self.key == key
 
     def make(self, K, free, key) -> None:
         self.lu, self.key = sparse_lu(block(K, free, free)), key
+        self.made += 1
 
     @staticmethod
     def key_of(fixed, follower: bool, shift: float = 0.0) -> tuple:
