@@ -10,8 +10,10 @@ mesh: h_center and h_neck at lambda = 1e-4, nu = 0.5, l_H/R = 0.5, 0.9 and 0.975
       Richardson-extrapolated value and the finest mesh's error estimate.
 cost: cold solve time and iterations at l_H/R = 0.15, 0.5, 0.9 and 0.975 (default mesh) side by
       side with the linear fem (corrected and reference paths) and halfspace models of the same
-      scene, in one run, BLAS threads as the product sets them (leidensweep.threads: one by default); the fem
-      correction is built cold (a first solve in this process).
+      scene, in one run, BLAS threads as the product sets them (leidensweep.threads: one by
+      default): REPEATS rounds, the models interleaved in each, every cache cleared before each
+      solve (the fem correction is built in its time); medians, and the neo-Hookean / fem
+      ratio's median over the rounds' pairs.
 plates: the neo-Hookean sphere (nu = 0.5) squeezed between frictionless plates, no film, from
       a/R = 0.04 to about 0.6: the plate force against Hertz's and against the extended Hertz
       theory (extended_hertz_plate_force), on the 8-element mesh and, at two loads, on a
@@ -24,11 +26,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import statistics
 import time
 from dataclasses import replace
 from pathlib import Path
 
-from leidensweep import __version__
+from leidensweep import __version__, cache
 from leidensweep.coupling import condensed, steady
 from leidensweep.solid import material
 from leidensweep.halfspace import solve_halfspace
@@ -41,6 +44,7 @@ LAM, NU = 1e-4, 0.5
 FACTORS = (1.0, 1.5, 2.25)
 ST = SolverSettings(max_time_s=1200.0)
 MESH_LRS, COST_LRS = (0.5, 0.9, 0.975), (0.15, 0.5, 0.9, 0.975)
+REPEATS = 3
 
 
 def merged(old: list[dict], new: list[dict]) -> list[dict]:
@@ -85,7 +89,7 @@ def analyse(study: dict) -> dict:
     return out
 
 
-def cost(lr: float) -> dict:
+def cost(lr: float, repeats: int = REPEATS) -> dict:
     row = {"lH_over_R": lr}
     runs = {
         "neohookean": lambda: solve_neohookean(LAM, lr, NU, settings=ST),
@@ -93,16 +97,30 @@ def cost(lr: float) -> dict:
         "fem": lambda: steady.solve_fem(LAM, lr, NU, settings=ST),
         "halfspace": lambda: solve_halfspace(LAM, ST),
     }
-    for name, fn in runs.items():
-        if name.startswith("fem") and lr >= 0.6:
-            continue  # past the linear finite sphere's range
-        t = time.perf_counter()
-        s = fn()
-        row[name] = {"seconds": time.perf_counter() - t, "iterations": s.iterations, "converged": s.converged,
-                     "h_center": s.h_center, "h_neck": s.h_neck, **({k: s.extras[k] for k in ("outer_passes",
-                     "continuation_steps", "neohookean_iterations", "fe_dofs")} if s.extras else {})}
-        print(f"l_H/R {lr}: {name}: {row[name]['seconds']:.2f} s, {s.iterations} iterations,"
-              f" h_center {s.h_center:.6f}", flush=True)
+    if lr >= 0.6:  # past the linear finite sphere's range
+        runs = {k: v for k, v in runs.items() if not k.startswith("fem")}
+    times: dict = {name: [] for name in runs}
+    for _ in range(repeats):     # interleaved, every cache cleared before each solve
+        for name, fn in runs.items():
+            cache.clear_all()
+            t = time.perf_counter()
+            s = fn()
+            times[name].append(time.perf_counter() - t)
+            row[name] = {"iterations": s.iterations, "converged": s.converged, "h_center": s.h_center,
+                         "h_neck": s.h_neck, **({k: s.extras[k] for k in ("outer_passes", "continuation_steps",
+                                                                         "neohookean_iterations", "fe_dofs")}
+                                                if s.extras else {})}
+    for name in runs:
+        row[name]["seconds"] = statistics.median(times[name])
+        row[name]["seconds_all"] = times[name]
+        print(f"l_H/R {lr}: {name}: median {row[name]['seconds']:.2f} s of {repeats}"
+              f" ({min(times[name]):.2f}-{max(times[name]):.2f}), {row[name]['iterations']} iterations,"
+              f" h_center {row[name]['h_center']:.6f}", flush=True)
+    if "fem" in runs:
+        ratios = [a / b for a, b in zip(times["neohookean"], times["fem"])]
+        row["neohookean_over_fem"] = statistics.median(ratios)
+        print(f"l_H/R {lr}: neohookean / fem: median {row['neohookean_over_fem']:.1f}x"
+              f" ({min(ratios):.1f}-{max(ratios):.1f}x per pair)", flush=True)
     return row
 
 

@@ -106,7 +106,10 @@ def nh_table(kind: str, data: dict) -> str:
                 continue
             its = (f"{r['outer_passes']} coupling passes ({r['continuation_steps']} l_H/R steps),"
                    f" {r['neohookean_iterations']} FE" if "outer_passes" in r else f"{r['iterations']} film")
-            out.append(f"| {row['lH_over_R']:g} | {name.replace('_', ' ')} | {r['seconds']:.2f} s | {its} |"
+            t = f"{r['seconds']:.2f} s"
+            if name == "neohookean" and "neohookean_over_fem" in row:
+                t += f" ({row['neohookean_over_fem']:.1f}x fem, median of the pairs)"
+            out.append(f"| {row['lH_over_R']:g} | {name.replace('_', ' ')} | {t} | {its} |"
                        f" {r['h_center']:.6f} |")
     return "\n".join(out) + "\n"
 
