@@ -40,6 +40,7 @@ SLOW = {
     "leidensweep run configs/fig2c.toml": "3 s; the README's form of it runs in tests/test_readme.py",
     "leidensweep fit data/fig2c.nc -o out --include-invalid": "4 s with the sweep it reads",
     "leidensweep solve --lambda 1e-4 --model neohookean": "10-25 s: the large-deformation sphere",
+    "leidensweep solve --R 40e-3 --E 1e3 --model neohookean": "30-60 s: Fig 2b's softest point on the default mesh",
     "leidensweep drop --elasticity dynamic --velocity 0.3": "8-20 s: one impact of the ringing sphere",
     "leidensweep drop --elasticity dynamic --height 15e-3": "1-4 min: six bounces of the ringing sphere",
     "leidensweep drop --elasticity dynamic --rtol 1e-3 --bounces 50": "5 min: fifty bounces of the ringing sphere",

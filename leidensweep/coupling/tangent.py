@@ -402,8 +402,10 @@ def solve_neohookean(lam: float, lH_over_R: float, nu: float = 0.5, spec: NeoHoo
 
     Coupling: Newton on the film with the sphere's *tangent* surface compliance.  Each pass
     (1) solves the neo-Hookean sphere under the film's current pressure, the load following
-    the surface (Newton from the last pass, the follower load's stiffness in its tangent);
-    (2) factorises that tangent and solves for the Eulerian gap change per plate pressure hat,
+    the surface (Newton from the last pass's state moved by the chord's predicted response,
+    the follower load's stiffness in its tangent, to a residual that follows the gap mismatch);
+    (2) on a factorisation of that tangent (the first at an l_H/R: the one the pass's Newton
+    made) solves for the Eulerian gap change per plate pressure hat,
     G_T = d h(rho) / d P = B (du_z - Z' du_r), reused by the next passes while they contract
     the mismatch by CHORD_RATIO (a chord); (3) solves the film problem
     h = h0 + h_def + G_T (P - P_now) by the film's Newton (the new surface blended in by
