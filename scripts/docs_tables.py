@@ -9,8 +9,9 @@ A block in a Markdown file is
     <!-- /slopes -->
 
 naming the fit file and the (quantity:regime) rows, in the table's order.  docs/neohookean.md's
-measured tables are blocks of the same kind, `<!-- map|mesh|cost|plates: written from FILE.json -->`
-(scripts/neohookean_map.py, scripts/bench_neohookean.py write the files).
+measured tables are blocks of the same kind, `<!-- map|mesh|cost|plates|pareto: written from FILE.json -->`
+(scripts/neohookean_map.py, scripts/bench_neohookean.py, scripts/neohookean_pareto.py write the
+files; the pareto table is that script's own).
 """
 
 from __future__ import annotations
@@ -18,12 +19,13 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import runpy
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = [ROOT / "docs" / "fitting.md", ROOT / "docs" / "cylinder.md", ROOT / "docs" / "neohookean.md"]
-NH_BLOCK = re.compile(r"(<!-- (map|mesh|cost|plates): written from (\S+) -->\n)(.*?)(<!-- /\2 -->)", re.S)
+NH_BLOCK = re.compile(r"(<!-- (map|mesh|cost|plates|pareto): written from (\S+) -->\n)(.*?)(<!-- /\2 -->)", re.S)
 BLOCK = re.compile(r"(<!-- slopes (\S+)((?: [\w:]+)+) -->\n)(.*?)(<!-- /slopes -->)", re.S)
 LABELS = {"h_center": "contact h(0)", "h_center_m": "contact h(0) [m]", "h_neck": "neck height",
           "h_neck_m": "neck height [m]", "neck_offset": "neck offset", "p_neck": "neck pressure"}
@@ -62,8 +64,10 @@ def _pct(v) -> str:
 
 
 def nh_table(kind: str, data: dict) -> str:
-    """docs/neohookean.md's tables: the finite-strain map, the mesh study, the cost table and
-    the plate compression."""
+    """docs/neohookean.md's tables: the finite-strain map, the mesh study, the cost table, the
+    plate compression and the presets' speed and accuracy."""
+    if kind == "pareto":
+        return runpy.run_path(str(ROOT / "scripts" / "neohookean_pareto.py"))["table"](data["rows"]) + "\n"
     if kind == "map":
         out = ["| nu | lambda | l_H/R | h_center | h_neck | principal stretches | solve |", "|---|---|---|---|---|---|---|"]
         for r in data["rows"]:
