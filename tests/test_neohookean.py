@@ -335,9 +335,7 @@ def test_the_chords_response_predicts_the_sphere_at_second_order():
     P = P * weight / np.sum(c.load.follower(P * f["PH"])(np.zeros(c.body.n), False)[0][c.load.zdofs])
     X, rep, follower = c.sphere(_film_result(P), None, 0.5)
     assert rep.converged
-    from leidensweep.coupling.surface import hermite_matrix as hm
-
-    chord = c.tangent(X, _film_result(P), 0.5, follower, hm(c.rho_n, c.load.surface(X)[0]))
+    chord = c.tangent(X, _film_result(P), 0.5, follower, hermite_matrix(c.rho_n, c.load.surface(X)[0]))
     dP = P * np.cos(3.0 * rho)          # moves load inwards and outwards, and its total
     rel = []
     for eps in (0.08, 0.04, 0.02):
