@@ -232,11 +232,10 @@ class SphereElasticity:
         def trac(phi, v, w):
             return -phi * dot(w.n, v) * w.x[0]
 
-        verts = surf.film_vertices[surf.film_r <= r_last]
-        hats = np.array([np.interp(surf.film_r[surf.film_r <= r_last], r_nodes, e, right=0.0)
-                         for e in np.eye(r_nodes.size)]).T
+        on = surf.film_r <= r_last
+        hats = np.array([np.interp(surf.film_r[on], r_nodes, e, right=0.0) for e in np.eye(r_nodes.size)]).T
         check_deadline(self.deadline, "assembling the film loads")
-        return self.pad(np.asarray(asm(trac, fp, fu).tocsc()[:, verts] @ hats))
+        return self.pad(np.asarray(asm(trac, fp, fu).tocsc()[:, surf.film_vertices[on]] @ hats))
 
     @property
     def volume(self) -> float:
